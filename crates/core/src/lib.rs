@@ -1,0 +1,120 @@
+//! # omnitrack-core
+//!
+//! The model and the controller of an omnidirectional mobile robot (OMR), after Huang, Cao and
+//! Leng, "The path-tracking controller based on dynamic model with slip for one four-wheeled
+//! OMR" (Industrial Robot 37/2, 2010), with the errata of `MODEL.md` applied.
+//!
+//! This crate is `#![no_std]` and never allocates, so the same code runs in the simulator and
+//! on a robot's microcontroller. It is generic over the float type ([`Real`]: `f32` or `f64`)
+//! and over the number of wheels (a const generic `N`).
+//!
+//! The pieces, each in its own module:
+//! - [`geometry`]: where the wheels are and which way they drive; the matrices J, H, H_F.
+//! - [`params`]: the robot's physical parameters, with units and validation.
+//! - [`model`]: the dynamic model `G V̇ + E V + m ω (−V_y, V_x, 0)ᵀ = H' U` in its three
+//!   variants (`no-slip`, `paper`, `consistent`).
+//! - [`allocation`]: minimum-norm voltage allocation and the voltage limit.
+//! - [`ctlc`]: the computed-torque-like controller (CTLC) of eq. (18)–(20), exact form.
+//! - [`trajectory`]: desired motions (circle of eq. (21), straight line with a ramp).
+//!
+//! Units are SI everywhere: m, s, rad, kg, N, V, A. Poses and their derivatives are in the
+//! world frame {O}; twists named `*_body` are in the body frame {R}.
+#![no_std]
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+#[cfg(test)]
+extern crate std;
+
+pub mod allocation;
+pub mod ctlc;
+pub mod error;
+pub mod geometry;
+pub mod model;
+pub mod params;
+pub mod real;
+pub mod trajectory;
+
+pub use allocation::{SaturationPolicy, VoltageLimit};
+pub use ctlc::{Command, Ctlc, CtlcGains, Estimate, FeedforwardForm};
+pub use error::{Domain, ParamError};
+pub use geometry::{LayoutError, WheelLayout};
+pub use model::{DynamicModel, ModelVariant};
+pub use params::RobotParams;
+pub use real::Real;
+pub use trajectory::{Circle, HeadingMode, Reference, StraightLine, Trajectory};
+
+/// Re-export of the linear-algebra crate, so users build vectors of the same version.
+pub use nalgebra;
+
+/// The planar rotation `T(θ)` of eq. (2): body frame {R} to world frame {O}.
+///
+/// `Ẋ_world = T(θ) V_body`. `theta` in radians.
+#[inline]
+pub fn body_to_world<T: Real>(theta: T, v_body: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
+    let (s, c) = theta.sin_cos();
+    rotate(c, s, v_body)
+}
+
+/// `T(θ)⁻¹`: world frame {O} to body frame {R}. `theta` in radians.
+#[inline]
+pub fn world_to_body<T: Real>(theta: T, v_world: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
+    let (s, c) = theta.sin_cos();
+    rotate(c, -s, v_world)
+}
+
+/// Rotates the planar part of `v` by the angle whose cosine and sine are `c`, `s`.
+#[inline]
+pub(crate) fn rotate<T: Real>(c: T, s: T, v: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
+    nalgebra::Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
+}
+
+/// Wraps an angle to (−π, π], radians.
+#[inline]
+pub fn wrap_angle<T: Real>(angle: T) -> T {
+    let pi = T::pi();
+    let two_pi = T::two_pi();
+    if angle > -pi && angle <= pi {
+        return angle;
+    }
+    let mut a = angle - two_pi * (angle / two_pi).round();
+    if a <= -pi {
+        a += two_pi;
+    } else if a > pi {
+        a -= two_pi;
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn wrap_angle_maps_into_half_open_interval() {
+        let pi = core::f64::consts::PI;
+        assert_eq!(wrap_angle(0.5_f64), 0.5);
+        assert!((wrap_angle(3.0 * pi) - pi).abs() < 1e-12);
+        assert!((wrap_angle(-pi) - pi).abs() < 1e-12);
+        assert!((wrap_angle(2.0 * pi + 0.25) - 0.25).abs() < 1e-12);
+        assert!((wrap_angle(-2.0 * pi - 0.25) + 0.25).abs() < 1e-12);
+        for k in -50..50 {
+            let a = wrap_angle(0.37 * k as f64);
+            assert!(a > -pi && a <= pi, "{a}");
+        }
+    }
+
+    #[test]
+    fn rotations_are_inverse_and_match_eq_2() {
+        let v = Vector3::new(1.0_f64, 2.0, 0.3);
+        let th = 0.7_f64;
+        let w = body_to_world(th, &v);
+        // eq. (2) written out
+        assert!((w.x - (th.cos() * 1.0 - th.sin() * 2.0)).abs() < 1e-15);
+        assert!((w.y - (th.sin() * 1.0 + th.cos() * 2.0)).abs() < 1e-15);
+        assert_eq!(w.z, 0.3);
+        let b = world_to_body(th, &w);
+        assert!((b - v).norm() < 1e-14);
+    }
+}
