@@ -1,1 +1,30 @@
-pub fn x() {}
+//! # omnitrack-sim
+//!
+//! The simulated robot and the loop that runs a controller against it:
+//!
+//! - [`plant`]: plants that only compute derivatives; their state lives outside them.
+//! - [`integrate`]: fixed-step integrators.
+//! - [`sim`]: the sampled control loop (state sampled, voltages held for one period) and the
+//!   continuous loop (controller evaluated at every integrator stage, as in the paper's
+//!   Simulink run).
+//! - [`log`]: the run's data as named columns, and its CSV form.
+//! - [`summary`]: tracking figures of a run.
+//! - [`preflight`]: whether a commanded motion is within the supply voltage, before a run.
+//!
+//! Everything here is `f64` and SI.
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod integrate;
+pub mod log;
+pub mod plant;
+pub mod preflight;
+pub mod sim;
+pub mod summary;
+
+pub use integrate::{OdeState, rk4_step};
+pub use log::{Log, LogRecorder};
+pub use plant::{ModelPlant, Plant};
+pub use preflight::{Infeasible, PreflightReport, check_supply};
+pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
+pub use summary::{Summary, SummaryAccumulator};

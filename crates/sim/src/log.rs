@@ -1,0 +1,174 @@
+//! A run's data: named columns, one row per sample, SI units.
+
+use std::io::{self, Write};
+
+use crate::sim::{Observer, Sample};
+
+/// A table of `f64` with named columns, stored row-major.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Log {
+    columns: Vec<String>,
+    data: Vec<f64>,
+}
+
+impl Log {
+    /// An empty log with these columns.
+    pub fn new(columns: Vec<String>) -> Self {
+        Self {
+            columns,
+            data: Vec::new(),
+        }
+    }
+
+    /// Column names, in order.
+    pub fn columns(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        if self.columns.is_empty() {
+            0
+        } else {
+            self.data.len() / self.columns.len()
+        }
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Appends a row; it must have one value per column.
+    pub fn push_row(&mut self, row: &[f64]) {
+        assert_eq!(
+            row.len(),
+            self.columns.len(),
+            "a log row needs one value per column"
+        );
+        self.data.extend_from_slice(row);
+    }
+
+    /// Row `i`.
+    pub fn row(&self, i: usize) -> &[f64] {
+        let w = self.columns.len();
+        &self.data[i * w..(i + 1) * w]
+    }
+
+    /// The values of column `name`, or `None` if there is no such column.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.columns.iter().position(|n| n == name)?;
+        let w = self.columns.len();
+        Some(self.data.iter().skip(c).step_by(w).copied().collect())
+    }
+
+    /// Writes the log as CSV: a header line, then one line per row. Values are written with
+    /// Rust's shortest round-trip formatting, so reading them back gives the same `f64`.
+    pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
+        writeln!(w, "{}", self.columns.join(","))?;
+        let mut line = String::new();
+        for i in 0..self.len() {
+            line.clear();
+            for (j, v) in self.row(i).iter().enumerate() {
+                if j > 0 {
+                    line.push(',');
+                }
+                use std::fmt::Write as _;
+                let _ = write!(line, "{v}");
+            }
+            line.push('\n');
+            w.write_all(line.as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
+/// Records every sample of a run into a [`Log`] with the standard columns:
+///
+/// `t, x, y, theta, vx, vy, omega, x_d, y_d, theta_d, vx_d, vy_d, omega_d, ex, ey, etheta,
+/// u1..uN, saturated`
+///
+/// Pose and desired pose in the world frame (m, m, rad); `vx, vy, omega` the body twist
+/// V_R; `vx_d, vy_d, omega_d` the desired body twist `T(θ_d)⁻¹ Ẋ_d`; `ex, ey, etheta` the
+/// world-frame tracking error (heading wrapped); `u1..uN` the voltages held over the period
+/// starting at `t` (V); `saturated` 1 when the voltage limit changed them.
+#[derive(Debug, Clone)]
+pub struct LogRecorder<const N: usize> {
+    log: Log,
+    row: Vec<f64>,
+}
+
+impl<const N: usize> Default for LogRecorder<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize> LogRecorder<N> {
+    /// An empty recorder.
+    pub fn new() -> Self {
+        let mut cols: Vec<String> = [
+            "t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d",
+            "omega_d", "ex", "ey", "etheta",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        cols.extend((1..=N).map(|i| format!("u{i}")));
+        cols.push("saturated".into());
+        let w = cols.len();
+        Self {
+            log: Log::new(cols),
+            row: Vec::with_capacity(w),
+        }
+    }
+
+    /// The log so far.
+    pub fn into_log(self) -> Log {
+        self.log
+    }
+}
+
+impl<const N: usize> Observer<N> for LogRecorder<N> {
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        let r = s.reference;
+        let vd = omnitrack_core::world_to_body(r.pose_world.z, &r.velocity_world);
+        let e = &s.command.error_world;
+        self.row.clear();
+        self.row.push(s.t_s);
+        self.row.extend(s.pose_world.iter());
+        self.row.extend(s.twist_body.iter());
+        self.row.extend(r.pose_world.iter());
+        self.row.extend(vd.iter());
+        self.row.extend(e.iter());
+        self.row.extend(s.command.u.iter());
+        self.row.push(if s.command.saturated { 1.0 } else { 0.0 });
+        self.log.push_row(&self.row);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trips_values_exactly() {
+        let mut log = Log::new(vec!["t".into(), "x".into()]);
+        log.push_row(&[0.1, 1.0 / 3.0]);
+        log.push_row(&[0.2, -2.5e-17]);
+        let mut buf = Vec::new();
+        log.write_csv(&mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("t,x"));
+        let vals: Vec<f64> = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(vals, vec![0.1, 1.0 / 3.0]);
+        assert_eq!(log.column("x").unwrap(), vec![1.0 / 3.0, -2.5e-17]);
+        assert!(log.column("nope").is_none());
+    }
+}

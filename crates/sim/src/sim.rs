@@ -1,0 +1,259 @@
+//! The control loop: a controller against a plant, following a trajectory.
+
+use nalgebra::{SVector, Vector3};
+use omnitrack_core::{Command, Ctlc, Estimate, Reference, Trajectory};
+
+use crate::integrate::{OdeState, rk4_step};
+use crate::plant::Plant;
+
+/// When the controller runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControlTiming {
+    /// A digital controller: the state is sampled every `period_s` seconds and the voltages
+    /// are held for one period (zero-order hold). The plant is integrated with `substeps` RK4
+    /// steps per period.
+    Sampled {
+        /// Control period, s, (0, +∞).
+        period_s: f64,
+        /// RK4 steps per control period, ≥ 1.
+        substeps: usize,
+    },
+    /// The paper's continuous controller: evaluated at every RK4 stage, step `step_s` seconds.
+    /// Samples are observed once per step.
+    Continuous {
+        /// Integrator step, s, (0, +∞).
+        step_s: f64,
+    },
+}
+
+impl ControlTiming {
+    /// Seconds between two observed samples.
+    pub fn sample_period_s(&self) -> f64 {
+        match *self {
+            ControlTiming::Sampled { period_s, .. } => period_s,
+            ControlTiming::Continuous { step_s } => step_s,
+        }
+    }
+}
+
+/// What the loop shows its observer once per sample: the state at `t_s` and the command
+/// held (or, continuous, evaluated) from `t_s` on.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a, const N: usize> {
+    /// Time, s.
+    pub t_s: f64,
+    /// True pose, world frame.
+    pub pose_world: Vector3<f64>,
+    /// True body twist.
+    pub twist_body: Vector3<f64>,
+    /// The reference at `t_s`.
+    pub reference: &'a Reference<f64>,
+    /// The controller's output at `t_s`.
+    pub command: &'a Command<f64, N>,
+    /// Whether this is the last sample (at the end time; its command is not applied).
+    pub last: bool,
+}
+
+/// Something that watches a run sample by sample (a log, a summary, progress).
+pub trait Observer<const N: usize> {
+    /// Called once per sample, in time order.
+    fn observe(&mut self, sample: &Sample<'_, N>);
+}
+
+impl<const N: usize> Observer<N> for () {
+    #[inline]
+    fn observe(&mut self, _: &Sample<'_, N>) {}
+}
+
+impl<const N: usize, A: Observer<N>, B: Observer<N>> Observer<N> for (A, B) {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        self.0.observe(s);
+        self.1.observe(s);
+    }
+}
+
+impl<const N: usize, A: Observer<N>, B: Observer<N>, C: Observer<N>> Observer<N> for (A, B, C) {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        self.0.observe(s);
+        self.1.observe(s);
+        self.2.observe(s);
+    }
+}
+
+impl<const N: usize, F: FnMut(&Sample<'_, N>)> Observer<N> for F {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        self(s)
+    }
+}
+
+/// Why a run could not be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A timing or duration parameter outside its domain.
+    #[error("{field} = {value}: {why}")]
+    BadTiming {
+        /// The parameter.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        why: &'static str,
+    },
+    /// The state became NaN or infinite.
+    #[error("the simulation diverged at t = {t_s} s (the state is no longer finite)")]
+    Diverged {
+        /// When.
+        t_s: f64,
+    },
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimOutcome<S> {
+    /// The plant state at the end time.
+    pub final_state: S,
+    /// Number of samples observed (control periods plus the final one).
+    pub samples: usize,
+}
+
+/// Runs `controller` on `plant` from `initial` for `duration_s` seconds, following
+/// `trajectory`, feeding back the true state. Samples are observed at `t = k T` for
+/// `k = 0..=K`, `K = duration_s / T` rounded.
+pub fn simulate<const N: usize, P, Tr, O>(
+    plant: &P,
+    controller: &Ctlc<f64, N>,
+    trajectory: &Tr,
+    initial: P::State,
+    duration_s: f64,
+    timing: ControlTiming,
+    observer: &mut O,
+) -> Result<SimOutcome<P::State>, SimError>
+where
+    P: Plant<N>,
+    Tr: Trajectory<f64> + ?Sized,
+    O: Observer<N> + ?Sized,
+{
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(SimError::BadTiming {
+            field: "duration_s",
+            value: duration_s,
+            why: "must be a finite number > 0 s",
+        });
+    }
+    let period = timing.sample_period_s();
+    if !(period.is_finite() && period > 0.0) {
+        let field = match timing {
+            ControlTiming::Sampled { .. } => "period_s",
+            ControlTiming::Continuous { .. } => "step_s",
+        };
+        return Err(SimError::BadTiming {
+            field,
+            value: period,
+            why: "must be a finite number > 0 s",
+        });
+    }
+    let substeps = match timing {
+        ControlTiming::Sampled { substeps, .. } => substeps,
+        ControlTiming::Continuous { .. } => 1,
+    };
+    if substeps == 0 {
+        return Err(SimError::BadTiming {
+            field: "substeps",
+            value: 0.0,
+            why: "must be at least 1",
+        });
+    }
+    let steps = (duration_s / period).round() as usize;
+    if steps == 0 {
+        return Err(SimError::BadTiming {
+            field: "period_s",
+            value: period,
+            why: "is longer than the run",
+        });
+    }
+    let control = |t: f64, s: &P::State| -> (Reference<f64>, Command<f64, N>) {
+        let reference = trajectory.sample(t);
+        let est = Estimate {
+            pose_world: plant.pose_world(s),
+            twist_body: plant.twist_body(s),
+        };
+        let cmd = controller.update(&est, &reference);
+        (reference, cmd)
+    };
+    let mut x = initial;
+    let h = period / substeps as f64;
+    for k in 0..=steps {
+        let t = k as f64 * period;
+        let pose = plant.pose_world(&x);
+        let twist = plant.twist_body(&x);
+        if !(pose.iter().chain(twist.iter()).all(|v| v.is_finite())) {
+            return Err(SimError::Diverged { t_s: t });
+        }
+        let (reference, command) = control(t, &x);
+        observer.observe(&Sample {
+            t_s: t,
+            pose_world: pose,
+            twist_body: twist,
+            reference: &reference,
+            command: &command,
+            last: k == steps,
+        });
+        if k == steps {
+            break;
+        }
+        match timing {
+            ControlTiming::Sampled { .. } => {
+                let u: SVector<f64, N> = command.u;
+                for j in 0..substeps {
+                    x = rk4_step(
+                        |tt, s: &P::State| plant.derivatives(tt, s, &u),
+                        t + j as f64 * h,
+                        &x,
+                        h,
+                    );
+                }
+            }
+            ControlTiming::Continuous { .. } => {
+                x = rk4_step(
+                    |tt, s: &P::State| plant.derivatives(tt, s, &control(tt, s).1.u),
+                    t,
+                    &x,
+                    h,
+                );
+            }
+        }
+    }
+    Ok(SimOutcome {
+        final_state: x,
+        samples: steps + 1,
+    })
+}
+
+/// Integrates `plant` open loop under fixed voltages `u` for `duration_s` with `steps` RK4
+/// steps; returns the final state.
+pub fn integrate_open_loop<const N: usize, P: Plant<N>>(
+    plant: &P,
+    initial: P::State,
+    u: &SVector<f64, N>,
+    duration_s: f64,
+    steps: usize,
+) -> P::State
+where
+    P::State: OdeState,
+{
+    let h = duration_s / steps.max(1) as f64;
+    let mut x = initial;
+    for j in 0..steps.max(1) {
+        x = rk4_step(
+            |t, s: &P::State| plant.derivatives(t, s, u),
+            j as f64 * h,
+            &x,
+            h,
+        );
+    }
+    x
+}

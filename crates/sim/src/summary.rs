@@ -1,0 +1,99 @@
+//! The figures that say how well a run tracked its reference.
+
+use serde::Serialize;
+
+use crate::sim::{Observer, Sample};
+
+/// Tracking figures of one run. Errors are world-frame, `e = X − X_d`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Summary {
+    /// Largest `√(e_x² + e_y²)` over all samples, m.
+    pub max_position_error_m: f64,
+    /// Root mean square of `√(e_x² + e_y²)` over all samples, m.
+    pub rms_position_error_m: f64,
+    /// `√(e_x² + e_y²)` at the end time, m.
+    pub final_position_error_m: f64,
+    /// Largest |e_θ| (wrapped), rad.
+    pub max_heading_error_rad: f64,
+    /// |e_θ| at the end time, rad.
+    pub final_heading_error_rad: f64,
+    /// Largest `√(ė_x² + ė_y²)`, m/s.
+    pub max_speed_error_m_s: f64,
+    /// Largest |u_i| applied, V.
+    pub peak_voltage_v: f64,
+    /// Fraction of control periods in which the voltage limit changed the command, [0, 1].
+    pub saturated_fraction: f64,
+    /// Samples observed.
+    pub samples: usize,
+    /// Simulated time, s.
+    pub duration_s: f64,
+}
+
+/// Builds a [`Summary`] as a run goes, without storing the run.
+#[derive(Debug, Clone, Default)]
+pub struct SummaryAccumulator {
+    max_pos: f64,
+    sum_sq_pos: f64,
+    final_pos: f64,
+    max_head: f64,
+    final_head: f64,
+    max_speed: f64,
+    peak_u: f64,
+    saturated: usize,
+    applied: usize,
+    samples: usize,
+    t_end: f64,
+}
+
+impl SummaryAccumulator {
+    /// Nothing observed yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The figures of what was observed.
+    pub fn summary(&self) -> Summary {
+        Summary {
+            max_position_error_m: self.max_pos,
+            rms_position_error_m: if self.samples > 0 {
+                (self.sum_sq_pos / self.samples as f64).sqrt()
+            } else {
+                0.0
+            },
+            final_position_error_m: self.final_pos,
+            max_heading_error_rad: self.max_head,
+            final_heading_error_rad: self.final_head,
+            max_speed_error_m_s: self.max_speed,
+            peak_voltage_v: self.peak_u,
+            saturated_fraction: if self.applied > 0 {
+                self.saturated as f64 / self.applied as f64
+            } else {
+                0.0
+            },
+            samples: self.samples,
+            duration_s: self.t_end,
+        }
+    }
+}
+
+impl<const N: usize> Observer<N> for SummaryAccumulator {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        let e = &s.command.error_world;
+        let pos = (e.x * e.x + e.y * e.y).sqrt();
+        let de = &s.command.error_rate_world;
+        self.max_pos = self.max_pos.max(pos);
+        self.sum_sq_pos += pos * pos;
+        self.final_pos = pos;
+        self.max_head = self.max_head.max(e.z.abs());
+        self.final_head = e.z.abs();
+        self.max_speed = self.max_speed.max((de.x * de.x + de.y * de.y).sqrt());
+        self.samples += 1;
+        self.t_end = s.t_s;
+        if !s.last {
+            self.peak_u = self.peak_u.max(s.command.u.amax());
+            self.applied += 1;
+            self.saturated += s.command.saturated as usize;
+        }
+    }
+}
