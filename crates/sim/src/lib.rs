@@ -19,6 +19,7 @@ pub mod integrate;
 pub mod log;
 pub mod plant;
 pub mod preflight;
+pub mod scenario;
 pub mod sim;
 pub mod summary;
 
@@ -26,5 +27,9 @@ pub use integrate::{OdeState, rk4_step};
 pub use log::{Log, LogRecorder};
 pub use plant::{ModelPlant, Plant};
 pub use preflight::{Infeasible, PreflightReport, check_supply};
+pub use scenario::{
+    ControllerSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck,
+    TrajectorySpec,
+};
 pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use summary::{Summary, SummaryAccumulator};

@@ -1,0 +1,420 @@
+//! A scenario: a robot, a controller with its own model, a plant, a trajectory, a start and a
+//! duration, wired together and run. This is where the number of wheels, a runtime value in a
+//! config file, becomes the const generic `N` of the core.
+//!
+//! Scenarios are plain data here; reading them from files is the front end's business.
+
+use std::time::Instant;
+
+use nalgebra::{SVector, Vector3};
+use omnitrack_core::geometry::LayoutError;
+use omnitrack_core::model::ModelError;
+use omnitrack_core::{
+    Circle, Ctlc, CtlcGains, DynamicModel, FeedforwardForm, ModelVariant, ParamError, Reference,
+    RobotParams, StraightLine, Trajectory, VoltageLimit, WheelLayout,
+};
+
+use crate::log::{Log, LogRecorder};
+use crate::plant::ModelPlant;
+use crate::preflight::{Infeasible, PreflightReport, check_supply};
+use crate::sim::{ControlTiming, Observer, Sample, SimError, simulate};
+use crate::summary::{Summary, SummaryAccumulator};
+
+/// The wheel counts a scenario may have.
+pub const SUPPORTED_WHEEL_COUNTS: core::ops::RangeInclusive<usize> = 3..=8;
+
+/// A robot: parameters and wheel geometry, with the number of wheels known only at run time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotSpec {
+    /// A name for reports.
+    pub name: String,
+    /// Physical parameters, SI.
+    pub params: RobotParams<f64>,
+    /// Wheel contact positions, body frame, m.
+    pub wheel_positions_m: Vec<[f64; 2]>,
+    /// Hub drive directions, body frame (any nonzero length).
+    pub drive_directions: Vec<[f64; 2]>,
+}
+
+impl RobotSpec {
+    /// The paper's robot: 4 wheels at 45° + 90°(i−1), L = 0.2125 m.
+    pub fn paper() -> Self {
+        let lay = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4)
+            .expect("the paper's layout has rank 3");
+        Self {
+            name: "paper".into(),
+            params: RobotParams::paper(),
+            wheel_positions_m: lay.positions().iter().map(|p| [p.x, p.y]).collect(),
+            drive_directions: lay.drive_directions().iter().map(|d| [d.x, d.y]).collect(),
+        }
+    }
+
+    /// Number of wheels.
+    pub fn wheel_count(&self) -> usize {
+        self.wheel_positions_m.len()
+    }
+
+    /// The wheel layout with `N` wheels (`N` must be [`RobotSpec::wheel_count`]).
+    pub fn layout<const N: usize>(&self) -> Result<WheelLayout<f64, N>, ScenarioError> {
+        let pos: [[f64; 2]; N] = self
+            .wheel_positions_m
+            .as_slice()
+            .try_into()
+            .map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
+        let dir: [[f64; 2]; N] = self
+            .drive_directions
+            .as_slice()
+            .try_into()
+            .map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
+        Ok(WheelLayout::new(pos, dir)?)
+    }
+
+    /// The dynamic model of this robot under `variant`.
+    pub fn model<const N: usize>(
+        &self,
+        variant: ModelVariant,
+    ) -> Result<DynamicModel<f64, N>, ScenarioError> {
+        Ok(DynamicModel::new(
+            &self.params,
+            &self.layout::<N>()?,
+            variant,
+        )?)
+    }
+}
+
+/// A desired motion a scenario can name.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TrajectorySpec {
+    /// The circle of eq. (21).
+    Circle(Circle<f64>),
+    /// A straight line with a smooth ramp-up.
+    Line(StraightLine<f64>),
+}
+
+impl Trajectory<f64> for TrajectorySpec {
+    #[inline]
+    fn sample(&self, t: f64) -> Reference<f64> {
+        match self {
+            TrajectorySpec::Circle(c) => c.sample(t),
+            TrajectorySpec::Line(l) => l.sample(t),
+        }
+    }
+}
+
+/// The controller of a scenario. It has its own robot parameters (model mismatch) if `robot`
+/// is given, else the plant's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerSpec {
+    /// The model variant the controller is built on.
+    pub variant: ModelVariant,
+    /// PD gains.
+    pub gains: CtlcGains<f64>,
+    /// Exact or as-printed feedforward.
+    pub form: FeedforwardForm,
+    /// Voltage limit and saturation policy.
+    pub limit: VoltageLimit<f64>,
+    /// The controller's own robot, if it differs from the plant's.
+    pub robot: Option<RobotSpec>,
+}
+
+/// What to do when the commanded motion needs more voltage than the supply gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SupplyCheck {
+    /// Refuse to run, saying what cannot be followed.
+    #[default]
+    Error,
+    /// Run, with a warning in the result.
+    Warn,
+    /// Do not check.
+    Off,
+}
+
+/// Everything a run needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// One line saying what it shows.
+    pub description: String,
+    /// The plant's robot.
+    pub robot: RobotSpec,
+    /// The plant's model variant (the plant is the model plant, eq. 17).
+    pub plant_variant: ModelVariant,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The desired motion.
+    pub trajectory: TrajectorySpec,
+    /// Start pose, world frame (x m, y m, θ rad).
+    pub initial_pose_world: Vector3<f64>,
+    /// Start twist, body frame (V_x m/s, V_y m/s, ω rad/s).
+    pub initial_twist_body: Vector3<f64>,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Sampled or continuous control, and the integrator step.
+    pub timing: ControlTiming,
+    /// The supply check before the run.
+    pub supply_check: SupplyCheck,
+}
+
+/// Why a scenario could not be run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The wheel layout is unusable.
+    #[error("wheels: {0}")]
+    Layout(#[from] LayoutError),
+    /// The model could not be built.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A parameter outside its domain.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The supply cannot give the motion.
+    #[error(transparent)]
+    Infeasible(#[from] Infeasible),
+    /// The run itself failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// An unsupported number of wheels.
+    #[error("{0} wheels: omnitrack runs robots with 3 to 8 wheels")]
+    WheelCount(usize),
+    /// The controller's robot has another number of wheels than the plant's.
+    #[error("the controller's robot has {controller} wheels but the plant's has {plant}")]
+    WheelCountMismatch {
+        /// Plant wheels.
+        plant: usize,
+        /// Controller wheels.
+        controller: usize,
+    },
+}
+
+/// How to run.
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Keep every sample in a [`Log`] (off for benchmarks).
+    pub record_log: bool,
+    /// Called now and then with the fraction of simulated time done, [0, 1].
+    pub progress: Option<&'a mut dyn FnMut(f64)>,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// Every sample (empty unless asked for).
+    pub log: Log,
+    /// The tracking figures.
+    pub summary: Summary,
+    /// The supply check's finding (None when it was off).
+    pub preflight: Option<PreflightReport>,
+    /// Things the user should know (e.g. an infeasible motion run anyway).
+    pub warnings: Vec<String>,
+    /// Number of wheels.
+    pub wheel_count: usize,
+    /// The voltage limit, V (infinite when unlimited).
+    pub voltage_limit_v: f64,
+}
+
+/// Calls `$f::<N>($args)` with `N` the wheel count, for the supported counts.
+macro_rules! dispatch {
+    ($n:expr, $f:ident ( $($arg:expr),* )) => {
+        match $n {
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            n => Err(ScenarioError::WheelCount(n)),
+        }
+    };
+}
+
+impl Scenario {
+    fn check_wheels(&self) -> Result<usize, ScenarioError> {
+        let n = self.robot.wheel_count();
+        if let Some(r) = &self.controller.robot
+            && r.wheel_count() != n
+        {
+            return Err(ScenarioError::WheelCountMismatch {
+                plant: n,
+                controller: r.wheel_count(),
+            });
+        }
+        Ok(n)
+    }
+
+    /// Runs the scenario.
+    pub fn run(&self, options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
+        let n = self.check_wheels()?;
+        dispatch!(n, run_n(self, options))
+    }
+
+    /// Runs the closed loop `repeat` times (built once, no log, no preflight) and returns the
+    /// wall time of each run, seconds.
+    pub fn time_runs(&self, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
+        let n = self.check_wheels()?;
+        dispatch!(n, time_n(self, repeat))
+    }
+}
+
+struct Built<const N: usize> {
+    plant: ModelPlant<N>,
+    ctlc: Ctlc<f64, N>,
+}
+
+fn build<const N: usize>(s: &Scenario) -> Result<Built<N>, ScenarioError> {
+    let plant = ModelPlant::new(s.robot.model::<N>(s.plant_variant)?);
+    let ctrl_robot = s.controller.robot.as_ref().unwrap_or(&s.robot);
+    let ctlc = Ctlc::new(
+        ctrl_robot.model::<N>(s.controller.variant)?,
+        s.controller.gains,
+        s.controller.limit,
+    )?
+    .with_form(s.controller.form);
+    Ok(Built { plant, ctlc })
+}
+
+struct Progress<'a, 'b> {
+    report: &'a mut Option<&'b mut dyn FnMut(f64)>,
+    every: usize,
+    count: usize,
+    duration_s: f64,
+}
+
+impl<const N: usize> Observer<N> for Progress<'_, '_> {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        self.count += 1;
+        if self.count.is_multiple_of(self.every)
+            && let Some(f) = self.report.as_mut()
+        {
+            f(s.t_s / self.duration_s);
+        }
+    }
+}
+
+fn run_n<const N: usize>(
+    s: &Scenario,
+    mut options: RunOptions<'_>,
+) -> Result<RunResult, ScenarioError> {
+    let b = build::<N>(s)?;
+    let mut warnings = Vec::new();
+    let preflight = match s.supply_check {
+        SupplyCheck::Off => None,
+        mode => match check_supply(
+            &b.ctlc,
+            &s.trajectory,
+            s.duration_s,
+            s.timing.sample_period_s(),
+        ) {
+            Ok(r) => Some(r),
+            Err(e) if mode == SupplyCheck::Warn => {
+                warnings.push(e.to_string());
+                Some(e.report)
+            }
+            Err(e) => return Err(e.into()),
+        },
+    };
+    let x0 = ModelPlant::<N>::state(s.initial_pose_world, s.initial_twist_body);
+    let progress = Progress {
+        report: &mut options.progress,
+        every: 1000,
+        count: 0,
+        duration_s: s.duration_s,
+    };
+    let (summary, log) = if options.record_log {
+        let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(), progress);
+        simulate(
+            &b.plant,
+            &b.ctlc,
+            &s.trajectory,
+            x0,
+            s.duration_s,
+            s.timing,
+            &mut obs,
+        )?;
+        (obs.0.summary(), obs.1.into_log())
+    } else {
+        let mut obs = (SummaryAccumulator::new(), progress);
+        simulate(
+            &b.plant,
+            &b.ctlc,
+            &s.trajectory,
+            x0,
+            s.duration_s,
+            s.timing,
+            &mut obs,
+        )?;
+        (obs.0.summary(), Log::default())
+    };
+    if summary.saturated_fraction > 0.0 {
+        warnings.push(format!(
+            "the voltage limit of {} V was active in {:.1}% of the control periods",
+            b.ctlc.limit().max_abs_v(),
+            100.0 * summary.saturated_fraction
+        ));
+    }
+    Ok(RunResult {
+        log,
+        summary,
+        preflight,
+        warnings,
+        wheel_count: N,
+        voltage_limit_v: b.ctlc.limit().max_abs_v(),
+    })
+}
+
+fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
+    let b = build::<N>(s)?;
+    let x0 = ModelPlant::<N>::state(s.initial_pose_world, s.initial_twist_body);
+    let mut times = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        let mut summary = SummaryAccumulator::new();
+        let t0 = Instant::now();
+        let out = simulate(
+            &b.plant,
+            &b.ctlc,
+            &s.trajectory,
+            x0,
+            s.duration_s,
+            s.timing,
+            &mut summary,
+        )?;
+        times.push(t0.elapsed().as_secs_f64());
+        std::hint::black_box((out, summary.summary()));
+    }
+    Ok(times)
+}
+
+/// The paper's Fig. 5 (MODEL.md §6): circle r = 0.5 m, ω = 0.8 rad/s from (0, −0.5, 0) at
+/// rest, 10 s, CTLC at 1 kHz with a 24 V limit (clip), controller and plant `consistent`.
+pub fn fig5() -> Scenario {
+    Scenario {
+        name: "fig5".into(),
+        description: "Huang, Cao & Leng (2010) Fig. 5: CTLC tracking the circle of eq. (21)".into(),
+        robot: RobotSpec::paper(),
+        plant_variant: ModelVariant::Consistent,
+        controller: ControllerSpec {
+            variant: ModelVariant::Consistent,
+            gains: CtlcGains::paper(),
+            form: FeedforwardForm::Exact,
+            limit: VoltageLimit::new(24.0, omnitrack_core::SaturationPolicy::Clip)
+                .expect("24 V is a valid limit"),
+            robot: None,
+        },
+        trajectory: TrajectorySpec::Circle(Circle::paper(omnitrack_core::HeadingMode::Fixed(0.0))),
+        initial_pose_world: Vector3::new(0.0, -0.5, 0.0),
+        initial_twist_body: Vector3::zeros(),
+        duration_s: 10.0,
+        timing: ControlTiming::Sampled {
+            period_s: 1e-3,
+            substeps: 1,
+        },
+        supply_check: SupplyCheck::Error,
+    }
+}
+
+/// Voltages as a plain slice, for callers that do not know `N`.
+pub fn voltages_of<const N: usize>(u: &SVector<f64, N>) -> Vec<f64> {
+    u.iter().copied().collect()
+}
