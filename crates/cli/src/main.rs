@@ -1,1 +1,351 @@
-fn main() {}
+//! The `omnitrack` program: run scenarios, reproduce the paper's figures, print the model's
+//! matrices, time the closed loop.
+
+mod config;
+mod plots;
+mod report;
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+use omnitrack_core::ModelVariant;
+use omnitrack_sim::{RunOptions, Scenario};
+use serde_json::json;
+
+/// Model, simulate and control omnidirectional mobile robots.
+#[derive(Parser)]
+#[command(name = "omnitrack", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario file; write log.csv, summary.json, plots and report.html into DIR.
+    Run {
+        /// The scenario (TOML), e.g. configs/scenarios/fig5.toml.
+        scenario: PathBuf,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run one of the paper's experiments as shipped with omnitrack.
+    Reproduce {
+        /// Which figure.
+        figure: Figure,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print a robot's model matrices G, E and H' (SI units).
+    Model {
+        /// The robot (TOML), e.g. configs/robots/paper.toml.
+        robot: PathBuf,
+        /// The model variant.
+        #[arg(long, value_enum, default_value_t = Variant::Consistent)]
+        variant: Variant,
+        /// Print JSON: {"G": [[..]..], "E": .., "H_prime": ..}, row-major.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time the closed loop of a scenario, in process, without file output.
+    Bench {
+        /// The scenario (TOML).
+        scenario: PathBuf,
+        /// How many runs.
+        #[arg(long, default_value_t = 20)]
+        repeat: usize,
+        /// Print JSON with `median_run_s`.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Figure {
+    /// Fig. 5: the CTLC follows a circle (MODEL.md section 6).
+    Fig5,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Variant {
+    /// E_slip = 0.
+    NoSlip,
+    /// The paper as printed (negative damping; for comparison only).
+    Paper,
+    /// Errata E1, E2 applied (the default).
+    Consistent,
+}
+
+impl From<Variant> for ModelVariant {
+    fn from(v: Variant) -> Self {
+        match v {
+            Variant::NoSlip => ModelVariant::NoSlip,
+            Variant::Paper => ModelVariant::Paper,
+            Variant::Consistent => ModelVariant::Consistent,
+        }
+    }
+}
+
+/// The shipped configs, compiled in, so `reproduce` works from any folder.
+struct Shipped;
+
+const SHIPPED: &[(&str, &str)] = &[
+    (
+        "scenarios/fig5.toml",
+        include_str!("../../../configs/scenarios/fig5.toml"),
+    ),
+    (
+        "robots/paper.toml",
+        include_str!("../../../configs/robots/paper.toml"),
+    ),
+];
+
+impl config::Source for Shipped {
+    fn read(&self, path: &str) -> Result<(String, String), config::ConfigError> {
+        // paths in the shipped scenarios are relative to configs/scenarios/
+        let key = path.strip_prefix("../").unwrap_or(path);
+        SHIPPED
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|(k, text)| (text.to_string(), format!("(shipped) configs/{k}")))
+            .ok_or_else(|| config::ConfigError::Invalid {
+                file: "(shipped)".into(),
+                message: format!("no shipped file {path}"),
+            })
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match dispatch(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn dispatch(cmd: Command) -> Result<()> {
+    match cmd {
+        Command::Run { scenario, out } => {
+            let s = config::load_scenario(&scenario)?;
+            run_and_write(&s, &out)
+        }
+        Command::Reproduce {
+            figure: Figure::Fig5,
+            out,
+        } => {
+            let (text, name) = config::Source::read(&Shipped, "../scenarios/fig5.toml")?;
+            let s = config::scenario_from_str(&text, &name, &Shipped)?;
+            run_and_write(&s, &out)
+        }
+        Command::Model {
+            robot,
+            variant,
+            json,
+        } => print_model(&robot, variant.into(), json),
+        Command::Bench {
+            scenario,
+            repeat,
+            json,
+        } => bench(&scenario, repeat, json),
+    }
+}
+
+/// Progress on stderr, shown only once a job has taken more than a second.
+struct Progress {
+    start: Instant,
+    shown: bool,
+}
+
+impl Progress {
+    fn new() -> Self {
+        Self {
+            start: Instant::now(),
+            shown: false,
+        }
+    }
+
+    fn fraction(&mut self, f: f64) {
+        if self.start.elapsed().as_secs_f64() > 1.0 {
+            eprint!("\rsimulating: {:5.1}%", 100.0 * f);
+            let _ = std::io::stderr().flush();
+            self.shown = true;
+        }
+    }
+
+    fn stage(&mut self, what: &str) {
+        if self.shown {
+            eprintln!();
+            self.shown = false;
+        }
+        if self.start.elapsed().as_secs_f64() > 1.0 {
+            eprintln!(
+                "{what} ({:.1} s so far)",
+                self.start.elapsed().as_secs_f64()
+            );
+        }
+    }
+}
+
+fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
+    let mut progress = Progress::new();
+    let result = {
+        let mut report = |f: f64| progress.fraction(f);
+        s.run(RunOptions {
+            record_log: true,
+            progress: Some(&mut report),
+        })
+        .with_context(|| format!("scenario `{}`", s.name))?
+    };
+    progress.stage("writing results");
+    let files = report::write_all(out, s, &result, &mut |w| progress.stage(w))?;
+    progress.stage("done");
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    let sm = &result.summary;
+    println!(
+        "{}: max position error {:.3} mm, rms {:.3} mm, final {:.4} mm; peak voltage {:.2} V; saturated {:.1}% of periods",
+        s.name,
+        sm.max_position_error_m * 1e3,
+        sm.rms_position_error_m * 1e3,
+        sm.final_position_error_m * 1e3,
+        sm.peak_voltage_v,
+        100.0 * sm.saturated_fraction
+    );
+    println!(
+        "wrote {} files to {} (open report.html)",
+        files.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
+fn rows<const R: usize, const C: usize>(
+    m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>,
+) -> Vec<Vec<f64>> {
+    let tiny = 1e-12 * m.amax();
+    (0..R)
+        .map(|r| {
+            (0..C)
+                .map(|c| {
+                    if m[(r, c)].abs() < tiny {
+                        0.0
+                    } else {
+                        m[(r, c)]
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> {
+    let robot = config::load_robot(path)?;
+    let (g, e, h) = match robot.wheel_count() {
+        3 => model_rows::<3>(&robot, variant)?,
+        4 => model_rows::<4>(&robot, variant)?,
+        5 => model_rows::<5>(&robot, variant)?,
+        6 => model_rows::<6>(&robot, variant)?,
+        7 => model_rows::<7>(&robot, variant)?,
+        8 => model_rows::<8>(&robot, variant)?,
+        n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"),
+    };
+    if as_json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &json!({"robot": robot.name, "variant": variant.name(), "G": g, "E": e, "H_prime": h})
+            )?
+        );
+        return Ok(());
+    }
+    println!(
+        "robot `{}`, {} wheels, model variant `{}` (SI units)",
+        robot.name,
+        robot.wheel_count(),
+        variant
+    );
+    let show = |name: &str, unit: &str, m: &Vec<Vec<f64>>| {
+        println!("\n{name}  [{unit}]");
+        for r in m {
+            println!(
+                "  {}",
+                r.iter()
+                    .map(|v| format!("{v:>12.6}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+        }
+    };
+    show("G", "kg; kg*m^2 in row 3", &g);
+    show("E", "N/(m/s); N*m/(rad/s) in row 3", &e);
+    show("H'", "N/V; N*m/V in row 3", &h);
+    Ok(())
+}
+
+type Rows = Vec<Vec<f64>>;
+
+fn model_rows<const N: usize>(
+    robot: &omnitrack_sim::RobotSpec,
+    variant: ModelVariant,
+) -> Result<(Rows, Rows, Rows)> {
+    let m = robot.model::<N>(variant)?;
+    Ok((rows(m.g()), rows(m.e()), rows(m.h_prime())))
+}
+
+fn bench(path: &Path, repeat: usize, as_json: bool) -> Result<()> {
+    if repeat == 0 {
+        bail!("--repeat must be at least 1");
+    }
+    let s = config::load_scenario(path)?;
+    let mut times = s
+        .time_runs(repeat)
+        .with_context(|| format!("scenario `{}`", s.name))?;
+    times.sort_by(f64::total_cmp);
+    let median = if times.len() % 2 == 1 {
+        times[times.len() / 2]
+    } else {
+        0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2])
+    };
+    let samples = (s.duration_s / s.timing.sample_period_s()).round();
+    if as_json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json!({
+                "scenario": s.name,
+                "repeat": repeat,
+                "median_run_s": median,
+                "min_run_s": times[0],
+                "max_run_s": times[times.len() - 1],
+                "simulated_s": s.duration_s,
+                "control_periods": samples,
+                "median_per_period_s": median / samples,
+            }))?
+        );
+    } else {
+        println!(
+            "{}: {} runs of {} s simulated; median {:.3} ms per run (min {:.3}, max {:.3}); {:.1} ns per control period",
+            s.name,
+            repeat,
+            s.duration_s,
+            median * 1e3,
+            times[0] * 1e3,
+            times[times.len() - 1] * 1e3,
+            median / samples * 1e9
+        );
+    }
+    Ok(())
+}

@@ -49,7 +49,7 @@ impl fmt::Display for Domain {
 ///
 /// `field` names the parameter as the struct that holds it does (e.g. `"mass"`); `unit` is
 /// the SI unit `value` is given in. Front ends that read files map `field` to their own key.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[error("{field} = {value} {unit}: must be {domain}")]
 pub struct ParamError {
     /// The parameter's name.

@@ -1,0 +1,820 @@
+//! Reading robots and scenarios from TOML files, converting to SI at the edge.
+//!
+//! Every error names the file and the key (`body.mass_kg`), and, for a bad value, the
+//! allowed range. Unknown keys are errors: a misspelt key never silently falls back to a
+//! default.
+
+use std::path::{Path, PathBuf};
+
+use omnitrack_core::error::{Domain, ParamError, check};
+use omnitrack_core::nalgebra::Vector3;
+use omnitrack_core::{
+    Circle, CtlcGains, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy,
+    StraightLine, VoltageLimit,
+};
+use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
+use omnitrack_sim::{
+    ControlTiming, ControllerSpec, RobotSpec, Scenario, SupplyCheck, TrajectorySpec,
+};
+use serde::Deserialize;
+use serde::de::DeserializeOwned;
+
+/// A config that cannot be used, with where and why.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read: {error}")]
+    Read {
+        /// The file.
+        file: String,
+        /// Why (said in the message, so not a `source`).
+        error: std::io::Error,
+    },
+    /// Not TOML, or not the expected shape (unknown or missing key, wrong type).
+    #[error("{file}{location}: {key}{message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// `:line:column`, when known.
+        location: String,
+        /// `key: `, when known.
+        key: String,
+        /// The parser's words.
+        message: String,
+    },
+    /// A value outside its range.
+    #[error("{file}: {key} = {value}: must be {domain}{unit}")]
+    Range {
+        /// The file.
+        file: String,
+        /// The key, dotted.
+        key: String,
+        /// The value as written.
+        value: f64,
+        /// " (unit)" or "".
+        unit: String,
+        /// The allowed range.
+        domain: Domain,
+    },
+    /// Anything else wrong with the content.
+    #[error("{file}: {message}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
+    let to_err = |e: toml::de::Error, key: String| {
+        let location = e
+            .span()
+            .map(|sp| {
+                let before = &text[..sp.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!(":{line}:{col}")
+            })
+            .unwrap_or_default();
+        ConfigError::Parse {
+            file: file.to_string(),
+            location,
+            key,
+            message: e.message().to_string(),
+        }
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| to_err(e, String::new()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path == "." || path.is_empty() {
+            String::new()
+        } else {
+            format!("{path}: ")
+        };
+        to_err(e.into_inner(), key)
+    })
+}
+
+/// A core range error `e` said in the file's terms: its `key` and its unit (`factor` SI per
+/// file unit).
+fn range_err_key(file: &str, key: String, e: ParamError, factor: f64, unit: &str) -> ConfigError {
+    ConfigError::Range {
+        file: file.to_string(),
+        key,
+        value: e.value / factor,
+        unit: if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" ({unit})")
+        },
+        domain: e.domain,
+    }
+}
+
+/// [`range_err_key`] for a key `prefix.field`.
+fn range_err(file: &str, prefix: &str, e: ParamError, factor: f64, unit: &str) -> ConfigError {
+    let key = if prefix.is_empty() {
+        e.field.to_string()
+    } else {
+        format!("{prefix}.{}", e.field)
+    };
+    range_err_key(file, key, e, factor, unit)
+}
+
+fn invalid(file: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        file: file.to_string(),
+        message: message.into(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Robot files
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotFile {
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    description: Option<String>,
+    body: BodyFile,
+    wheels: WheelsFile,
+    motor: MotorFile,
+    friction: FrictionFile,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BodyFile {
+    mass_kg: f64,
+    inertia_kg_m2: f64,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum LayoutKind {
+    Symmetric,
+    Custom,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WheelsFile {
+    radius_m: f64,
+    layout: LayoutKind,
+    count: Option<usize>,
+    distance_m: Option<f64>,
+    first_angle_deg: Option<f64>,
+    wheel: Option<Vec<WheelEntry>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WheelEntry {
+    x_m: f64,
+    y_m: f64,
+    drive_angle_deg: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MotorFile {
+    gear_ratio: f64,
+    armature_resistance_ohm: f64,
+    k2_mnm_per_a: Option<f64>,
+    k2_nm_per_a: Option<f64>,
+    k3_v_per_rpm: Option<f64>,
+    k3_v_s_per_rad: Option<f64>,
+    j0_g_cm2: Option<f64>,
+    j0_kg_m2: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrictionFile {
+    mu_t: f64,
+    mu_f: f64,
+}
+
+/// One of two keys that give the same quantity in different units: (value in SI, key used,
+/// SI per file unit, file unit).
+fn one_of(
+    file: &str,
+    a: (Option<f64>, &'static str, f64, &'static str),
+    b: (Option<f64>, &'static str, f64, &'static str),
+) -> Result<(f64, &'static str, f64, &'static str), ConfigError> {
+    match (a.0, b.0) {
+        (Some(v), None) => Ok((v * a.2, a.1, a.2, a.3)),
+        (None, Some(v)) => Ok((v * b.2, b.1, b.2, b.3)),
+        (Some(_), Some(_)) => Err(invalid(
+            file,
+            format!("give either `{}` or `{}`, not both", a.1, b.1),
+        )),
+        (None, None) => Err(invalid(
+            file,
+            format!("missing field `{}` (or `{}`)", a.1, b.1),
+        )),
+    }
+}
+
+/// Parses a robot file's text. `file` names it in errors.
+pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> {
+    let rf: RobotFile = parse(text, file)?;
+    let m = &rf.motor;
+    let rpm = 60.0 / (2.0 * std::f64::consts::PI);
+    let k2 = one_of(
+        file,
+        (m.k2_mnm_per_a, "motor.k2_mnm_per_a", 1e-3, "mN*m/A"),
+        (m.k2_nm_per_a, "motor.k2_nm_per_a", 1.0, "N*m/A"),
+    )?;
+    let k3 = one_of(
+        file,
+        (m.k3_v_per_rpm, "motor.k3_v_per_rpm", rpm, "V/rpm"),
+        (m.k3_v_s_per_rad, "motor.k3_v_s_per_rad", 1.0, "V*s/rad"),
+    )?;
+    let j0 = one_of(
+        file,
+        (m.j0_g_cm2, "motor.j0_g_cm2", 1e-7, "g*cm^2"),
+        (m.j0_kg_m2, "motor.j0_kg_m2", 1.0, "kg*m^2"),
+    )?;
+    let params = RobotParams {
+        mass: rf.body.mass_kg,
+        inertia_z: rf.body.inertia_kg_m2,
+        wheel_radius: rf.wheels.radius_m,
+        gear_ratio: m.gear_ratio,
+        armature_resistance: m.armature_resistance_ohm,
+        torque_constant: k2.0,
+        back_emf_constant: k3.0,
+        rotor_inertia: j0.0,
+        hub_friction: rf.friction.mu_t,
+        roller_friction: rf.friction.mu_f,
+    };
+    if let Err(e) = params.validate() {
+        // the core names its own fields; say the file's key, in the file's unit
+        let (key, factor, unit) = match e.field {
+            "mass" => ("body.mass_kg", 1.0, "kg"),
+            "inertia_z" => ("body.inertia_kg_m2", 1.0, "kg*m^2"),
+            "wheel_radius" => ("wheels.radius_m", 1.0, "m"),
+            "gear_ratio" => ("motor.gear_ratio", 1.0, ""),
+            "armature_resistance" => ("motor.armature_resistance_ohm", 1.0, "ohm"),
+            "torque_constant" => (k2.1, k2.2, k2.3),
+            "back_emf_constant" => (k3.1, k3.2, k3.3),
+            "rotor_inertia" => (j0.1, j0.2, j0.3),
+            "hub_friction" => ("friction.mu_t", 1.0, "N*m/(m/s)"),
+            "roller_friction" => ("friction.mu_f", 1.0, "N*m/(m/s)"),
+            other => (other, 1.0, ""),
+        };
+        return Err(range_err_key(file, key.to_string(), e, factor, unit));
+    }
+    let (positions, dirs) = wheel_geometry(&rf.wheels, file)?;
+    Ok(RobotSpec {
+        name: rf.name.unwrap_or_else(|| {
+            Path::new(file)
+                .file_stem()
+                .map_or("robot".into(), |s| s.to_string_lossy().into_owned())
+        }),
+        params,
+        wheel_positions_m: positions,
+        drive_directions: dirs,
+    })
+}
+
+type Geometry = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
+fn wheel_geometry(w: &WheelsFile, file: &str) -> Result<Geometry, ConfigError> {
+    let counts = format!(
+        "{} to {}",
+        SUPPORTED_WHEEL_COUNTS.start(),
+        SUPPORTED_WHEEL_COUNTS.end()
+    );
+    match w.layout {
+        LayoutKind::Symmetric => {
+            if w.wheel.is_some() {
+                return Err(invalid(
+                    file,
+                    "wheels: `wheel` entries belong to layout = \"custom\"; a symmetric layout takes count, distance_m, first_angle_deg",
+                ));
+            }
+            let count = w.count.ok_or_else(|| {
+                invalid(
+                    file,
+                    "wheels: missing field `count` (layout = \"symmetric\")",
+                )
+            })?;
+            if !SUPPORTED_WHEEL_COUNTS.contains(&count) {
+                return Err(invalid(
+                    file,
+                    format!("wheels.count = {count}: must be {counts}"),
+                ));
+            }
+            let l = w.distance_m.ok_or_else(|| {
+                invalid(
+                    file,
+                    "wheels: missing field `distance_m` (layout = \"symmetric\")",
+                )
+            })?;
+            check("distance_m", l, "m", Domain::Positive)
+                .map_err(|e| range_err(file, "wheels", e, 1.0, "m"))?;
+            let first = w.first_angle_deg.unwrap_or(0.0);
+            check("first_angle_deg", first, "deg", Domain::Finite)
+                .map_err(|e| range_err(file, "wheels", e, 1.0, "deg"))?;
+            let mut pos = Vec::new();
+            let mut dir = Vec::new();
+            for i in 0..count {
+                let beta = (first + 360.0 * i as f64 / count as f64).to_radians();
+                pos.push([l * beta.cos(), l * beta.sin()]);
+                dir.push([-beta.sin(), beta.cos()]);
+            }
+            Ok((pos, dir))
+        }
+        LayoutKind::Custom => {
+            if w.count.is_some() || w.distance_m.is_some() || w.first_angle_deg.is_some() {
+                return Err(invalid(
+                    file,
+                    "wheels: count, distance_m and first_angle_deg belong to layout = \"symmetric\"; a custom layout lists [[wheels.wheel]] entries",
+                ));
+            }
+            let list = w.wheel.as_deref().unwrap_or(&[]);
+            if !SUPPORTED_WHEEL_COUNTS.contains(&list.len()) {
+                return Err(invalid(
+                    file,
+                    format!(
+                        "wheels.wheel: {} entries given; must be {counts}",
+                        list.len()
+                    ),
+                ));
+            }
+            let mut pos = Vec::new();
+            let mut dir = Vec::new();
+            for (i, e) in list.iter().enumerate() {
+                let pre = format!("wheels.wheel[{i}]");
+                for (k, v) in [
+                    ("x_m", e.x_m),
+                    ("y_m", e.y_m),
+                    ("drive_angle_deg", e.drive_angle_deg),
+                ] {
+                    check(k, v, "", Domain::Finite)
+                        .map_err(|er| range_err(file, &pre, er, 1.0, ""))?;
+                }
+                let a = e.drive_angle_deg.to_radians();
+                pos.push([e.x_m, e.y_m]);
+                dir.push([a.cos(), a.sin()]);
+            }
+            Ok((pos, dir))
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Scenario files
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenarioFile {
+    #[serde(default)]
+    name: Option<String>,
+    #[serde(default)]
+    description: Option<String>,
+    robot: String,
+    duration_s: f64,
+    #[serde(default)]
+    initial: InitialFile,
+    trajectory: TrajectoryFile,
+    controller: ControllerFile,
+    plant: PlantFile,
+    #[serde(default)]
+    preflight: PreflightFile,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct InitialFile {
+    #[serde(default)]
+    pose: [f64; 3],
+    #[serde(default)]
+    twist_body: [f64; 3],
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum HeadingKind {
+    #[default]
+    Fixed,
+    AlongPath,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+enum TrajectoryFile {
+    Circle {
+        radius_m: f64,
+        angular_rate_rad_s: f64,
+        #[serde(default)]
+        center_m: [f64; 2],
+        #[serde(default)]
+        heading: HeadingKind,
+        #[serde(default)]
+        heading_rad: Option<f64>,
+    },
+    Line {
+        #[serde(default)]
+        start_pose: Option<[f64; 3]>,
+        #[serde(default)]
+        direction_rad: f64,
+        speed_m_s: f64,
+        ramp_s: f64,
+    },
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum VariantName {
+    NoSlip,
+    Paper,
+    Consistent,
+}
+
+impl From<VariantName> for ModelVariant {
+    fn from(v: VariantName) -> Self {
+        match v {
+            VariantName::NoSlip => ModelVariant::NoSlip,
+            VariantName::Paper => ModelVariant::Paper,
+            VariantName::Consistent => ModelVariant::Consistent,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum FormName {
+    #[default]
+    Exact,
+    AsPrinted,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum TimingName {
+    #[default]
+    Sampled,
+    Continuous,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum SaturationName {
+    #[default]
+    Clip,
+    Scale,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum ControllerKind {
+    #[default]
+    Ctlc,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControllerFile {
+    #[serde(default)]
+    #[allow(dead_code)]
+    kind: ControllerKind,
+    model: VariantName,
+    kp: [f64; 3],
+    kv: [f64; 3],
+    #[serde(default)]
+    feedforward: FormName,
+    #[serde(default)]
+    timing: TimingName,
+    period_s: f64,
+    voltage_limit_v: f64,
+    #[serde(default)]
+    saturation: SaturationName,
+    #[serde(default)]
+    robot: Option<String>,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum PlantKind {
+    #[default]
+    Model,
+}
+
+fn one() -> usize {
+    1
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlantFile {
+    #[serde(default)]
+    #[allow(dead_code)]
+    kind: PlantKind,
+    model: VariantName,
+    #[serde(default = "one")]
+    substeps: usize,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum SupplyName {
+    #[default]
+    Error,
+    Warn,
+    Off,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct PreflightFile {
+    #[serde(default)]
+    supply: SupplyName,
+}
+
+/// Where a scenario's robot files come from: the file system, or (for the shipped
+/// scenarios) text compiled into the program.
+pub trait Source {
+    /// The text of `path` (relative paths are relative to the scenario's folder), and the
+    /// name to use for it in messages.
+    fn read(&self, path: &str) -> Result<(String, String), ConfigError>;
+}
+
+/// Files relative to a folder.
+pub struct Folder(pub PathBuf);
+
+impl Source for Folder {
+    fn read(&self, path: &str) -> Result<(String, String), ConfigError> {
+        let p = self.0.join(path);
+        let name = p.display().to_string();
+        let text = std::fs::read_to_string(&p).map_err(|error| ConfigError::Read {
+            file: name.clone(),
+            error,
+        })?;
+        Ok((text, name))
+    }
+}
+
+/// Reads a robot file from disk.
+pub fn load_robot(path: &Path) -> Result<RobotSpec, ConfigError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read {
+        file: name.clone(),
+        error,
+    })?;
+    robot_from_str(&text, &name)
+}
+
+/// Reads a scenario file from disk; its robot paths are relative to its folder.
+pub fn load_scenario(path: &Path) -> Result<Scenario, ConfigError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read {
+        file: name.clone(),
+        error,
+    })?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    scenario_from_str(&text, &name, &Folder(dir))
+}
+
+/// Parses a scenario's text. `file` names it in errors; `source` gives its robot files.
+pub fn scenario_from_str(
+    text: &str,
+    file: &str,
+    source: &dyn Source,
+) -> Result<Scenario, ConfigError> {
+    let sf: ScenarioFile = parse(text, file)?;
+    let f = file;
+    let (rtext, rname) = source.read(&sf.robot)?;
+    let robot = robot_from_str(&rtext, &rname)?;
+    let controller_robot = match &sf.controller.robot {
+        Some(p) => {
+            let (t, n) = source.read(p)?;
+            Some(robot_from_str(&t, &n)?)
+        }
+        None => None,
+    };
+    check("duration_s", sf.duration_s, "s", Domain::Positive)
+        .map_err(|e| range_err(f, "", e, 1.0, "s"))?;
+    for (i, v) in sf.initial.pose.iter().enumerate() {
+        check(["pose[0]", "pose[1]", "pose[2]"][i], *v, "", Domain::Finite)
+            .map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
+    }
+    for (i, v) in sf.initial.twist_body.iter().enumerate() {
+        check(
+            ["twist_body[0]", "twist_body[1]", "twist_body[2]"][i],
+            *v,
+            "",
+            Domain::Finite,
+        )
+        .map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
+    }
+    let initial_pose = Vector3::from(sf.initial.pose);
+    let trajectory = match sf.trajectory {
+        TrajectoryFile::Circle {
+            radius_m,
+            angular_rate_rad_s,
+            center_m,
+            heading,
+            heading_rad,
+        } => {
+            let mode = match (heading, heading_rad) {
+                (HeadingKind::Fixed, h) => HeadingMode::Fixed(h.unwrap_or(0.0)),
+                (HeadingKind::AlongPath, None) => HeadingMode::AlongPath,
+                (HeadingKind::AlongPath, Some(_)) => {
+                    return Err(invalid(
+                        f,
+                        "trajectory: heading_rad goes with heading = \"fixed\"; along-path sets the heading to omega*t",
+                    ));
+                }
+            };
+            TrajectorySpec::Circle(
+                Circle::new(center_m, radius_m, angular_rate_rad_s, mode)
+                    .map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+            )
+        }
+        TrajectoryFile::Line {
+            start_pose,
+            direction_rad,
+            speed_m_s,
+            ramp_s,
+        } => {
+            let start = start_pose.map(Vector3::from).unwrap_or(initial_pose);
+            TrajectorySpec::Line(
+                StraightLine::new(start, direction_rad, speed_m_s, ramp_s)
+                    .map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+            )
+        }
+    };
+    let c = &sf.controller;
+    let gains = CtlcGains {
+        kp: Vector3::from(c.kp),
+        kv: Vector3::from(c.kv),
+    };
+    for i in 0..3 {
+        check(
+            ["kp[0]", "kp[1]", "kp[2]"][i],
+            c.kp[i],
+            "1/s^2",
+            Domain::Positive,
+        )
+        .map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
+        check(
+            ["kv[0]", "kv[1]", "kv[2]"][i],
+            c.kv[i],
+            "1/s",
+            Domain::Positive,
+        )
+        .map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
+    }
+    check(
+        "period_s",
+        c.period_s,
+        "s",
+        Domain::Closed {
+            min: 1e-7,
+            max: sf.duration_s,
+        },
+    )
+    .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
+    let policy = match c.saturation {
+        SaturationName::Clip => SaturationPolicy::Clip,
+        SaturationName::Scale => SaturationPolicy::Scale,
+    };
+    let limit = if c.voltage_limit_v == f64::INFINITY {
+        VoltageLimit::unlimited()
+    } else {
+        VoltageLimit::new(c.voltage_limit_v, policy).map_err(|e| {
+            range_err_key(
+                f,
+                "controller.voltage_limit_v".into(),
+                e,
+                1.0,
+                "V; or inf for no limit",
+            )
+        })?
+    };
+    if !(1..=10_000).contains(&sf.plant.substeps) {
+        return Err(invalid(
+            f,
+            format!(
+                "plant.substeps = {}: must be an integer in [1, 10000]",
+                sf.plant.substeps
+            ),
+        ));
+    }
+    let timing = match c.timing {
+        TimingName::Sampled => ControlTiming::Sampled {
+            period_s: c.period_s,
+            substeps: sf.plant.substeps,
+        },
+        TimingName::Continuous => {
+            if sf.plant.substeps != 1 {
+                return Err(invalid(
+                    f,
+                    "plant.substeps: a continuous controller runs at every integrator step; give controller.period_s as the step and leave substeps at 1",
+                ));
+            }
+            ControlTiming::Continuous { step_s: c.period_s }
+        }
+    };
+    let steps = sf.duration_s / c.period_s;
+    if steps > 1e8 {
+        return Err(invalid(
+            f,
+            format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8"),
+        ));
+    }
+    let scenario = Scenario {
+        name: sf.name.unwrap_or_else(|| {
+            Path::new(file)
+                .file_stem()
+                .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())
+        }),
+        description: sf.description.unwrap_or_default(),
+        robot,
+        plant_variant: sf.plant.model.into(),
+        controller: ControllerSpec {
+            variant: c.model.into(),
+            gains,
+            form: match c.feedforward {
+                FormName::Exact => FeedforwardForm::Exact,
+                FormName::AsPrinted => FeedforwardForm::AsPrinted,
+            },
+            limit,
+            robot: controller_robot,
+        },
+        trajectory,
+        initial_pose_world: initial_pose,
+        initial_twist_body: Vector3::from(sf.initial.twist_body),
+        duration_s: sf.duration_s,
+        timing,
+        supply_check: match sf.preflight.supply {
+            SupplyName::Error => SupplyCheck::Error,
+            SupplyName::Warn => SupplyCheck::Warn,
+            SupplyName::Off => SupplyCheck::Off,
+        },
+    };
+    Ok(scenario)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PAPER: &str = include_str!("../../../configs/robots/paper.toml");
+
+    #[test]
+    fn paper_robot_file_gives_the_paper_parameters() {
+        let r = robot_from_str(PAPER, "paper.toml").unwrap();
+        let want = RobotSpec::paper();
+        assert_eq!(r.wheel_count(), 4);
+        let fields = r.params.fields();
+        for (i, (name, v, _, _)) in want.params.fields().into_iter().enumerate() {
+            assert!(
+                (fields[i].1 - v).abs() <= 1e-12 * v.abs(),
+                "{name}: {} vs {v}",
+                fields[i].1
+            );
+        }
+        for i in 0..4 {
+            for k in 0..2 {
+                assert!((r.wheel_positions_m[i][k] - want.wheel_positions_m[i][k]).abs() < 1e-12);
+                assert!((r.drive_directions[i][k] - want.drive_directions[i][k]).abs() < 1e-12);
+            }
+        }
+    }
+
+    fn err(text: &str) -> String {
+        robot_from_str(text, "r.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn robot_errors_name_file_key_and_range() {
+        let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = -20.0"));
+        assert!(
+            e.contains("r.toml: body.mass_kg = -20: must be a finite number > 0"),
+            "{e}"
+        );
+        let e = err(&PAPER.replace("k3_v_per_rpm = 0.0038", "k3_v_per_rpm = -0.0038"));
+        assert!(e.contains("motor.k3_v_per_rpm = -0.0038"), "{e}");
+        let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = \"heavy\""));
+        assert!(
+            e.contains("body.mass_kg") && e.contains("invalid type"),
+            "{e}"
+        );
+        let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = 20.0\ncolour = \"red\""));
+        assert!(e.contains("unknown field `colour`"), "{e}");
+        let e = err(&PAPER.replace("k2_mnm_per_a = 36.4", ""));
+        assert!(
+            e.contains("missing field `motor.k2_mnm_per_a` (or `motor.k2_nm_per_a`)"),
+            "{e}"
+        );
+        let e = err(&PAPER.replace("mu_t = 0.38", "mu_t = nan"));
+        assert!(e.contains("friction.mu_t = NaN"), "{e}");
+    }
+}

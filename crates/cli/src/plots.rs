@@ -1,0 +1,295 @@
+//! Pictures of a run, as PNG and SVG, drawn from its log.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use anyhow::{Context, Result, anyhow};
+use omnitrack_sim::Log;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// DejaVu Sans (see `assets/DejaVuSans-LICENSE.txt`), compiled in so plots need no system fonts.
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        // the bytes are a valid TrueType font, checked by the tests
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+    RGBColor(127, 127, 127),
+];
+
+/// One line of a plot.
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// Points (x, y).
+    pub points: Vec<(f64, f64)>,
+    /// Dashed (desired values, limits) or solid.
+    pub dashed: bool,
+    /// Index into the palette.
+    pub color: usize,
+}
+
+/// A 2-D line plot.
+pub struct Plot {
+    /// File stem, e.g. `path`.
+    pub stem: String,
+    /// Title above the plot.
+    pub title: String,
+    /// X axis label, with unit.
+    pub x_label: String,
+    /// Y axis label, with unit.
+    pub y_label: String,
+    /// The lines.
+    pub series: Vec<Series>,
+    /// Same scale on both axes (an X–Y path).
+    pub equal_aspect: bool,
+}
+
+fn bounds(plot: &Plot) -> ((f64, f64), (f64, f64)) {
+    let mut xr = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut yr = xr;
+    for s in &plot.series {
+        for &(x, y) in &s.points {
+            if x.is_finite() && y.is_finite() {
+                xr = (xr.0.min(x), xr.1.max(x));
+                yr = (yr.0.min(y), yr.1.max(y));
+            }
+        }
+    }
+    let pad = |r: (f64, f64)| {
+        if !r.0.is_finite() {
+            return (-1.0, 1.0);
+        }
+        let span = (r.1 - r.0).max(1e-9 * r.0.abs().max(r.1.abs())).max(1e-12);
+        (r.0 - 0.05 * span, r.1 + 0.05 * span)
+    };
+    let (mut xr, mut yr) = (pad(xr), pad(yr));
+    if plot.equal_aspect {
+        let half = 0.5 * (xr.1 - xr.0).max(yr.1 - yr.0);
+        let (cx, cy) = (0.5 * (xr.0 + xr.1), 0.5 * (yr.0 + yr.1));
+        xr = (cx - half, cx + half);
+        yr = (cy - half, cy + half);
+    }
+    (xr, yr)
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, plot: &Plot) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing {}: {err}", plot.stem);
+    root.fill(&WHITE).map_err(e)?;
+    let ((x0, x1), (y0, y1)) = bounds(plot);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&plot.title, ("sans-serif", 20))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(&plot.x_label)
+        .y_desc(&plot.y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    for s in &plot.series {
+        let color = PALETTE[s.color % PALETTE.len()];
+        let style = color.stroke_width(2);
+        let pts = s
+            .points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        let anno = if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
+                .map_err(e)?
+        } else {
+            chart.draw_series(LineSeries::new(pts, style)).map_err(e)?
+        };
+        if !s.name.is_empty() {
+            anno.label(s.name.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
+            });
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Writes `plot` as `DIR/stem.png` and `DIR/stem.svg`; returns both paths.
+pub fn write(plot: &Plot, dir: &Path) -> Result<(PathBuf, PathBuf)> {
+    register_font();
+    let size = if plot.equal_aspect {
+        (760, 760)
+    } else {
+        (960, 560)
+    };
+    let png = dir.join(format!("{}.png", plot.stem));
+    let svg = dir.join(format!("{}.svg", plot.stem));
+    draw(BitMapBackend::new(&png, size).into_drawing_area(), plot)
+        .with_context(|| format!("writing {}", png.display()))?;
+    draw(SVGBackend::new(&svg, size).into_drawing_area(), plot)
+        .with_context(|| format!("writing {}", svg.display()))?;
+    Ok((png, svg))
+}
+
+fn col(log: &Log, name: &str) -> Result<Vec<f64>> {
+    log.column(name)
+        .ok_or_else(|| anyhow!("the log has no column `{name}`"))
+}
+
+fn against(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
+    t.iter().copied().zip(v.iter().copied()).collect()
+}
+
+/// The standard plots of a run: velocity errors (cf. the paper's Fig. 5(a)), the X–Y path
+/// (Fig. 5(b)), tracking errors and voltages.
+pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Result<Vec<Plot>> {
+    let t = col(log, "t")?;
+    let diff = |a: &str, b: &str| -> Result<Vec<f64>> {
+        Ok(col(log, a)?
+            .iter()
+            .zip(col(log, b)?)
+            .map(|(x, y)| x - y)
+            .collect())
+    };
+    let mut plots = Vec::new();
+    plots.push(Plot {
+        stem: "velocity_errors".into(),
+        title: format!("{scenario}: velocity errors, body frame (cf. Fig. 5a)"),
+        x_label: "time t (s)".into(),
+        y_label: "V - V_d  (m/s; rad/s for omega)".into(),
+        series: vec![
+            Series {
+                name: "V_x - V_x,d (m/s)".into(),
+                points: against(&t, &diff("vx", "vx_d")?),
+                dashed: false,
+                color: 0,
+            },
+            Series {
+                name: "V_y - V_y,d (m/s)".into(),
+                points: against(&t, &diff("vy", "vy_d")?),
+                dashed: false,
+                color: 1,
+            },
+            Series {
+                name: "omega - omega_d (rad/s)".into(),
+                points: against(&t, &diff("omega", "omega_d")?),
+                dashed: false,
+                color: 2,
+            },
+        ],
+        equal_aspect: false,
+    });
+    plots.push(Plot {
+        stem: "path".into(),
+        title: format!("{scenario}: path in the X-Y plane (cf. Fig. 5b)"),
+        x_label: "x (m)".into(),
+        y_label: "y (m)".into(),
+        series: vec![
+            Series {
+                name: "robot".into(),
+                points: against(&col(log, "x")?, &col(log, "y")?),
+                dashed: false,
+                color: 0,
+            },
+            Series {
+                name: "desired".into(),
+                points: against(&col(log, "x_d")?, &col(log, "y_d")?),
+                dashed: true,
+                color: 1,
+            },
+        ],
+        equal_aspect: true,
+    });
+    plots.push(Plot {
+        stem: "tracking_errors".into(),
+        title: format!("{scenario}: tracking error e = X - X_d, world frame"),
+        x_label: "time t (s)".into(),
+        y_label: "error (m; rad for theta)".into(),
+        series: vec![
+            Series {
+                name: "e_x (m)".into(),
+                points: against(&t, &col(log, "ex")?),
+                dashed: false,
+                color: 0,
+            },
+            Series {
+                name: "e_y (m)".into(),
+                points: against(&t, &col(log, "ey")?),
+                dashed: false,
+                color: 1,
+            },
+            Series {
+                name: "e_theta (rad)".into(),
+                points: against(&t, &col(log, "etheta")?),
+                dashed: false,
+                color: 2,
+            },
+        ],
+        equal_aspect: false,
+    });
+    let mut series: Vec<Series> = (1..=wheels)
+        .map(|i| {
+            Ok(Series {
+                name: format!("u{i}"),
+                points: against(&t, &col(log, &format!("u{i}"))?),
+                dashed: false,
+                color: i - 1,
+            })
+        })
+        .collect::<Result<_>>()?;
+    if limit_v.is_finite() {
+        let (a, b) = (
+            t.first().copied().unwrap_or(0.0),
+            t.last().copied().unwrap_or(1.0),
+        );
+        series.push(Series {
+            name: format!("+/-{limit_v} V limit"),
+            points: vec![(a, limit_v), (b, limit_v)],
+            dashed: true,
+            color: 7,
+        });
+        series.push(Series {
+            name: String::new(),
+            points: vec![(a, -limit_v), (b, -limit_v)],
+            dashed: true,
+            color: 7,
+        });
+    }
+    plots.push(Plot {
+        stem: "voltages".into(),
+        title: format!("{scenario}: motor voltages"),
+        x_label: "time t (s)".into(),
+        y_label: "armature voltage u (V)".into(),
+        series,
+        equal_aspect: false,
+    });
+    Ok(plots)
+}
