@@ -9,13 +9,10 @@ use std::path::{Path, PathBuf};
 use omnitrack_core::error::{Domain, ParamError, check};
 use omnitrack_core::nalgebra::Vector3;
 use omnitrack_core::{
-    Circle, CtlcGains, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy,
-    StraightLine, VoltageLimit,
+    Circle, CtlcGains, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, StraightLine, VoltageLimit,
 };
 use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
-use omnitrack_sim::{
-    ControlTiming, ControllerSpec, RobotSpec, Scenario, SupplyCheck, TrajectorySpec,
-};
+use omnitrack_sim::{ControlTiming, ControllerSpec, RobotSpec, Scenario, SupplyCheck, TrajectorySpec};
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 
@@ -77,21 +74,12 @@ fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> 
                 format!(":{line}:{col}")
             })
             .unwrap_or_default();
-        ConfigError::Parse {
-            file: file.to_string(),
-            location,
-            key,
-            message: e.message().to_string(),
-        }
+        ConfigError::Parse { file: file.to_string(), location, key, message: e.message().to_string() }
     };
     let de = toml::Deserializer::parse(text).map_err(|e| to_err(e, String::new()))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
-        let key = if path == "." || path.is_empty() {
-            String::new()
-        } else {
-            format!("{path}: ")
-        };
+        let key = if path == "." || path.is_empty() { String::new() } else { format!("{path}: ") };
         to_err(e.into_inner(), key)
     })
 }
@@ -103,30 +91,19 @@ fn range_err_key(file: &str, key: String, e: ParamError, factor: f64, unit: &str
         file: file.to_string(),
         key,
         value: e.value / factor,
-        unit: if unit.is_empty() {
-            String::new()
-        } else {
-            format!(" ({unit})")
-        },
+        unit: if unit.is_empty() { String::new() } else { format!(" ({unit})") },
         domain: e.domain,
     }
 }
 
 /// [`range_err_key`] for a key `prefix.field`.
 fn range_err(file: &str, prefix: &str, e: ParamError, factor: f64, unit: &str) -> ConfigError {
-    let key = if prefix.is_empty() {
-        e.field.to_string()
-    } else {
-        format!("{prefix}.{}", e.field)
-    };
+    let key = if prefix.is_empty() { e.field.to_string() } else { format!("{prefix}.{}", e.field) };
     range_err_key(file, key, e, factor, unit)
 }
 
 fn invalid(file: &str, message: impl Into<String>) -> ConfigError {
-    ConfigError::Invalid {
-        file: file.to_string(),
-        message: message.into(),
-    }
+    ConfigError::Invalid { file: file.to_string(), message: message.into() }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -209,14 +186,8 @@ fn one_of(
     match (a.0, b.0) {
         (Some(v), None) => Ok((v * a.2, a.1, a.2, a.3)),
         (None, Some(v)) => Ok((v * b.2, b.1, b.2, b.3)),
-        (Some(_), Some(_)) => Err(invalid(
-            file,
-            format!("give either `{}` or `{}`, not both", a.1, b.1),
-        )),
-        (None, None) => Err(invalid(
-            file,
-            format!("missing field `{}` (or `{}`)", a.1, b.1),
-        )),
+        (Some(_), Some(_)) => Err(invalid(file, format!("give either `{}` or `{}`, not both", a.1, b.1))),
+        (None, None) => Err(invalid(file, format!("missing field `{}` (or `{}`)", a.1, b.1))),
     }
 }
 
@@ -225,21 +196,10 @@ pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> 
     let rf: RobotFile = parse(text, file)?;
     let m = &rf.motor;
     let rpm = 60.0 / (2.0 * std::f64::consts::PI);
-    let k2 = one_of(
-        file,
-        (m.k2_mnm_per_a, "motor.k2_mnm_per_a", 1e-3, "mN*m/A"),
-        (m.k2_nm_per_a, "motor.k2_nm_per_a", 1.0, "N*m/A"),
-    )?;
-    let k3 = one_of(
-        file,
-        (m.k3_v_per_rpm, "motor.k3_v_per_rpm", rpm, "V/rpm"),
-        (m.k3_v_s_per_rad, "motor.k3_v_s_per_rad", 1.0, "V*s/rad"),
-    )?;
-    let j0 = one_of(
-        file,
-        (m.j0_g_cm2, "motor.j0_g_cm2", 1e-7, "g*cm^2"),
-        (m.j0_kg_m2, "motor.j0_kg_m2", 1.0, "kg*m^2"),
-    )?;
+    let k2 = one_of(file, (m.k2_mnm_per_a, "motor.k2_mnm_per_a", 1e-3, "mN*m/A"), (m.k2_nm_per_a, "motor.k2_nm_per_a", 1.0, "N*m/A"))?;
+    let k3 =
+        one_of(file, (m.k3_v_per_rpm, "motor.k3_v_per_rpm", rpm, "V/rpm"), (m.k3_v_s_per_rad, "motor.k3_v_s_per_rad", 1.0, "V*s/rad"))?;
+    let j0 = one_of(file, (m.j0_g_cm2, "motor.j0_g_cm2", 1e-7, "g*cm^2"), (m.j0_kg_m2, "motor.j0_kg_m2", 1.0, "kg*m^2"))?;
     let params = RobotParams {
         mass: rf.body.mass_kg,
         inertia_z: rf.body.inertia_kg_m2,
@@ -271,11 +231,7 @@ pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> 
     }
     let (positions, dirs) = wheel_geometry(&rf.wheels, file)?;
     Ok(RobotSpec {
-        name: rf.name.unwrap_or_else(|| {
-            Path::new(file)
-                .file_stem()
-                .map_or("robot".into(), |s| s.to_string_lossy().into_owned())
-        }),
+        name: rf.name.unwrap_or_else(|| Path::new(file).file_stem().map_or("robot".into(), |s| s.to_string_lossy().into_owned())),
         params,
         wheel_positions_m: positions,
         drive_directions: dirs,
@@ -285,11 +241,7 @@ pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> 
 type Geometry = (Vec<[f64; 2]>, Vec<[f64; 2]>);
 
 fn wheel_geometry(w: &WheelsFile, file: &str) -> Result<Geometry, ConfigError> {
-    let counts = format!(
-        "{} to {}",
-        SUPPORTED_WHEEL_COUNTS.start(),
-        SUPPORTED_WHEEL_COUNTS.end()
-    );
+    let counts = format!("{} to {}", SUPPORTED_WHEEL_COUNTS.start(), SUPPORTED_WHEEL_COUNTS.end());
     match w.layout {
         LayoutKind::Symmetric => {
             if w.wheel.is_some() {
@@ -298,29 +250,14 @@ fn wheel_geometry(w: &WheelsFile, file: &str) -> Result<Geometry, ConfigError> {
                     "wheels: `wheel` entries belong to layout = \"custom\"; a symmetric layout takes count, distance_m, first_angle_deg",
                 ));
             }
-            let count = w.count.ok_or_else(|| {
-                invalid(
-                    file,
-                    "wheels: missing field `count` (layout = \"symmetric\")",
-                )
-            })?;
+            let count = w.count.ok_or_else(|| invalid(file, "wheels: missing field `count` (layout = \"symmetric\")"))?;
             if !SUPPORTED_WHEEL_COUNTS.contains(&count) {
-                return Err(invalid(
-                    file,
-                    format!("wheels.count = {count}: must be {counts}"),
-                ));
+                return Err(invalid(file, format!("wheels.count = {count}: must be {counts}")));
             }
-            let l = w.distance_m.ok_or_else(|| {
-                invalid(
-                    file,
-                    "wheels: missing field `distance_m` (layout = \"symmetric\")",
-                )
-            })?;
-            check("distance_m", l, "m", Domain::Positive)
-                .map_err(|e| range_err(file, "wheels", e, 1.0, "m"))?;
+            let l = w.distance_m.ok_or_else(|| invalid(file, "wheels: missing field `distance_m` (layout = \"symmetric\")"))?;
+            check("distance_m", l, "m", Domain::Positive).map_err(|e| range_err(file, "wheels", e, 1.0, "m"))?;
             let first = w.first_angle_deg.unwrap_or(0.0);
-            check("first_angle_deg", first, "deg", Domain::Finite)
-                .map_err(|e| range_err(file, "wheels", e, 1.0, "deg"))?;
+            check("first_angle_deg", first, "deg", Domain::Finite).map_err(|e| range_err(file, "wheels", e, 1.0, "deg"))?;
             let mut pos = Vec::new();
             let mut dir = Vec::new();
             for i in 0..count {
@@ -339,25 +276,14 @@ fn wheel_geometry(w: &WheelsFile, file: &str) -> Result<Geometry, ConfigError> {
             }
             let list = w.wheel.as_deref().unwrap_or(&[]);
             if !SUPPORTED_WHEEL_COUNTS.contains(&list.len()) {
-                return Err(invalid(
-                    file,
-                    format!(
-                        "wheels.wheel: {} entries given; must be {counts}",
-                        list.len()
-                    ),
-                ));
+                return Err(invalid(file, format!("wheels.wheel: {} entries given; must be {counts}", list.len())));
             }
             let mut pos = Vec::new();
             let mut dir = Vec::new();
             for (i, e) in list.iter().enumerate() {
                 let pre = format!("wheels.wheel[{i}]");
-                for (k, v) in [
-                    ("x_m", e.x_m),
-                    ("y_m", e.y_m),
-                    ("drive_angle_deg", e.drive_angle_deg),
-                ] {
-                    check(k, v, "", Domain::Finite)
-                        .map_err(|er| range_err(file, &pre, er, 1.0, ""))?;
+                for (k, v) in [("x_m", e.x_m), ("y_m", e.y_m), ("drive_angle_deg", e.drive_angle_deg)] {
+                    check(k, v, "", Domain::Finite).map_err(|er| range_err(file, &pre, er, 1.0, ""))?;
                 }
                 let a = e.drive_angle_deg.to_radians();
                 pos.push([e.x_m, e.y_m]);
@@ -552,10 +478,7 @@ impl Source for Folder {
     fn read(&self, path: &str) -> Result<(String, String), ConfigError> {
         let p = self.0.join(path);
         let name = p.display().to_string();
-        let text = std::fs::read_to_string(&p).map_err(|error| ConfigError::Read {
-            file: name.clone(),
-            error,
-        })?;
+        let text = std::fs::read_to_string(&p).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
         Ok((text, name))
     }
 }
@@ -563,30 +486,20 @@ impl Source for Folder {
 /// Reads a robot file from disk.
 pub fn load_robot(path: &Path) -> Result<RobotSpec, ConfigError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read {
-        file: name.clone(),
-        error,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
     robot_from_str(&text, &name)
 }
 
 /// Reads a scenario file from disk; its robot paths are relative to its folder.
 pub fn load_scenario(path: &Path) -> Result<Scenario, ConfigError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read {
-        file: name.clone(),
-        error,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     scenario_from_str(&text, &name, &Folder(dir))
 }
 
 /// Parses a scenario's text. `file` names it in errors; `source` gives its robot files.
-pub fn scenario_from_str(
-    text: &str,
-    file: &str,
-    source: &dyn Source,
-) -> Result<Scenario, ConfigError> {
+pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<Scenario, ConfigError> {
     let sf: ScenarioFile = parse(text, file)?;
     let f = file;
     let (rtext, rname) = source.read(&sf.robot)?;
@@ -598,30 +511,17 @@ pub fn scenario_from_str(
         }
         None => None,
     };
-    check("duration_s", sf.duration_s, "s", Domain::Positive)
-        .map_err(|e| range_err(f, "", e, 1.0, "s"))?;
+    check("duration_s", sf.duration_s, "s", Domain::Positive).map_err(|e| range_err(f, "", e, 1.0, "s"))?;
     for (i, v) in sf.initial.pose.iter().enumerate() {
-        check(["pose[0]", "pose[1]", "pose[2]"][i], *v, "", Domain::Finite)
-            .map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
+        check(["pose[0]", "pose[1]", "pose[2]"][i], *v, "", Domain::Finite).map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
     }
     for (i, v) in sf.initial.twist_body.iter().enumerate() {
-        check(
-            ["twist_body[0]", "twist_body[1]", "twist_body[2]"][i],
-            *v,
-            "",
-            Domain::Finite,
-        )
-        .map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
+        check(["twist_body[0]", "twist_body[1]", "twist_body[2]"][i], *v, "", Domain::Finite)
+            .map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
     }
     let initial_pose = Vector3::from(sf.initial.pose);
     let trajectory = match sf.trajectory {
-        TrajectoryFile::Circle {
-            radius_m,
-            angular_rate_rad_s,
-            center_m,
-            heading,
-            heading_rad,
-        } => {
+        TrajectoryFile::Circle { radius_m, angular_rate_rad_s, center_m, heading, heading_rad } => {
             let mode = match (heading, heading_rad) {
                 (HeadingKind::Fixed, h) => HeadingMode::Fixed(h.unwrap_or(0.0)),
                 (HeadingKind::AlongPath, None) => HeadingMode::AlongPath,
@@ -633,54 +533,25 @@ pub fn scenario_from_str(
                 }
             };
             TrajectorySpec::Circle(
-                Circle::new(center_m, radius_m, angular_rate_rad_s, mode)
-                    .map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+                Circle::new(center_m, radius_m, angular_rate_rad_s, mode).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
             )
         }
-        TrajectoryFile::Line {
-            start_pose,
-            direction_rad,
-            speed_m_s,
-            ramp_s,
-        } => {
+        TrajectoryFile::Line { start_pose, direction_rad, speed_m_s, ramp_s } => {
             let start = start_pose.map(Vector3::from).unwrap_or(initial_pose);
             TrajectorySpec::Line(
-                StraightLine::new(start, direction_rad, speed_m_s, ramp_s)
-                    .map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+                StraightLine::new(start, direction_rad, speed_m_s, ramp_s).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
             )
         }
     };
     let c = &sf.controller;
-    let gains = CtlcGains {
-        kp: Vector3::from(c.kp),
-        kv: Vector3::from(c.kv),
-    };
+    let gains = CtlcGains { kp: Vector3::from(c.kp), kv: Vector3::from(c.kv) };
     for i in 0..3 {
-        check(
-            ["kp[0]", "kp[1]", "kp[2]"][i],
-            c.kp[i],
-            "1/s^2",
-            Domain::Positive,
-        )
-        .map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
-        check(
-            ["kv[0]", "kv[1]", "kv[2]"][i],
-            c.kv[i],
-            "1/s",
-            Domain::Positive,
-        )
-        .map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
+        check(["kp[0]", "kp[1]", "kp[2]"][i], c.kp[i], "1/s^2", Domain::Positive)
+            .map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
+        check(["kv[0]", "kv[1]", "kv[2]"][i], c.kv[i], "1/s", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
     }
-    check(
-        "period_s",
-        c.period_s,
-        "s",
-        Domain::Closed {
-            min: 1e-7,
-            max: sf.duration_s,
-        },
-    )
-    .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
+    check("period_s", c.period_s, "s", Domain::Closed { min: 1e-7, max: sf.duration_s })
+        .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
     let policy = match c.saturation {
         SaturationName::Clip => SaturationPolicy::Clip,
         SaturationName::Scale => SaturationPolicy::Scale,
@@ -688,30 +559,14 @@ pub fn scenario_from_str(
     let limit = if c.voltage_limit_v == f64::INFINITY {
         VoltageLimit::unlimited()
     } else {
-        VoltageLimit::new(c.voltage_limit_v, policy).map_err(|e| {
-            range_err_key(
-                f,
-                "controller.voltage_limit_v".into(),
-                e,
-                1.0,
-                "V; or inf for no limit",
-            )
-        })?
+        VoltageLimit::new(c.voltage_limit_v, policy)
+            .map_err(|e| range_err_key(f, "controller.voltage_limit_v".into(), e, 1.0, "V; or inf for no limit"))?
     };
     if !(1..=10_000).contains(&sf.plant.substeps) {
-        return Err(invalid(
-            f,
-            format!(
-                "plant.substeps = {}: must be an integer in [1, 10000]",
-                sf.plant.substeps
-            ),
-        ));
+        return Err(invalid(f, format!("plant.substeps = {}: must be an integer in [1, 10000]", sf.plant.substeps)));
     }
     let timing = match c.timing {
-        TimingName::Sampled => ControlTiming::Sampled {
-            period_s: c.period_s,
-            substeps: sf.plant.substeps,
-        },
+        TimingName::Sampled => ControlTiming::Sampled { period_s: c.period_s, substeps: sf.plant.substeps },
         TimingName::Continuous => {
             if sf.plant.substeps != 1 {
                 return Err(invalid(
@@ -724,17 +579,10 @@ pub fn scenario_from_str(
     };
     let steps = sf.duration_s / c.period_s;
     if steps > 1e8 {
-        return Err(invalid(
-            f,
-            format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8"),
-        ));
+        return Err(invalid(f, format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8")));
     }
     let scenario = Scenario {
-        name: sf.name.unwrap_or_else(|| {
-            Path::new(file)
-                .file_stem()
-                .map_or("scenario".into(), |s| s.to_string_lossy().into_owned())
-        }),
+        name: sf.name.unwrap_or_else(|| Path::new(file).file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned())),
         description: sf.description.unwrap_or_default(),
         robot,
         plant_variant: sf.plant.model.into(),
@@ -775,11 +623,7 @@ mod tests {
         assert_eq!(r.wheel_count(), 4);
         let fields = r.params.fields();
         for (i, (name, v, _, _)) in want.params.fields().into_iter().enumerate() {
-            assert!(
-                (fields[i].1 - v).abs() <= 1e-12 * v.abs(),
-                "{name}: {} vs {v}",
-                fields[i].1
-            );
+            assert!((fields[i].1 - v).abs() <= 1e-12 * v.abs(), "{name}: {} vs {v}", fields[i].1);
         }
         for i in 0..4 {
             for k in 0..2 {
@@ -796,24 +640,15 @@ mod tests {
     #[test]
     fn robot_errors_name_file_key_and_range() {
         let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = -20.0"));
-        assert!(
-            e.contains("r.toml: body.mass_kg = -20: must be a finite number > 0"),
-            "{e}"
-        );
+        assert!(e.contains("r.toml: body.mass_kg = -20: must be a finite number > 0"), "{e}");
         let e = err(&PAPER.replace("k3_v_per_rpm = 0.0038", "k3_v_per_rpm = -0.0038"));
         assert!(e.contains("motor.k3_v_per_rpm = -0.0038"), "{e}");
         let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = \"heavy\""));
-        assert!(
-            e.contains("body.mass_kg") && e.contains("invalid type"),
-            "{e}"
-        );
+        assert!(e.contains("body.mass_kg") && e.contains("invalid type"), "{e}");
         let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = 20.0\ncolour = \"red\""));
         assert!(e.contains("unknown field `colour`"), "{e}");
         let e = err(&PAPER.replace("k2_mnm_per_a = 36.4", ""));
-        assert!(
-            e.contains("missing field `motor.k2_mnm_per_a` (or `motor.k2_nm_per_a`)"),
-            "{e}"
-        );
+        assert!(e.contains("missing field `motor.k2_mnm_per_a` (or `motor.k2_nm_per_a`)"), "{e}");
         let e = err(&PAPER.replace("mu_t = 0.38", "mu_t = nan"));
         assert!(e.contains("friction.mu_t = NaN"), "{e}");
     }

@@ -96,14 +96,8 @@ impl From<Variant> for ModelVariant {
 struct Shipped;
 
 const SHIPPED: &[(&str, &str)] = &[
-    (
-        "scenarios/fig5.toml",
-        include_str!("../../../configs/scenarios/fig5.toml"),
-    ),
-    (
-        "robots/paper.toml",
-        include_str!("../../../configs/robots/paper.toml"),
-    ),
+    ("scenarios/fig5.toml", include_str!("../../../configs/scenarios/fig5.toml")),
+    ("robots/paper.toml", include_str!("../../../configs/robots/paper.toml")),
 ];
 
 impl config::Source for Shipped {
@@ -114,10 +108,7 @@ impl config::Source for Shipped {
             .iter()
             .find(|(k, _)| *k == key)
             .map(|(k, text)| (text.to_string(), format!("(shipped) configs/{k}")))
-            .ok_or_else(|| config::ConfigError::Invalid {
-                file: "(shipped)".into(),
-                message: format!("no shipped file {path}"),
-            })
+            .ok_or_else(|| config::ConfigError::Invalid { file: "(shipped)".into(), message: format!("no shipped file {path}") })
     }
 }
 
@@ -141,24 +132,13 @@ fn dispatch(cmd: Command) -> Result<()> {
             let s = config::load_scenario(&scenario)?;
             run_and_write(&s, &out)
         }
-        Command::Reproduce {
-            figure: Figure::Fig5,
-            out,
-        } => {
+        Command::Reproduce { figure: Figure::Fig5, out } => {
             let (text, name) = config::Source::read(&Shipped, "../scenarios/fig5.toml")?;
             let s = config::scenario_from_str(&text, &name, &Shipped)?;
             run_and_write(&s, &out)
         }
-        Command::Model {
-            robot,
-            variant,
-            json,
-        } => print_model(&robot, variant.into(), json),
-        Command::Bench {
-            scenario,
-            repeat,
-            json,
-        } => bench(&scenario, repeat, json),
+        Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
+        Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
     }
 }
 
@@ -170,10 +150,7 @@ struct Progress {
 
 impl Progress {
     fn new() -> Self {
-        Self {
-            start: Instant::now(),
-            shown: false,
-        }
+        Self { start: Instant::now(), shown: false }
     }
 
     fn fraction(&mut self, f: f64) {
@@ -190,10 +167,7 @@ impl Progress {
             self.shown = false;
         }
         if self.start.elapsed().as_secs_f64() > 1.0 {
-            eprintln!(
-                "{what} ({:.1} s so far)",
-                self.start.elapsed().as_secs_f64()
-            );
+            eprintln!("{what} ({:.1} s so far)", self.start.elapsed().as_secs_f64());
         }
     }
 }
@@ -202,11 +176,7 @@ fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
     let mut progress = Progress::new();
     let result = {
         let mut report = |f: f64| progress.fraction(f);
-        s.run(RunOptions {
-            record_log: true,
-            progress: Some(&mut report),
-        })
-        .with_context(|| format!("scenario `{}`", s.name))?
+        s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))?
     };
     progress.stage("writing results");
     let files = report::write_all(out, s, &result, &mut |w| progress.stage(w))?;
@@ -224,32 +194,14 @@ fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
         sm.peak_voltage_v,
         100.0 * sm.saturated_fraction
     );
-    println!(
-        "wrote {} files to {} (open report.html)",
-        files.len(),
-        out.display()
-    );
+    println!("wrote {} files to {} (open report.html)", files.len(), out.display());
     Ok(())
 }
 
 /// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
-fn rows<const R: usize, const C: usize>(
-    m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>,
-) -> Vec<Vec<f64>> {
+fn rows<const R: usize, const C: usize>(m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
     let tiny = 1e-12 * m.amax();
-    (0..R)
-        .map(|r| {
-            (0..C)
-                .map(|c| {
-                    if m[(r, c)].abs() < tiny {
-                        0.0
-                    } else {
-                        m[(r, c)]
-                    }
-                })
-                .collect()
-        })
-        .collect()
+    (0..R).map(|r| (0..C).map(|c| if m[(r, c)].abs() < tiny { 0.0 } else { m[(r, c)] }).collect()).collect()
 }
 
 fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> {
@@ -266,28 +218,15 @@ fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> 
     if as_json {
         println!(
             "{}",
-            serde_json::to_string_pretty(
-                &json!({"robot": robot.name, "variant": variant.name(), "G": g, "E": e, "H_prime": h})
-            )?
+            serde_json::to_string_pretty(&json!({"robot": robot.name, "variant": variant.name(), "G": g, "E": e, "H_prime": h}))?
         );
         return Ok(());
     }
-    println!(
-        "robot `{}`, {} wheels, model variant `{}` (SI units)",
-        robot.name,
-        robot.wheel_count(),
-        variant
-    );
+    println!("robot `{}`, {} wheels, model variant `{}` (SI units)", robot.name, robot.wheel_count(), variant);
     let show = |name: &str, unit: &str, m: &Vec<Vec<f64>>| {
         println!("\n{name}  [{unit}]");
         for r in m {
-            println!(
-                "  {}",
-                r.iter()
-                    .map(|v| format!("{v:>12.6}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            );
+            println!("  {}", r.iter().map(|v| format!("{v:>12.6}")).collect::<Vec<_>>().join(" "));
         }
     };
     show("G", "kg; kg*m^2 in row 3", &g);
@@ -298,10 +237,7 @@ fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> 
 
 type Rows = Vec<Vec<f64>>;
 
-fn model_rows<const N: usize>(
-    robot: &omnitrack_sim::RobotSpec,
-    variant: ModelVariant,
-) -> Result<(Rows, Rows, Rows)> {
+fn model_rows<const N: usize>(robot: &omnitrack_sim::RobotSpec, variant: ModelVariant) -> Result<(Rows, Rows, Rows)> {
     let m = robot.model::<N>(variant)?;
     Ok((rows(m.g()), rows(m.e()), rows(m.h_prime())))
 }
@@ -311,15 +247,9 @@ fn bench(path: &Path, repeat: usize, as_json: bool) -> Result<()> {
         bail!("--repeat must be at least 1");
     }
     let s = config::load_scenario(path)?;
-    let mut times = s
-        .time_runs(repeat)
-        .with_context(|| format!("scenario `{}`", s.name))?;
+    let mut times = s.time_runs(repeat).with_context(|| format!("scenario `{}`", s.name))?;
     times.sort_by(f64::total_cmp);
-    let median = if times.len() % 2 == 1 {
-        times[times.len() / 2]
-    } else {
-        0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2])
-    };
+    let median = if times.len() % 2 == 1 { times[times.len() / 2] } else { 0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2]) };
     let samples = (s.duration_s / s.timing.sample_period_s()).round();
     if as_json {
         println!(

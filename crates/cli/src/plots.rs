@@ -112,22 +112,14 @@ where
     for s in &plot.series {
         let color = PALETTE[s.color % PALETTE.len()];
         let style = color.stroke_width(2);
-        let pts = s
-            .points
-            .iter()
-            .copied()
-            .filter(|(x, y)| x.is_finite() && y.is_finite());
+        let pts = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
         let anno = if s.dashed {
-            chart
-                .draw_series(DashedLineSeries::new(pts, 8, 5, style))
-                .map_err(e)?
+            chart.draw_series(DashedLineSeries::new(pts, 8, 5, style)).map_err(e)?
         } else {
             chart.draw_series(LineSeries::new(pts, style)).map_err(e)?
         };
         if !s.name.is_empty() {
-            anno.label(s.name.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2))
-            });
+            anno.label(s.name.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
         }
     }
     chart
@@ -145,23 +137,16 @@ where
 /// Writes `plot` as `DIR/stem.png` and `DIR/stem.svg`; returns both paths.
 pub fn write(plot: &Plot, dir: &Path) -> Result<(PathBuf, PathBuf)> {
     register_font();
-    let size = if plot.equal_aspect {
-        (760, 760)
-    } else {
-        (960, 560)
-    };
+    let size = if plot.equal_aspect { (760, 760) } else { (960, 560) };
     let png = dir.join(format!("{}.png", plot.stem));
     let svg = dir.join(format!("{}.svg", plot.stem));
-    draw(BitMapBackend::new(&png, size).into_drawing_area(), plot)
-        .with_context(|| format!("writing {}", png.display()))?;
-    draw(SVGBackend::new(&svg, size).into_drawing_area(), plot)
-        .with_context(|| format!("writing {}", svg.display()))?;
+    draw(BitMapBackend::new(&png, size).into_drawing_area(), plot).with_context(|| format!("writing {}", png.display()))?;
+    draw(SVGBackend::new(&svg, size).into_drawing_area(), plot).with_context(|| format!("writing {}", svg.display()))?;
     Ok((png, svg))
 }
 
 fn col(log: &Log, name: &str) -> Result<Vec<f64>> {
-    log.column(name)
-        .ok_or_else(|| anyhow!("the log has no column `{name}`"))
+    log.column(name).ok_or_else(|| anyhow!("the log has no column `{name}`"))
 }
 
 fn against(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
@@ -172,13 +157,7 @@ fn against(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
 /// (Fig. 5(b)), tracking errors and voltages.
 pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Result<Vec<Plot>> {
     let t = col(log, "t")?;
-    let diff = |a: &str, b: &str| -> Result<Vec<f64>> {
-        Ok(col(log, a)?
-            .iter()
-            .zip(col(log, b)?)
-            .map(|(x, y)| x - y)
-            .collect())
-    };
+    let diff = |a: &str, b: &str| -> Result<Vec<f64>> { Ok(col(log, a)?.iter().zip(col(log, b)?).map(|(x, y)| x - y).collect()) };
     let mut plots = Vec::new();
     plots.push(Plot {
         stem: "velocity_errors".into(),
@@ -186,24 +165,9 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         x_label: "time t (s)".into(),
         y_label: "V - V_d  (m/s; rad/s for omega)".into(),
         series: vec![
-            Series {
-                name: "V_x - V_x,d (m/s)".into(),
-                points: against(&t, &diff("vx", "vx_d")?),
-                dashed: false,
-                color: 0,
-            },
-            Series {
-                name: "V_y - V_y,d (m/s)".into(),
-                points: against(&t, &diff("vy", "vy_d")?),
-                dashed: false,
-                color: 1,
-            },
-            Series {
-                name: "omega - omega_d (rad/s)".into(),
-                points: against(&t, &diff("omega", "omega_d")?),
-                dashed: false,
-                color: 2,
-            },
+            Series { name: "V_x - V_x,d (m/s)".into(), points: against(&t, &diff("vx", "vx_d")?), dashed: false, color: 0 },
+            Series { name: "V_y - V_y,d (m/s)".into(), points: against(&t, &diff("vy", "vy_d")?), dashed: false, color: 1 },
+            Series { name: "omega - omega_d (rad/s)".into(), points: against(&t, &diff("omega", "omega_d")?), dashed: false, color: 2 },
         ],
         equal_aspect: false,
     });
@@ -213,18 +177,8 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         x_label: "x (m)".into(),
         y_label: "y (m)".into(),
         series: vec![
-            Series {
-                name: "robot".into(),
-                points: against(&col(log, "x")?, &col(log, "y")?),
-                dashed: false,
-                color: 0,
-            },
-            Series {
-                name: "desired".into(),
-                points: against(&col(log, "x_d")?, &col(log, "y_d")?),
-                dashed: true,
-                color: 1,
-            },
+            Series { name: "robot".into(), points: against(&col(log, "x")?, &col(log, "y")?), dashed: false, color: 0 },
+            Series { name: "desired".into(), points: against(&col(log, "x_d")?, &col(log, "y_d")?), dashed: true, color: 1 },
         ],
         equal_aspect: true,
     });
@@ -234,54 +188,19 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         x_label: "time t (s)".into(),
         y_label: "error (m; rad for theta)".into(),
         series: vec![
-            Series {
-                name: "e_x (m)".into(),
-                points: against(&t, &col(log, "ex")?),
-                dashed: false,
-                color: 0,
-            },
-            Series {
-                name: "e_y (m)".into(),
-                points: against(&t, &col(log, "ey")?),
-                dashed: false,
-                color: 1,
-            },
-            Series {
-                name: "e_theta (rad)".into(),
-                points: against(&t, &col(log, "etheta")?),
-                dashed: false,
-                color: 2,
-            },
+            Series { name: "e_x (m)".into(), points: against(&t, &col(log, "ex")?), dashed: false, color: 0 },
+            Series { name: "e_y (m)".into(), points: against(&t, &col(log, "ey")?), dashed: false, color: 1 },
+            Series { name: "e_theta (rad)".into(), points: against(&t, &col(log, "etheta")?), dashed: false, color: 2 },
         ],
         equal_aspect: false,
     });
     let mut series: Vec<Series> = (1..=wheels)
-        .map(|i| {
-            Ok(Series {
-                name: format!("u{i}"),
-                points: against(&t, &col(log, &format!("u{i}"))?),
-                dashed: false,
-                color: i - 1,
-            })
-        })
+        .map(|i| Ok(Series { name: format!("u{i}"), points: against(&t, &col(log, &format!("u{i}"))?), dashed: false, color: i - 1 }))
         .collect::<Result<_>>()?;
     if limit_v.is_finite() {
-        let (a, b) = (
-            t.first().copied().unwrap_or(0.0),
-            t.last().copied().unwrap_or(1.0),
-        );
-        series.push(Series {
-            name: format!("+/-{limit_v} V limit"),
-            points: vec![(a, limit_v), (b, limit_v)],
-            dashed: true,
-            color: 7,
-        });
-        series.push(Series {
-            name: String::new(),
-            points: vec![(a, -limit_v), (b, -limit_v)],
-            dashed: true,
-            color: 7,
-        });
+        let (a, b) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
+        series.push(Series { name: format!("+/-{limit_v} V limit"), points: vec![(a, limit_v), (b, limit_v)], dashed: true, color: 7 });
+        series.push(Series { name: String::new(), points: vec![(a, -limit_v), (b, -limit_v)], dashed: true, color: 7 });
     }
     plots.push(Plot {
         stem: "voltages".into(),

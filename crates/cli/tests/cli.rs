@@ -19,10 +19,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
 fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
@@ -31,30 +28,20 @@ fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
         assert!(png.len() > 10_000, "{stem}.png has content");
         let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
-        assert!(
-            svg.contains("<svg") && svg.contains("(s)") || svg.contains("(m)"),
-            "{stem}.svg has axis labels with units"
-        );
+        assert!(svg.contains("<svg") && svg.contains("(s)") || svg.contains("(m)"), "{stem}.svg has axis labels with units");
     }
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert_eq!(html.matches("<svg").count(), 4, "four inline plots");
-    assert!(
-        !html.contains("src=\"http") && !html.contains("href=\"http"),
-        "report needs no network"
-    );
+    assert!(!html.contains("src=\"http") && !html.contains("href=\"http"), "report needs no network");
     let csv = std::fs::read_to_string(dir.join("log.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let mut want = vec![
-        "t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d",
-        "omega_d",
-    ];
+    let mut want = vec!["t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d", "omega_d"];
     let us: Vec<String> = (1..=wheels).map(|i| format!("u{i}")).collect();
     want.extend(us.iter().map(String::as_str));
     for w in want {
         assert!(header.contains(&w), "log.csv has column {w}: {header:?}");
     }
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for k in [
         "max_position_error_m",
         "rms_position_error_m",
@@ -71,22 +58,14 @@ fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
 #[test]
 fn reproduce_fig5_writes_log_summary_plots_and_report() {
     let out = tmp("fig5");
-    let o = bin()
-        .args(["reproduce", "fig5", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = bin().args(["reproduce", "fig5", "--out"]).arg(&out).output().unwrap();
     let (so, se) = text(&o);
     assert!(o.status.success(), "{so}\n{se}");
     let s = check_outputs(&out, 4);
     assert!((s["max_position_error_m"].as_f64().unwrap() - 3.139982506994574e-2).abs() < 1e-9);
     assert_eq!(s["saturated_fraction"].as_f64().unwrap(), 0.0);
     let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
-    assert_eq!(
-        csv.lines().count(),
-        1 + 10_001,
-        "header + one row per 1 ms period + the final sample"
-    );
+    assert_eq!(csv.lines().count(), 1 + 10_001, "header + one row per 1 ms period + the final sample");
 }
 
 #[test]
@@ -96,25 +75,12 @@ fn every_shipped_scenario_runs() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            let out = tmp(&format!(
-                "shipped-{}",
-                path.file_stem().unwrap().to_str().unwrap()
-            ));
-            let o = bin()
-                .arg("run")
-                .arg(&path)
-                .arg("--out")
-                .arg(&out)
-                .output()
-                .unwrap();
+            let out = tmp(&format!("shipped-{}", path.file_stem().unwrap().to_str().unwrap()));
+            let o = bin().arg("run").arg(&path).arg("--out").arg(&out).output().unwrap();
             let (so, se) = text(&o);
             assert!(o.status.success(), "{}: {so}\n{se}", path.display());
             let s = check_outputs(&out, s_wheels(&out));
-            assert!(
-                s["final_position_error_m"].as_f64().unwrap() < 0.02,
-                "{}: {s}",
-                path.display()
-            );
+            assert!(s["final_position_error_m"].as_f64().unwrap() < 0.02, "{}: {s}", path.display());
             n += 1;
         }
     }
@@ -122,25 +88,17 @@ fn every_shipped_scenario_runs() {
 }
 
 fn s_wheels(out: &Path) -> usize {
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     s["wheel_count"].as_u64().unwrap() as usize
 }
 
 #[test]
 fn model_json_prints_the_model_md_matrices() {
     let robot = repo().join("configs/robots/paper.toml");
-    for (variant, e00, e01, e22) in [
-        ("no-slip", 72.885, 0.0, 6.582),
-        ("paper", -60.115, -73.5, 18.594),
-        ("consistent", 279.385, 0.0, 18.594),
-    ] {
-        let o = bin()
-            .arg("model")
-            .arg(&robot)
-            .args(["--variant", variant, "--json"])
-            .output()
-            .unwrap();
+    for (variant, e00, e01, e22) in
+        [("no-slip", 72.885, 0.0, 6.582), ("paper", -60.115, -73.5, 18.594), ("consistent", 279.385, 0.0, 18.594)]
+    {
+        let o = bin().arg("model").arg(&robot).args(["--variant", variant, "--json"]).output().unwrap();
         assert!(o.status.success(), "{:?}", text(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let at = |m: &str, r: usize, c: usize| v[m][r][c].as_f64().unwrap();
@@ -159,12 +117,7 @@ fn model_json_prints_the_model_md_matrices() {
 
 #[test]
 fn bench_reports_a_median() {
-    let o = bin()
-        .arg("bench")
-        .arg(repo().join("configs/scenarios/fig5.toml"))
-        .args(["--repeat", "3", "--json"])
-        .output()
-        .unwrap();
+    let o = bin().arg("bench").arg(repo().join("configs/scenarios/fig5.toml")).args(["--repeat", "3", "--json"]).output().unwrap();
     assert!(o.status.success(), "{:?}", text(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["median_run_s"].as_f64().unwrap() > 0.0);
@@ -182,60 +135,32 @@ fn bad_robot(name: &str, from: &str, to: &str, key: &str) {
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{name}: {se}");
     assert!(!se.contains("panicked"), "{name}: {se}");
-    assert!(
-        se.contains("robot.toml") && se.contains(key),
-        "{name}: message must name file and `{key}`: {se}"
-    );
+    assert!(se.contains("robot.toml") && se.contains(key), "{name}: message must name file and `{key}`: {se}");
 }
 
 #[test]
 fn negative_mass_is_a_clear_error() {
-    bad_robot(
-        "neg-mass",
-        "mass_kg = 20.0",
-        "mass_kg = -20.0",
-        "body.mass_kg = -20: must be a finite number > 0",
-    );
+    bad_robot("neg-mass", "mass_kg = 20.0", "mass_kg = -20.0", "body.mass_kg = -20: must be a finite number > 0");
 }
 
 #[test]
 fn zero_wheel_radius_is_a_clear_error() {
-    bad_robot(
-        "zero-radius",
-        "radius_m = 0.08",
-        "radius_m = 0.0",
-        "wheels.radius_m = 0: must be a finite number > 0",
-    );
+    bad_robot("zero-radius", "radius_m = 0.08", "radius_m = 0.0", "wheels.radius_m = 0: must be a finite number > 0");
 }
 
 #[test]
 fn unknown_field_is_a_clear_error() {
-    bad_robot(
-        "unknown",
-        "mass_kg = 20.0",
-        "mass_kg = 20.0\nmas_kg = 3.0",
-        "unknown field `mas_kg`",
-    );
+    bad_robot("unknown", "mass_kg = 20.0", "mass_kg = 20.0\nmas_kg = 3.0", "unknown field `mas_kg`");
 }
 
 #[test]
 fn missing_field_is_a_clear_error() {
-    bad_robot(
-        "missing",
-        "inertia_kg_m2 = 0.301",
-        "",
-        "missing field `inertia_kg_m2`",
-    );
+    bad_robot("missing", "inertia_kg_m2 = 0.301", "", "missing field `inertia_kg_m2`");
 }
 
 #[test]
 fn text_where_a_number_belongs_is_a_clear_error() {
-    bad_robot(
-        "text",
-        "gear_ratio = 14.0",
-        "gear_ratio = \"fourteen\"",
-        "motor.gear_ratio: invalid type: string",
-    );
+    bad_robot("text", "gear_ratio = 14.0", "gear_ratio = \"fourteen\"", "motor.gear_ratio: invalid type: string");
 }
 
 #[test]
@@ -256,22 +181,12 @@ fn degenerate_layout_is_a_clear_error() {
     let end = good.find("[motor]").unwrap();
     let dir = tmp("degenerate");
     let path = dir.join("robot.toml");
-    std::fs::write(
-        &path,
-        format!("{}{}\n{}", &good[..start], custom, &good[end..]),
-    )
-    .unwrap();
+    std::fs::write(&path, format!("{}{}\n{}", &good[..start], custom, &good[end..])).unwrap();
     let o = bin().arg("model").arg(&path).output().unwrap();
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{se}");
-    assert!(
-        se.contains("wheels: wheel layout cannot produce all three motions"),
-        "{se}"
-    );
-    assert!(
-        se.contains("(0.000, 0.000, 1.000)"),
-        "names rotation as the missing motion: {se}"
-    );
+    assert!(se.contains("wheels: wheel layout cannot produce all three motions"), "{se}");
+    assert!(se.contains("(0.000, 0.000, 1.000)"), "names rotation as the missing motion: {se}");
 }
 
 /// The shipped Fig. 5 scenario with one edit, run through `omnitrack run`.
@@ -280,94 +195,35 @@ fn bad_scenario(name: &str, from: &str, to: &str, key: &str) {
     assert!(good.contains(from), "test edit `{from}` must apply");
     let dir = tmp(&format!("bad-scenario-{name}"));
     let robots = repo().join("configs/robots").canonicalize().unwrap();
-    let edited = good
-        .replacen(from, to, 1)
-        .replace("\"../robots/", &format!("\"{}/", robots.display()));
+    let edited = good.replacen(from, to, 1).replace("\"../robots/", &format!("\"{}/", robots.display()));
     let path = dir.join("scenario.toml");
     std::fs::write(&path, edited).unwrap();
-    let o = bin()
-        .arg("run")
-        .arg(&path)
-        .arg("--out")
-        .arg(dir.join("out"))
-        .output()
-        .unwrap();
+    let o = bin().arg("run").arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{name}: {se}");
     assert!(!se.contains("panicked"), "{name}: {se}");
     assert!(se.contains(key), "{name}: message must name `{key}`: {se}");
-    assert!(
-        !dir.join("out").join("log.csv").exists(),
-        "{name}: nothing written on error"
-    );
+    assert!(!dir.join("out").join("log.csv").exists(), "{name}: nothing written on error");
 }
 
 #[test]
 fn bad_scenarios_are_clear_errors() {
-    bad_scenario(
-        "period",
-        "period_s = 0.001",
-        "period_s = -0.001",
-        "controller.period_s = -0.001",
-    );
-    bad_scenario(
-        "variant",
-        "model = \"consistent\"         #",
-        "model = \"slippy\" #",
-        "controller.model: unknown variant `slippy`",
-    );
-    bad_scenario(
-        "gain",
-        "kp = [42.5, 36.3, 28.7]",
-        "kp = [42.5, 0.0, 28.7]",
-        "controller.kp[1] = 0",
-    );
-    bad_scenario(
-        "radius",
-        "radius_m = 0.5",
-        "radius_m = -0.5",
-        "trajectory.radius_m = -0.5",
-    );
-    bad_scenario(
-        "robotfile",
-        "robot = \"../robots/paper.toml\"",
-        "robot = \"../robots/nope.toml\"",
-        "nope.toml: cannot read",
-    );
-    bad_scenario(
-        "kind",
-        "kind = \"circle\"",
-        "kind = \"spiral\"",
-        "unknown variant `spiral`",
-    );
-    bad_scenario(
-        "duration",
-        "duration_s = 10.0",
-        "duration_s = nan",
-        "duration_s = NaN",
-    );
-    bad_scenario(
-        "limit",
-        "voltage_limit_v = 24.0",
-        "voltage_limit_v = -24.0",
-        "controller.voltage_limit_v = -24",
-    );
-    bad_scenario(
-        "supply",
-        "angular_rate_rad_s = 0.8",
-        "angular_rate_rad_s = 4.0",
-        "cannot be followed",
-    );
+    bad_scenario("period", "period_s = 0.001", "period_s = -0.001", "controller.period_s = -0.001");
+    bad_scenario("variant", "model = \"consistent\"         #", "model = \"slippy\" #", "controller.model: unknown variant `slippy`");
+    bad_scenario("gain", "kp = [42.5, 36.3, 28.7]", "kp = [42.5, 0.0, 28.7]", "controller.kp[1] = 0");
+    bad_scenario("radius", "radius_m = 0.5", "radius_m = -0.5", "trajectory.radius_m = -0.5");
+    bad_scenario("robotfile", "robot = \"../robots/paper.toml\"", "robot = \"../robots/nope.toml\"", "nope.toml: cannot read");
+    bad_scenario("kind", "kind = \"circle\"", "kind = \"spiral\"", "unknown variant `spiral`");
+    bad_scenario("duration", "duration_s = 10.0", "duration_s = nan", "duration_s = NaN");
+    bad_scenario("limit", "voltage_limit_v = 24.0", "voltage_limit_v = -24.0", "controller.voltage_limit_v = -24");
+    bad_scenario("supply", "angular_rate_rad_s = 0.8", "angular_rate_rad_s = 4.0", "cannot be followed");
 }
 
 #[test]
 fn unknown_command_and_missing_file_do_not_panic() {
     let o = bin().arg("fly").output().unwrap();
     assert_eq!(o.status.code(), Some(2));
-    let o = bin()
-        .args(["run", "/nonexistent/s.toml", "--out", "/tmp/x"])
-        .output()
-        .unwrap();
+    let o = bin().args(["run", "/nonexistent/s.toml", "--out", "/tmp/x"]).output().unwrap();
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1));
     assert!(se.contains("/nonexistent/s.toml: cannot read"), "{se}");

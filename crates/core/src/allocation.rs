@@ -66,10 +66,7 @@ impl<T: Real> VoltageLimit<T> {
 
     /// No limit at all (for tests of the ideal closed loop).
     pub fn unlimited() -> Self {
-        Self {
-            max_abs_v: T::max_value().unwrap_or_else(T::one),
-            policy: SaturationPolicy::Clip,
-        }
+        Self { max_abs_v: T::max_value().unwrap_or_else(T::one), policy: SaturationPolicy::Clip }
     }
 
     /// The limit, V.
@@ -110,36 +107,19 @@ mod tests {
     fn clip_clips_each_and_scale_keeps_direction() {
         let u0 = SVector::<f64, 4>::new(30.0, -12.0, 6.0, -48.0);
         let mut u = u0;
-        assert!(
-            VoltageLimit::new(24.0, SaturationPolicy::Clip)
-                .unwrap()
-                .apply(&mut u)
-        );
+        assert!(VoltageLimit::new(24.0, SaturationPolicy::Clip).unwrap().apply(&mut u));
         assert_eq!(u, SVector::<f64, 4>::new(24.0, -12.0, 6.0, -24.0));
         let mut u = u0;
-        assert!(
-            VoltageLimit::new(24.0, SaturationPolicy::Scale)
-                .unwrap()
-                .apply(&mut u)
-        );
+        assert!(VoltageLimit::new(24.0, SaturationPolicy::Scale).unwrap().apply(&mut u));
         assert_eq!(u, u0 * 0.5);
         let mut u = SVector::<f64, 4>::new(1.0, 2.0, -3.0, 4.0);
-        assert!(
-            !VoltageLimit::new(24.0, SaturationPolicy::Scale)
-                .unwrap()
-                .apply(&mut u)
-        );
+        assert!(!VoltageLimit::new(24.0, SaturationPolicy::Scale).unwrap().apply(&mut u));
         assert_eq!(u, SVector::<f64, 4>::new(1.0, 2.0, -3.0, 4.0));
     }
 
     #[test]
     fn limit_must_be_positive() {
-        assert_eq!(
-            VoltageLimit::<f64>::new(0.0, SaturationPolicy::Clip)
-                .unwrap_err()
-                .field,
-            "voltage_limit"
-        );
+        assert_eq!(VoltageLimit::<f64>::new(0.0, SaturationPolicy::Clip).unwrap_err().field, "voltage_limit");
         assert!(VoltageLimit::<f64>::new(f64::NAN, SaturationPolicy::Clip).is_err());
     }
 

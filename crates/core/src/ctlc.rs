@@ -7,7 +7,7 @@
 //!
 //! If the plant is this model and U is not limited, `ë + K_v ė + K_p e = 0` on each axis.
 
-use nalgebra::{SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::allocation::VoltageLimit;
 use crate::error::{Domain, ParamError, check};
@@ -37,10 +37,7 @@ pub struct CtlcGains<T: Real> {
 impl<T: Real> CtlcGains<T> {
     /// The paper's gains: `K_p = diag(42.5, 36.3, 28.7)`, `K_v = diag(7.5, 6.8, 2.7)`.
     pub fn paper() -> Self {
-        Self {
-            kp: Vector3::new(T::lit(42.5), T::lit(36.3), T::lit(28.7)),
-            kv: Vector3::new(T::lit(7.5), T::lit(6.8), T::lit(2.7)),
-        }
+        Self { kp: Vector3::new(T::lit(42.5), T::lit(36.3), T::lit(28.7)), kv: Vector3::new(T::lit(7.5), T::lit(6.8), T::lit(2.7)) }
     }
 
     /// Every gain must be finite and > 0 (the error system is then exponentially stable).
@@ -92,22 +89,21 @@ pub struct Ctlc<T: Real, const N: usize> {
     gains: CtlcGains<T>,
     limit: VoltageLimit<T>,
     form: FeedforwardForm,
+    /// `P G`, `P E` and `m P[:, 0..2]` with `P = H'ᵀ (H' H'ᵀ)⁻¹`: the law's matrix products
+    /// folded once, so an update is three small matrix-vector products.
+    pg: SMatrix<T, N, 3>,
+    pe: SMatrix<T, N, 3>,
+    pm: SMatrix<T, N, 2>,
 }
 
 impl<T: Real, const N: usize> Ctlc<T, N> {
     /// A controller on `model` with `gains` and voltage `limit`, exact feedforward.
-    pub fn new(
-        model: DynamicModel<T, N>,
-        gains: CtlcGains<T>,
-        limit: VoltageLimit<T>,
-    ) -> Result<Self, ParamError> {
+    pub fn new(model: DynamicModel<T, N>, gains: CtlcGains<T>, limit: VoltageLimit<T>) -> Result<Self, ParamError> {
         gains.validate()?;
-        Ok(Self {
-            model,
-            gains,
-            limit,
-            form: FeedforwardForm::Exact,
-        })
+        let p = model.allocation_matrix();
+        let (pg, pe) = (p * model.g(), p * model.e());
+        let pm = p.fixed_columns::<2>(0) * model.mass();
+        Ok(Self { model, gains, limit, form: FeedforwardForm::Exact, pg, pe, pm })
     }
 
     /// The same controller with another feedforward form.
@@ -148,43 +144,29 @@ impl<T: Real, const N: usize> Ctlc<T, N> {
     /// [`Ctlc::update`] with `cos θ`, `sin θ` of the estimate's heading given, for callers that
     /// already have them.
     #[inline]
-    pub fn update_with_heading(
-        &self,
-        cos_theta: T,
-        sin_theta: T,
-        estimate: &Estimate<T>,
-        reference: &Reference<T>,
-    ) -> Command<T, N> {
+    pub fn update_with_heading(&self, cos_theta: T, sin_theta: T, estimate: &Estimate<T>, reference: &Reference<T>) -> Command<T, N> {
         let v = &estimate.twist_body;
-        let m = &self.model;
         let mut e = estimate.pose_world - reference.pose_world;
         e.z = wrap_angle(e.z);
         let xdot = rotate(cos_theta, sin_theta, v);
         let edot = xdot - reference.velocity_world;
         let fb_world = -(self.gains.kv.component_mul(&edot) + self.gains.kp.component_mul(&e));
         // T⁻¹ is the rotation by −θ
-        let ff_acc_body = rotate(cos_theta, -sin_theta, &reference.accel_world);
-        let fb_acc_body = rotate(cos_theta, -sin_theta, &fb_world);
-        let mut tau_ff = m.g() * ff_acc_body + m.e() * v + m.coriolis(v);
+        let mut acc_ff = rotate(cos_theta, -sin_theta, &reference.accel_world);
+        let acc_fb = rotate(cos_theta, -sin_theta, &fb_world);
+        let (wvy, wvx) = (v.z * v.y, v.z * v.x);
         if self.form == FeedforwardForm::Exact {
             // V̇_R = T⁻¹ Ẍ + ω (V_y, −V_x, 0)ᵀ (E5)
-            tau_ff += m.g() * Vector3::new(v.z * v.y, -v.z * v.x, T::zero());
+            acc_ff.x += wvy;
+            acc_ff.y -= wvx;
         }
-        let tau_fb = m.g() * fb_acc_body;
-        let u_feedforward = m.allocate(&tau_ff);
-        let u_feedback = m.allocate(&tau_fb);
+        // U = P (G a + E V + m ω (−V_y, V_x, 0)ᵀ), split into feedforward and feedback
+        let u_feedforward = self.pg * acc_ff + self.pe * v + self.pm * Vector2::new(-wvy, wvx);
+        let u_feedback = self.pg * acc_fb;
         let u_unlimited = u_feedforward + u_feedback;
         let mut u = u_unlimited;
         let saturated = self.limit.apply(&mut u);
-        Command {
-            u,
-            u_unlimited,
-            u_feedforward,
-            u_feedback,
-            saturated,
-            error_world: e,
-            error_rate_world: edot,
-        }
+        Command { u, u_unlimited, u_feedforward, u_feedback, saturated, error_world: e, error_rate_world: edot }
     }
 
     /// The voltages needed to follow `reference` exactly (zero error): the feedforward at the
@@ -192,12 +174,8 @@ impl<T: Real, const N: usize> Ctlc<T, N> {
     /// followable at all.
     pub fn required_voltages(&self, reference: &Reference<T>) -> SVector<T, N> {
         let (s, c) = reference.pose_world.z.sin_cos();
-        let estimate = Estimate {
-            pose_world: reference.pose_world,
-            twist_body: rotate(c, -s, &reference.velocity_world),
-        };
-        self.update_with_heading(c, s, &estimate, reference)
-            .u_unlimited
+        let estimate = Estimate { pose_world: reference.pose_world, twist_body: rotate(c, -s, &reference.velocity_world) };
+        self.update_with_heading(c, s, &estimate, reference).u_unlimited
     }
 }
 
@@ -211,8 +189,7 @@ mod tests {
 
     fn ctlc(limit: VoltageLimit<f64>) -> Ctlc<f64, 4> {
         let lay = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-        let model =
-            DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::Consistent).unwrap();
+        let model = DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::Consistent).unwrap();
         Ctlc::new(model, CtlcGains::paper(), limit).unwrap()
     }
 
@@ -221,10 +198,7 @@ mod tests {
         // Plug the command into the model: the world-frame acceleration must be
         // Ẍ = Ẍ_d − K_v ė − K_p e, exactly, at an arbitrary (turning) state.
         let c = ctlc(VoltageLimit::unlimited());
-        let est = Estimate {
-            pose_world: Vector3::new(0.1, -0.4, 0.9),
-            twist_body: Vector3::new(0.3, -0.2, 1.1),
-        };
+        let est = Estimate { pose_world: Vector3::new(0.1, -0.4, 0.9), twist_body: Vector3::new(0.3, -0.2, 1.1) };
         let r = Reference {
             pose_world: Vector3::new(0.05, -0.5, 0.7),
             velocity_world: Vector3::new(0.2, 0.1, 0.8),
@@ -236,9 +210,7 @@ mod tests {
         let v = est.twist_body;
         let th = est.pose_world.z;
         let xddot = crate::body_to_world(th, &(vdot - Vector3::new(v.z * v.y, -v.z * v.x, 0.0)));
-        let want = r.accel_world
-            - (c.gains().kv.component_mul(&cmd.error_rate_world)
-                + c.gains().kp.component_mul(&cmd.error_world));
+        let want = r.accel_world - (c.gains().kv.component_mul(&cmd.error_rate_world) + c.gains().kp.component_mul(&cmd.error_world));
         assert!((xddot - want).norm() < 1e-10, "{xddot} vs {want}");
         assert!((cmd.u_feedforward + cmd.u_feedback - cmd.u).norm() < 1e-12);
     }
@@ -246,36 +218,18 @@ mod tests {
     #[test]
     fn heading_error_is_wrapped() {
         let c = ctlc(VoltageLimit::unlimited());
-        let est = Estimate {
-            pose_world: Vector3::new(0.0, 0.0, 3.1),
-            twist_body: Vector3::zeros(),
-        };
-        let r = Reference {
-            pose_world: Vector3::new(0.0, 0.0, -3.1),
-            velocity_world: Vector3::zeros(),
-            accel_world: Vector3::zeros(),
-        };
+        let est = Estimate { pose_world: Vector3::new(0.0, 0.0, 3.1), twist_body: Vector3::zeros() };
+        let r = Reference { pose_world: Vector3::new(0.0, 0.0, -3.1), velocity_world: Vector3::zeros(), accel_world: Vector3::zeros() };
         let cmd = c.update(&est, &r);
         let want = 6.2 - 2.0 * core::f64::consts::PI;
-        assert!(
-            (cmd.error_world.z - want).abs() < 1e-12,
-            "{}",
-            cmd.error_world.z
-        );
+        assert!((cmd.error_world.z - want).abs() < 1e-12, "{}", cmd.error_world.z);
     }
 
     #[test]
     fn limit_is_applied_and_reported() {
         let c = ctlc(VoltageLimit::new(24.0, SaturationPolicy::Scale).unwrap());
-        let est = Estimate {
-            pose_world: Vector3::new(5.0, 0.0, 0.0),
-            twist_body: Vector3::zeros(),
-        };
-        let r = Reference {
-            pose_world: Vector3::zeros(),
-            velocity_world: Vector3::zeros(),
-            accel_world: Vector3::zeros(),
-        };
+        let est = Estimate { pose_world: Vector3::new(5.0, 0.0, 0.0), twist_body: Vector3::zeros() };
+        let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::zeros(), accel_world: Vector3::zeros() };
         let cmd = c.update(&est, &r);
         assert!(cmd.saturated);
         assert!((cmd.u.amax() - 24.0).abs() < 1e-12);
@@ -285,11 +239,7 @@ mod tests {
     #[test]
     fn required_voltage_at_1_5_m_s_is_25_8_v_under_consistent() {
         let c = ctlc(VoltageLimit::unlimited());
-        let r = Reference {
-            pose_world: Vector3::zeros(),
-            velocity_world: Vector3::new(1.5, 0.0, 0.0),
-            accel_world: Vector3::zeros(),
-        };
+        let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::new(1.5, 0.0, 0.0), accel_world: Vector3::zeros() };
         assert!((c.required_voltages(&r).amax() - 25.8).abs() < 0.05);
     }
 
@@ -299,11 +249,6 @@ mod tests {
         let model = DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::NoSlip).unwrap();
         let mut g = CtlcGains::paper();
         g.kv.y = 0.0;
-        assert_eq!(
-            Ctlc::new(model, g, VoltageLimit::unlimited())
-                .unwrap_err()
-                .field,
-            "kv[y]"
-        );
+        assert_eq!(Ctlc::new(model, g, VoltageLimit::unlimited()).unwrap_err().field, "kv[y]");
     }
 }

@@ -63,20 +63,6 @@ pub struct ParamError {
 }
 
 /// Checks that `value` lies in `domain`.
-pub fn check(
-    field: &'static str,
-    value: f64,
-    unit: &'static str,
-    domain: Domain,
-) -> Result<(), ParamError> {
-    if domain.contains(value) {
-        Ok(())
-    } else {
-        Err(ParamError {
-            field,
-            value,
-            unit,
-            domain,
-        })
-    }
+pub fn check(field: &'static str, value: f64, unit: &'static str, domain: Domain) -> Result<(), ParamError> {
+    if domain.contains(value) { Ok(()) } else { Err(ParamError { field, value, unit, domain }) }
 }

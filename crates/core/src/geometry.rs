@@ -78,10 +78,7 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
     ///
     /// Fails when there are fewer than 3 wheels, a number is not finite, a direction is zero,
     /// or the wheels cannot produce all three body motions.
-    pub fn new(
-        positions_m: [[T; 2]; N],
-        drive_directions: [[T; 2]; N],
-    ) -> Result<Self, LayoutError> {
+    pub fn new(positions_m: [[T; 2]; N], drive_directions: [[T; 2]; N]) -> Result<Self, LayoutError> {
         if N < 3 {
             return Err(LayoutError::TooFewWheels { count: N });
         }
@@ -94,16 +91,10 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
             let r = Vector2::new(positions_m[i][0], positions_m[i][1]);
             let d = Vector2::new(drive_directions[i][0], drive_directions[i][1]);
             if !(r.x.is_finite() && r.y.is_finite()) {
-                return Err(LayoutError::NonFinite {
-                    wheel: i + 1,
-                    what: "position",
-                });
+                return Err(LayoutError::NonFinite { wheel: i + 1, what: "position" });
             }
             if !(d.x.is_finite() && d.y.is_finite()) {
-                return Err(LayoutError::NonFinite {
-                    wheel: i + 1,
-                    what: "drive direction",
-                });
+                return Err(LayoutError::NonFinite { wheel: i + 1, what: "drive direction" });
             }
             let len = d.norm();
             if len <= c(1e-9) {
@@ -122,12 +113,7 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
             scale = scale.max(r.norm());
         }
         check_rank(&j, scale)?;
-        Ok(Self {
-            positions,
-            drive,
-            j,
-            h_f,
-        })
+        Ok(Self { positions, drive, j, h_f })
     }
 
     /// N wheels evenly spaced on a circle of radius `distance_m`, the first at angle
@@ -215,9 +201,7 @@ fn check_rank<T: Real, const N: usize>(j: &SMatrix<T, N, 3>, scale: T) -> Result
         let v = eig.eigenvectors.column(imin);
         // sign convention: largest component positive, for a stable message
         let mut dir = [v[0].as_f64(), v[1].as_f64(), v[2].as_f64()];
-        let big = dir
-            .iter()
-            .fold(0.0_f64, |m, x| if x.abs() > m.abs() { *x } else { m });
+        let big = dir.iter().fold(0.0_f64, |m, x| if x.abs() > m.abs() { *x } else { m });
         if big < 0.0 {
             dir.iter_mut().for_each(|x| *x = -*x);
         }
@@ -226,11 +210,7 @@ fn check_rank<T: Real, const N: usize>(j: &SMatrix<T, N, 3>, scale: T) -> Result
                 *x = 0.0;
             }
         }
-        return Err(LayoutError::Degenerate {
-            direction: dir,
-            scale_m: scale.as_f64(),
-            ratio,
-        });
+        return Err(LayoutError::Degenerate { direction: dir, scale_m: scale.as_f64(), ratio });
     }
     Ok(())
 }
@@ -247,28 +227,17 @@ mod tests {
         WheelLayout::symmetric(L, core::f64::consts::FRAC_PI_4).unwrap()
     }
 
-    fn assert_matrix<const R: usize, const C: usize>(
-        got: &SMatrix<f64, R, C>,
-        want: [[f64; C]; R],
-    ) {
+    fn assert_matrix<const R: usize, const C: usize>(got: &SMatrix<f64, R, C>, want: [[f64; C]; R]) {
         for r in 0..R {
             for col in 0..C {
-                assert!(
-                    (got[(r, col)] - want[r][col]).abs() < 1e-12,
-                    "entry ({r},{col}): got {}, printed {}",
-                    got[(r, col)],
-                    want[r][col]
-                );
+                assert!((got[(r, col)] - want[r][col]).abs() < 1e-12, "entry ({r},{col}): got {}, printed {}", got[(r, col)], want[r][col]);
             }
         }
     }
 
     #[test]
     fn paper_layout_reproduces_printed_j_eq3() {
-        assert_matrix(
-            paper().j(),
-            [[-S, S, L], [-S, -S, L], [S, -S, L], [S, S, L]],
-        );
+        assert_matrix(paper().j(), [[-S, S, L], [-S, -S, L], [S, -S, L], [S, S, L]]);
     }
 
     #[test]
@@ -278,10 +247,7 @@ mod tests {
 
     #[test]
     fn paper_layout_reproduces_printed_h_f_eq14() {
-        assert_matrix(
-            paper().h_f(),
-            [[S, S, 0.0], [-S, S, 0.0], [-S, -S, 0.0], [S, -S, 0.0]],
-        );
+        assert_matrix(paper().h_f(), [[S, S, 0.0], [-S, S, 0.0], [-S, -S, 0.0], [S, -S, 0.0]]);
     }
 
     #[test]
@@ -305,13 +271,7 @@ mod tests {
         let w = three_wheel().hub_speeds(&Vector3::new(1.0, 0.0, 0.0));
         let want = [-1.0, 0.5, 0.5];
         for i in 0..3 {
-            assert!(
-                (w[i] - want[i]).abs() < 1e-12,
-                "wheel {}: {} vs {}",
-                i + 1,
-                w[i],
-                want[i]
-            );
+            assert!((w[i] - want[i]).abs() < 1e-12, "wheel {}: {} vs {}", i + 1, w[i], want[i]);
         }
     }
 
@@ -321,13 +281,7 @@ mod tests {
         let w = three_wheel().hub_speeds(&Vector3::new(0.0, 1.0, 0.0));
         let want = [0.0, -h3, h3];
         for i in 0..3 {
-            assert!(
-                (w[i] - want[i]).abs() < 1e-12,
-                "wheel {}: {} vs {}",
-                i + 1,
-                w[i],
-                want[i]
-            );
+            assert!((w[i] - want[i]).abs() < 1e-12, "wheel {}: {} vs {}", i + 1, w[i], want[i]);
         }
     }
 
@@ -376,21 +330,9 @@ mod tests {
     fn bad_numbers_and_too_few_wheels_are_rejected() {
         let e = WheelLayout::<f64, 2>::new([[0.1, 0.0], [0.0, 0.1]], [[0.0, 1.0], [1.0, 0.0]]);
         assert_eq!(e.unwrap_err(), LayoutError::TooFewWheels { count: 2 });
-        let e = WheelLayout::<f64, 3>::new(
-            [[f64::NAN, 0.0], [0.0, 0.1], [0.1, 0.1]],
-            [[0.0, 1.0], [1.0, 0.0], [1.0, 1.0]],
-        );
-        assert_eq!(
-            e.unwrap_err(),
-            LayoutError::NonFinite {
-                wheel: 1,
-                what: "position"
-            }
-        );
-        let e = WheelLayout::<f64, 3>::new(
-            [[0.1, 0.0], [0.0, 0.1], [0.1, 0.1]],
-            [[0.0, 1.0], [0.0, 0.0], [1.0, 1.0]],
-        );
+        let e = WheelLayout::<f64, 3>::new([[f64::NAN, 0.0], [0.0, 0.1], [0.1, 0.1]], [[0.0, 1.0], [1.0, 0.0], [1.0, 1.0]]);
+        assert_eq!(e.unwrap_err(), LayoutError::NonFinite { wheel: 1, what: "position" });
+        let e = WheelLayout::<f64, 3>::new([[0.1, 0.0], [0.0, 0.1], [0.1, 0.1]], [[0.0, 1.0], [0.0, 0.0], [1.0, 1.0]]);
         assert_eq!(e.unwrap_err(), LayoutError::ZeroDriveDirection { wheel: 2 });
     }
 

@@ -30,11 +30,7 @@ pub enum ModelVariant {
 
 impl ModelVariant {
     /// All variants, in the order of the docs.
-    pub const ALL: [ModelVariant; 3] = [
-        ModelVariant::NoSlip,
-        ModelVariant::Paper,
-        ModelVariant::Consistent,
-    ];
+    pub const ALL: [ModelVariant; 3] = [ModelVariant::NoSlip, ModelVariant::Paper, ModelVariant::Consistent];
 
     /// The variant's name in configs and on the command line.
     pub fn name(self) -> &'static str {
@@ -60,10 +56,7 @@ pub struct UnknownVariant;
 impl FromStr for ModelVariant {
     type Err = UnknownVariant;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ModelVariant::ALL
-            .into_iter()
-            .find(|v| v.name() == s)
-            .ok_or(UnknownVariant)
+        ModelVariant::ALL.into_iter().find(|v| v.name() == s).ok_or(UnknownVariant)
     }
 }
 
@@ -91,16 +84,14 @@ pub struct DynamicModel<T: Real, const N: usize> {
     g_inv: Matrix3<T>,
     g_inv_e: Matrix3<T>,
     g_inv_h_prime: SMatrix<T, 3, N>,
+    /// `m G⁻¹` restricted to its first two columns: `G⁻¹ m ω (−V_y, V_x, 0)ᵀ` in 6 products.
+    g_inv_mass_xy: SMatrix<T, 3, 2>,
     allocation: SMatrix<T, N, 3>,
 }
 
 impl<T: Real, const N: usize> DynamicModel<T, N> {
     /// Builds the model for a robot. Validates `params` first.
-    pub fn new(
-        params: &RobotParams<T>,
-        layout: &WheelLayout<T, N>,
-        variant: ModelVariant,
-    ) -> Result<Self, ModelError> {
+    pub fn new(params: &RobotParams<T>, layout: &WheelLayout<T, N>, variant: ModelVariant) -> Result<Self, ModelError> {
         params.validate()?;
         let p = params;
         let j = layout.j();
@@ -111,8 +102,7 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
         let n = p.gear_ratio;
         let a = Matrix3::from_diagonal(&Vector3::new(p.mass, p.mass, p.inertia_z));
         let g = hj * (n * n * p.rotor_inertia / (r * r)) + a;
-        let back_emf = hj
-            * (n * n * p.torque_constant * p.back_emf_constant / (r * r * p.armature_resistance));
+        let back_emf = hj * (n * n * p.torque_constant * p.back_emf_constant / (r * r * p.armature_resistance));
         let e_slip = match variant {
             ModelVariant::NoSlip => Matrix3::zeros(),
             ModelVariant::Paper => {
@@ -125,18 +115,13 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
                 let inner: SMatrix<T, N, 3> = h_t * p.hub_friction + h_f * p.roller_friction;
                 (h * inner) * (n / r)
             }
-            ModelVariant::Consistent => {
-                (hj * p.hub_friction + h_f.transpose() * h_f * p.roller_friction) * (n / r)
-            }
+            ModelVariant::Consistent => (hj * p.hub_friction + h_f.transpose() * h_f * p.roller_friction) * (n / r),
         };
         let e = back_emf + e_slip;
         let h_prime = h * (p.torque_constant * n / (p.armature_resistance * r));
         let g_inv = g.cholesky().ok_or(ModelError::Singular("G"))?.inverse();
         let hht: Matrix3<T> = h_prime * h_prime.transpose();
-        let hht_inv = hht
-            .cholesky()
-            .ok_or(ModelError::Singular("H' H'^T"))?
-            .inverse();
+        let hht_inv = hht.cholesky().ok_or(ModelError::Singular("H' H'^T"))?.inverse();
         let allocation = h_prime.transpose() * hht_inv;
         Ok(Self {
             variant,
@@ -147,6 +132,7 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
             g_inv,
             g_inv_e: g_inv * e,
             g_inv_h_prime: g_inv * h_prime,
+            g_inv_mass_xy: g_inv.fixed_columns::<2>(0) * p.mass,
             allocation,
         })
     }
@@ -198,17 +184,30 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
     /// `twist_body` under voltages `u` (V): eq. (17) solved for `V̇_R`.
     #[inline]
     pub fn body_acceleration(&self, twist_body: &Vector3<T>, u: &SVector<T, N>) -> Vector3<T> {
-        self.g_inv_h_prime * u - self.g_inv_e * twist_body - self.g_inv * self.coriolis(twist_body)
+        self.forced_acceleration(u) + self.free_acceleration(twist_body)
+    }
+
+    /// The part of [`DynamicModel::body_acceleration`] due to the voltages alone, `G⁻¹ H' U`.
+    /// With voltages held over a step, an integrator computes it once per step.
+    #[inline]
+    pub fn forced_acceleration(&self, u: &SVector<T, N>) -> Vector3<T> {
+        self.g_inv_h_prime * u
+    }
+
+    /// The part of [`DynamicModel::body_acceleration`] due to the motion alone,
+    /// `−G⁻¹ (E V_R + m ω (−V_y, V_x, 0)ᵀ)`.
+    #[inline]
+    pub fn free_acceleration(&self, v: &Vector3<T>) -> Vector3<T> {
+        let c = &self.g_inv_mass_xy;
+        let (a, b) = (-v.z * v.y, v.z * v.x);
+        let cor = Vector3::new(c[(0, 0)] * a + c[(0, 1)] * b, c[(1, 0)] * a + c[(1, 1)] * b, c[(2, 0)] * a + c[(2, 1)] * b);
+        -(self.g_inv_e * v + cor)
     }
 
     /// The generalised force `H' U = G V̇_R + E V_R + m ω (−V_y, V_x, 0)ᵀ` needed for body
     /// acceleration `accel_body` at twist `twist_body`.
     #[inline]
-    pub fn generalized_force(
-        &self,
-        twist_body: &Vector3<T>,
-        accel_body: &Vector3<T>,
-    ) -> Vector3<T> {
+    pub fn generalized_force(&self, twist_body: &Vector3<T>, accel_body: &Vector3<T>) -> Vector3<T> {
         self.g * accel_body + self.e * twist_body + self.coriolis(twist_body)
     }
 
@@ -231,12 +230,7 @@ mod tests {
     fn assert_close(got: &Matrix3<f64>, want: [[f64; 3]; 3], tol: f64, what: &str) {
         for r in 0..3 {
             for c in 0..3 {
-                assert!(
-                    (got[(r, c)] - want[r][c]).abs() <= tol,
-                    "{what} ({r},{c}): got {}, MODEL.md {}",
-                    got[(r, c)],
-                    want[r][c]
-                );
+                assert!((got[(r, c)] - want[r][c]).abs() <= tol, "{what} ({r},{c}): got {}, MODEL.md {}", got[(r, c)], want[r][c]);
             }
         }
     }
@@ -244,27 +238,13 @@ mod tests {
     #[test]
     fn g_matches_model_md() {
         for v in ModelVariant::ALL {
-            assert_close(
-                model(v).g(),
-                [
-                    [20.4330, 0.0, 0.0],
-                    [0.0, 20.4330, 0.0],
-                    [0.0, 0.0, 0.340109],
-                ],
-                6e-5,
-                "G",
-            );
+            assert_close(model(v).g(), [[20.4330, 0.0, 0.0], [0.0, 20.4330, 0.0], [0.0, 0.0, 0.340109]], 6e-5, "G");
         }
     }
 
     #[test]
     fn e_no_slip_matches_model_md() {
-        assert_close(
-            model(ModelVariant::NoSlip).e(),
-            [[72.885, 0.0, 0.0], [0.0, 72.885, 0.0], [0.0, 0.0, 6.582]],
-            6e-4,
-            "E no-slip",
-        );
+        assert_close(model(ModelVariant::NoSlip).e(), [[72.885, 0.0, 0.0], [0.0, 72.885, 0.0], [0.0, 0.0, 6.582]], 6e-4, "E no-slip");
     }
 
     #[test]
@@ -279,16 +259,7 @@ mod tests {
 
     #[test]
     fn e_paper_matches_model_md() {
-        assert_close(
-            model(ModelVariant::Paper).e(),
-            [
-                [-60.115, -73.5, 0.0],
-                [73.5, -60.115, 0.0],
-                [0.0, 0.0, 18.594],
-            ],
-            6e-4,
-            "E paper",
-        );
+        assert_close(model(ModelVariant::Paper).e(), [[-60.115, -73.5, 0.0], [73.5, -60.115, 0.0], [0.0, 0.0, 18.594]], 6e-4, "E paper");
     }
 
     #[test]
@@ -328,11 +299,7 @@ mod tests {
         let vmax = 24.0 / u.amax();
         assert!((vmax - 1.394).abs() < 5e-4, "{vmax}");
         // and the supply 1.5 m/s needs under each variant (MODEL.md §3)
-        for (v, want) in [
-            (ModelVariant::Consistent, 25.8),
-            (ModelVariant::Paper, 12.3),
-            (ModelVariant::NoSlip, 6.7),
-        ] {
+        for (v, want) in [(ModelVariant::Consistent, 25.8), (ModelVariant::Paper, 12.3), (ModelVariant::NoSlip, 6.7)] {
             let m = model(v);
             let u = m.allocate(&(m.e() * Vector3::new(1.5, 0.0, 0.0)));
             assert!((u.amax() - want).abs() < 0.05, "{v}: {} V", u.amax());
@@ -346,6 +313,16 @@ mod tests {
         let acc = Vector3::new(0.1, 0.3, -0.5);
         let u = m.allocate(&m.generalized_force(&v, &acc));
         assert!((m.body_acceleration(&v, &u) - acc).norm() < 1e-12);
+    }
+
+    #[test]
+    fn forced_plus_free_is_the_full_acceleration() {
+        let m = model(ModelVariant::Consistent);
+        let v = Vector3::new(0.4, -0.2, 0.8);
+        let u = SVector::<f64, 4>::new(3.0, -1.0, 7.0, 2.0);
+        // eq. (17) solved directly, independently of the split
+        let direct = m.g_inv() * (m.h_prime() * u - m.e() * v - m.coriolis(&v));
+        assert!((m.body_acceleration(&v, &u) - direct).norm() < 1e-12);
     }
 
     #[test]

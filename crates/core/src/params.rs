@@ -60,27 +60,12 @@ impl<T: Real> RobotParams<T> {
             ("inertia_z", self.inertia_z, "kg*m^2", Positive),
             ("wheel_radius", self.wheel_radius, "m", Positive),
             ("gear_ratio", self.gear_ratio, "", Positive),
-            (
-                "armature_resistance",
-                self.armature_resistance,
-                "ohm",
-                Positive,
-            ),
+            ("armature_resistance", self.armature_resistance, "ohm", Positive),
             ("torque_constant", self.torque_constant, "N*m/A", Positive),
-            (
-                "back_emf_constant",
-                self.back_emf_constant,
-                "V*s/rad",
-                Positive,
-            ),
+            ("back_emf_constant", self.back_emf_constant, "V*s/rad", Positive),
             ("rotor_inertia", self.rotor_inertia, "kg*m^2", NonNegative),
             ("hub_friction", self.hub_friction, "N*m/(m/s)", NonNegative),
-            (
-                "roller_friction",
-                self.roller_friction,
-                "N*m/(m/s)",
-                NonNegative,
-            ),
+            ("roller_friction", self.roller_friction, "N*m/(m/s)", NonNegative),
         ]
     }
 
@@ -114,11 +99,7 @@ mod tests {
         let e = p.validate().unwrap_err();
         assert_eq!(e.field, "mass");
         assert_eq!(e.domain, Domain::Positive);
-        assert!(
-            e.to_string()
-                .contains("mass = -20 kg: must be a finite number > 0"),
-            "{e}"
-        );
+        assert!(e.to_string().contains("mass = -20 kg: must be a finite number > 0"), "{e}");
 
         let mut p = RobotParams::<f64>::paper();
         p.wheel_radius = 0.0;

@@ -19,11 +19,7 @@ pub struct Reference<T: Real> {
 impl<T: Real> Reference<T> {
     /// Standing still at `pose_world`.
     pub fn at_rest(pose_world: Vector3<T>) -> Self {
-        Self {
-            pose_world,
-            velocity_world: Vector3::zeros(),
-            accel_world: Vector3::zeros(),
-        }
+        Self { pose_world, velocity_world: Vector3::zeros(), accel_world: Vector3::zeros() }
     }
 }
 
@@ -54,40 +50,20 @@ pub struct Circle<T: Real> {
 impl<T: Real> Circle<T> {
     /// A circle of radius `radius_m` (0, +∞) about `center_m`, run at `angular_rate_rad_s`
     /// (finite; negative runs clockwise).
-    pub fn new(
-        center_m: [T; 2],
-        radius_m: T,
-        angular_rate_rad_s: T,
-        heading: HeadingMode<T>,
-    ) -> Result<Self, ParamError> {
+    pub fn new(center_m: [T; 2], radius_m: T, angular_rate_rad_s: T, heading: HeadingMode<T>) -> Result<Self, ParamError> {
         check("center_m[0]", center_m[0].as_f64(), "m", Domain::Finite)?;
         check("center_m[1]", center_m[1].as_f64(), "m", Domain::Finite)?;
         check("radius_m", radius_m.as_f64(), "m", Domain::Positive)?;
-        check(
-            "angular_rate_rad_s",
-            angular_rate_rad_s.as_f64(),
-            "rad/s",
-            Domain::Finite,
-        )?;
+        check("angular_rate_rad_s", angular_rate_rad_s.as_f64(), "rad/s", Domain::Finite)?;
         if let HeadingMode::Fixed(h) = heading {
             check("heading_rad", h.as_f64(), "rad", Domain::Finite)?;
         }
-        Ok(Self {
-            center_m,
-            radius_m,
-            angular_rate_rad_s,
-            heading,
-        })
+        Ok(Self { center_m, radius_m, angular_rate_rad_s, heading })
     }
 
     /// The paper's Fig. 5 circle: r = 0.5 m, ω = 0.8 rad/s about the origin.
     pub fn paper(heading: HeadingMode<T>) -> Self {
-        Self {
-            center_m: [T::zero(); 2],
-            radius_m: c(0.5),
-            angular_rate_rad_s: c(0.8),
-            heading,
-        }
+        Self { center_m: [T::zero(); 2], radius_m: c(0.5), angular_rate_rad_s: c(0.8), heading }
     }
 }
 
@@ -124,38 +100,15 @@ impl<T: Real> StraightLine<T> {
     /// A line from `start_pose` (x m, y m, θ rad; θ is kept throughout) along
     /// `direction_rad` (world frame), reaching `speed_m_s` [0, +∞) after `ramp_s` [0, +∞)
     /// seconds (0: a step in speed).
-    pub fn new(
-        start_pose: Vector3<T>,
-        direction_rad: T,
-        speed_m_s: T,
-        ramp_s: T,
-    ) -> Result<Self, ParamError> {
-        for (i, f) in ["start_pose[x]", "start_pose[y]", "start_pose[theta]"]
-            .into_iter()
-            .enumerate()
-        {
-            check(
-                f,
-                start_pose[i].as_f64(),
-                if i < 2 { "m" } else { "rad" },
-                Domain::Finite,
-            )?;
+    pub fn new(start_pose: Vector3<T>, direction_rad: T, speed_m_s: T, ramp_s: T) -> Result<Self, ParamError> {
+        for (i, f) in ["start_pose[x]", "start_pose[y]", "start_pose[theta]"].into_iter().enumerate() {
+            check(f, start_pose[i].as_f64(), if i < 2 { "m" } else { "rad" }, Domain::Finite)?;
         }
-        check(
-            "direction_rad",
-            direction_rad.as_f64(),
-            "rad",
-            Domain::Finite,
-        )?;
+        check("direction_rad", direction_rad.as_f64(), "rad", Domain::Finite)?;
         check("speed_m_s", speed_m_s.as_f64(), "m/s", Domain::NonNegative)?;
         check("ramp_s", ramp_s.as_f64(), "s", Domain::NonNegative)?;
         let (s, co) = direction_rad.sin_cos();
-        Ok(Self {
-            start_pose,
-            direction: [co, s],
-            speed_m_s,
-            ramp_s,
-        })
+        Ok(Self { start_pose, direction: [co, s], speed_m_s, ramp_s })
     }
 
     /// Distance along the line, speed and acceleration at `t`.
@@ -203,16 +156,8 @@ mod tests {
             let m = tr.sample(t);
             let vel = (b.pose_world - a.pose_world) / (2.0 * h);
             let acc = (b.velocity_world - a.velocity_world) / (2.0 * h);
-            assert!(
-                (vel - m.velocity_world).norm() < 1e-7,
-                "t={t}: velocity {vel} vs {}",
-                m.velocity_world
-            );
-            assert!(
-                (acc - m.accel_world).norm() < 1e-6,
-                "t={t}: accel {acc} vs {}",
-                m.accel_world
-            );
+            assert!((vel - m.velocity_world).norm() < 1e-7, "t={t}: velocity {vel} vs {}", m.velocity_world);
+            assert!((acc - m.accel_world).norm() < 1e-6, "t={t}: accel {acc} vs {}", m.accel_world);
             t += 0.0917;
         }
     }
@@ -229,15 +174,7 @@ mod tests {
         assert!((r.pose_world.y + 0.5 * (0.8 * t).cos()).abs() < 1e-15);
         check_derivatives(&c, 10.0);
         check_derivatives(&Circle::<f64>::paper(HeadingMode::AlongPath), 10.0);
-        assert!(
-            (Circle::<f64>::paper(HeadingMode::AlongPath)
-                .sample(2.0)
-                .pose_world
-                .z
-                - 1.6)
-                .abs()
-                < 1e-15
-        );
+        assert!((Circle::<f64>::paper(HeadingMode::AlongPath).sample(2.0).pose_world.z - 1.6).abs() < 1e-15);
     }
 
     #[test]
@@ -252,42 +189,16 @@ mod tests {
         assert!((mid.accel_world.x - 1.5).abs() < 1e-12, "peak 2V/T_r");
         assert!((l.sample(3.0).pose_world.x - 3.0).abs() < 1e-12);
         // along another direction
-        let l = StraightLine::new(
-            Vector3::new(1.0, 2.0, 0.3),
-            core::f64::consts::FRAC_PI_2,
-            1.0,
-            0.0,
-        )
-        .unwrap();
+        let l = StraightLine::new(Vector3::new(1.0, 2.0, 0.3), core::f64::consts::FRAC_PI_2, 1.0, 0.0).unwrap();
         let r = l.sample(2.0);
         assert!((r.pose_world - Vector3::new(1.0, 4.0, 0.3)).norm() < 1e-12);
     }
 
     #[test]
     fn bad_trajectories_are_rejected() {
-        assert_eq!(
-            Circle::<f64>::new([0.0, 0.0], -1.0, 0.8, HeadingMode::AlongPath)
-                .unwrap_err()
-                .field,
-            "radius_m"
-        );
-        assert_eq!(
-            Circle::<f64>::new([0.0, 0.0], 1.0, f64::NAN, HeadingMode::AlongPath)
-                .unwrap_err()
-                .field,
-            "angular_rate_rad_s"
-        );
-        assert_eq!(
-            StraightLine::<f64>::new(Vector3::zeros(), 0.0, 1.0, -1.0)
-                .unwrap_err()
-                .field,
-            "ramp_s"
-        );
-        assert_eq!(
-            StraightLine::<f64>::new(Vector3::zeros(), 0.0, -1.0, 1.0)
-                .unwrap_err()
-                .field,
-            "speed_m_s"
-        );
+        assert_eq!(Circle::<f64>::new([0.0, 0.0], -1.0, 0.8, HeadingMode::AlongPath).unwrap_err().field, "radius_m");
+        assert_eq!(Circle::<f64>::new([0.0, 0.0], 1.0, f64::NAN, HeadingMode::AlongPath).unwrap_err().field, "angular_rate_rad_s");
+        assert_eq!(StraightLine::<f64>::new(Vector3::zeros(), 0.0, 1.0, -1.0).unwrap_err().field, "ramp_s");
+        assert_eq!(StraightLine::<f64>::new(Vector3::zeros(), 0.0, -1.0, 1.0).unwrap_err().field, "speed_m_s");
     }
 }

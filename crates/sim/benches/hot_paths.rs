@@ -1,1 +1,79 @@
-fn main() {}
+//! The hot paths: one controller update, one model-plant RK4 step, one reference sample, and
+//! the whole Fig. 5 closed loop (10 s at 1 kHz, no log). `cargo bench` runs them; the figures
+//! are written down in docs/BENCHMARKS.md.
+
+use divan::{Bencher, black_box};
+use nalgebra::{SVector, Vector3, Vector6};
+use omnitrack_core::{
+    Circle, Ctlc, CtlcGains, DynamicModel, Estimate, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout,
+};
+use omnitrack_sim::integrate::rk4_step;
+use omnitrack_sim::scenario::fig5;
+use omnitrack_sim::{ModelPlant, Plant, SummaryAccumulator, simulate};
+
+fn main() {
+    divan::main();
+}
+
+fn model<T: omnitrack_core::Real>() -> DynamicModel<T, 4> {
+    let lay = WheelLayout::symmetric(T::lit(0.2125), T::lit(core::f64::consts::FRAC_PI_4)).unwrap();
+    DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::Consistent).unwrap()
+}
+
+fn ctlc<T: omnitrack_core::Real>() -> Ctlc<T, 4> {
+    Ctlc::new(model(), CtlcGains::paper(), VoltageLimit::new(T::lit(24.0), omnitrack_core::SaturationPolicy::Clip).unwrap()).unwrap()
+}
+
+#[divan::bench(types = [f64, f32])]
+fn controller_update<T: omnitrack_core::Real>(b: Bencher) {
+    let c = ctlc::<T>();
+    let traj = Circle::<T>::paper(HeadingMode::Fixed(T::zero()));
+    let r = traj.sample(T::lit(1.3));
+    let est = Estimate {
+        pose_world: Vector3::new(T::lit(0.45), T::lit(-0.2), T::lit(0.01)),
+        twist_body: Vector3::new(T::lit(0.2), T::lit(0.33), T::lit(-0.02)),
+    };
+    b.bench_local(|| black_box(c.update(black_box(&est), black_box(&r))));
+}
+
+#[divan::bench]
+fn reference_sample_circle(b: Bencher) {
+    let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
+    b.bench_local(|| black_box(traj.sample(black_box(1.3))));
+}
+
+#[divan::bench]
+fn model_plant_rk4_step(b: Bencher) {
+    let plant = ModelPlant::new(model::<f64>());
+    let x = Vector6::new(0.4, -0.3, 0.2, 0.4, 0.1, 0.05);
+    let u = SVector::<f64, 4>::new(5.0, -3.0, 4.0, 9.0);
+    b.bench_local(|| black_box(plant.step(0.0, black_box(&x), black_box(&u), 1e-3)));
+}
+
+#[divan::bench]
+fn model_plant_rk4_step_generic(b: Bencher) {
+    // the same step through the generic integrator: four sin_cos instead of one
+    let plant = ModelPlant::new(model::<f64>());
+    let x = Vector6::new(0.4, -0.3, 0.2, 0.4, 0.1, 0.05);
+    let u = SVector::<f64, 4>::new(5.0, -3.0, 4.0, 9.0);
+    b.bench_local(|| black_box(rk4_step(|t, s: &Vector6<f64>| plant.derivatives(t, s, &u), 0.0, black_box(&x), 1e-3)));
+}
+
+#[divan::bench(sample_count = 200)]
+fn fig5_closed_loop_10s_1khz(b: Bencher) {
+    let s = fig5();
+    let plant = ModelPlant::new(s.robot.model::<4>(s.plant_variant).unwrap());
+    let c = Ctlc::new(s.robot.model::<4>(s.controller.variant).unwrap(), s.controller.gains, s.controller.limit).unwrap();
+    let x0 = ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
+    b.bench_local(|| {
+        let mut summary = SummaryAccumulator::new();
+        let out = simulate(&plant, &c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary).unwrap();
+        black_box((out, summary.summary()))
+    });
+}
+
+#[divan::bench(sample_size = 1000)]
+fn sin_cos_f64(b: Bencher) {
+    // the libm call every heading needs: the floor under the other figures
+    b.bench_local(|| black_box(black_box(0.2_f64).sin_cos()));
+}

@@ -31,12 +31,7 @@ mod tests {
             let n = (2.0 / h).round() as usize;
             let mut x = Vector2::new(1.0, 0.0);
             for k in 0..n {
-                x = rk4_step(
-                    |_, s: &Vector2<f64>| Vector2::new(s.y, -s.x),
-                    k as f64 * h,
-                    &x,
-                    h,
-                );
+                x = rk4_step(|_, s: &Vector2<f64>| Vector2::new(s.y, -s.x), k as f64 * h, &x, h);
             }
             (x.x - 2.0_f64.cos()).abs()
         };

@@ -27,9 +27,6 @@ pub use integrate::{OdeState, rk4_step};
 pub use log::{Log, LogRecorder};
 pub use plant::{ModelPlant, Plant};
 pub use preflight::{Infeasible, PreflightReport, check_supply};
-pub use scenario::{
-    ControllerSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck,
-    TrajectorySpec,
-};
+pub use scenario::{ControllerSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck, TrajectorySpec};
 pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use summary::{Summary, SummaryAccumulator};

@@ -14,10 +14,7 @@ pub struct Log {
 impl Log {
     /// An empty log with these columns.
     pub fn new(columns: Vec<String>) -> Self {
-        Self {
-            columns,
-            data: Vec::new(),
-        }
+        Self { columns, data: Vec::new() }
     }
 
     /// Column names, in order.
@@ -27,11 +24,7 @@ impl Log {
 
     /// Number of rows.
     pub fn len(&self) -> usize {
-        if self.columns.is_empty() {
-            0
-        } else {
-            self.data.len() / self.columns.len()
-        }
+        if self.columns.is_empty() { 0 } else { self.data.len() / self.columns.len() }
     }
 
     /// Whether there are no rows.
@@ -41,11 +34,7 @@ impl Log {
 
     /// Appends a row; it must have one value per column.
     pub fn push_row(&mut self, row: &[f64]) {
-        assert_eq!(
-            row.len(),
-            self.columns.len(),
-            "a log row needs one value per column"
-        );
+        assert_eq!(row.len(), self.columns.len(), "a log row needs one value per column");
         self.data.extend_from_slice(row);
     }
 
@@ -107,20 +96,15 @@ impl<const N: usize> Default for LogRecorder<N> {
 impl<const N: usize> LogRecorder<N> {
     /// An empty recorder.
     pub fn new() -> Self {
-        let mut cols: Vec<String> = [
-            "t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d",
-            "omega_d", "ex", "ey", "etheta",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+        let mut cols: Vec<String> =
+            ["t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d", "omega_d", "ex", "ey", "etheta"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
         cols.extend((1..=N).map(|i| format!("u{i}")));
         cols.push("saturated".into());
         let w = cols.len();
-        Self {
-            log: Log::new(cols),
-            row: Vec::with_capacity(w),
-        }
+        Self { log: Log::new(cols), row: Vec::with_capacity(w) }
     }
 
     /// The log so far.
@@ -161,12 +145,7 @@ mod tests {
         let text = String::from_utf8(buf).unwrap();
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some("t,x"));
-        let vals: Vec<f64> = lines
-            .next()
-            .unwrap()
-            .split(',')
-            .map(|v| v.parse().unwrap())
-            .collect();
+        let vals: Vec<f64> = lines.next().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
         assert_eq!(vals, vec![0.1, 1.0 / 3.0]);
         assert_eq!(log.column("x").unwrap(), vec![1.0 / 3.0, -2.5e-17]);
         assert!(log.column("nope").is_none());

@@ -3,7 +3,7 @@
 use nalgebra::{SVector, Vector3, Vector6};
 use omnitrack_core::{DynamicModel, body_to_world};
 
-use crate::integrate::OdeState;
+use crate::integrate::{OdeState, rk4_step};
 
 /// A simulated robot driven by N motor voltages.
 pub trait Plant<const N: usize> {
@@ -18,6 +18,30 @@ pub trait Plant<const N: usize> {
 
     /// The true body twist (V_x m/s, V_y m/s, ω rad/s) in `state`.
     fn twist_body(&self, state: &Self::State) -> Vector3<f64>;
+
+    /// One classical RK4 step of `h_s` seconds from `t_s` under constant voltages `u`.
+    ///
+    /// The default is [`rk4_step`] on [`Plant::derivatives`]; a plant may override it with
+    /// the same arithmetic done faster (and must then test that it is the same).
+    #[inline]
+    fn step(&self, t_s: f64, state: &Self::State, u: &SVector<f64, N>, h_s: f64) -> Self::State {
+        rk4_step(|t, s: &Self::State| self.derivatives(t, s, u), t_s, state, h_s)
+    }
+}
+
+/// `(sin θ, cos θ)` from `(sin θ₀, cos θ₀)`, by the angle-addition formula with Taylor series
+/// for the small offset `δ = θ − θ₀`; a full `sin_cos` when `|δ| > 1/32`. For |δ| ≤ 1/32 the
+/// series' truncation error is below 1e-19, so this agrees with `θ.sin_cos()` to rounding.
+#[inline]
+pub(crate) fn sin_cos_near(theta: f64, theta0: f64, sin0: f64, cos0: f64) -> (f64, f64) {
+    let d = theta - theta0;
+    if d.abs() > 1.0 / 32.0 {
+        return theta.sin_cos();
+    }
+    let d2 = d * d;
+    let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    (sin0 * cd + cos0 * sd, cos0 * cd - sin0 * sd)
 }
 
 /// The model plant: eq. (17) integrated exactly,
@@ -42,14 +66,16 @@ impl<const N: usize> ModelPlant<N> {
 
     /// A state from a world pose and a body twist.
     pub fn state(pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Vector6<f64> {
-        Vector6::new(
-            pose_world.x,
-            pose_world.y,
-            pose_world.z,
-            twist_body.x,
-            twist_body.y,
-            twist_body.z,
-        )
+        Vector6::new(pose_world.x, pose_world.y, pose_world.z, twist_body.x, twist_body.y, twist_body.z)
+    }
+
+    /// `ẋ` with `sin θ`, `cos θ` of the state's heading and the forced acceleration
+    /// `G⁻¹ H' U` given.
+    #[inline]
+    fn derivatives_with(&self, s: &Vector6<f64>, sin_theta: f64, cos_theta: f64, forced: &Vector3<f64>) -> Vector6<f64> {
+        let v = Vector3::new(s[3], s[4], s[5]);
+        let vdot = forced + self.model.free_acceleration(&v);
+        Vector6::new(cos_theta * v.x - sin_theta * v.y, sin_theta * v.x + cos_theta * v.y, v.z, vdot.x, vdot.y, vdot.z)
     }
 
     /// Kinetic energy of the body, J: `½ Vᵀ A V` plus the rotors' `½ Vᵀ (G − A) V`, i.e.
@@ -71,6 +97,29 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
         Vector6::new(xdot.x, xdot.y, xdot.z, vdot.x, vdot.y, vdot.z)
     }
 
+    /// RK4 as [`rk4_step`] does it, but with one `sin_cos` per step instead of four (the
+    /// stages' headings differ from the step's by `O(ω h)`, so their sines and cosines
+    /// follow from the first by angle addition, [`sin_cos_near`]) and the voltages' part of
+    /// the acceleration computed once, since they are held over the step.
+    #[inline]
+    fn step(&self, _t_s: f64, x: &Vector6<f64>, u: &SVector<f64, N>, h: f64) -> Vector6<f64> {
+        let th0 = x[2];
+        let (s0, c0) = th0.sin_cos();
+        let f = self.model.forced_acceleration(u);
+        let u = &f;
+        let k1 = self.derivatives_with(x, s0, c0, u);
+        let x2 = x + k1 * (0.5 * h);
+        let (s, c) = sin_cos_near(x2[2], th0, s0, c0);
+        let k2 = self.derivatives_with(&x2, s, c, u);
+        let x3 = x + k2 * (0.5 * h);
+        let (s, c) = sin_cos_near(x3[2], th0, s0, c0);
+        let k3 = self.derivatives_with(&x3, s, c, u);
+        let x4 = x + k3 * h;
+        let (s, c) = sin_cos_near(x4[2], th0, s0, c0);
+        let k4 = self.derivatives_with(&x4, s, c, u);
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    }
+
     #[inline]
     fn pose_world(&self, s: &Vector6<f64>) -> Vector3<f64> {
         Vector3::new(s[0], s[1], s[2])
@@ -79,5 +128,37 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
     #[inline]
     fn twist_body(&self, s: &Vector6<f64>) -> Vector3<f64> {
         Vector3::new(s[3], s[4], s[5])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omnitrack_core::{ModelVariant, RobotParams, WheelLayout};
+
+    #[test]
+    fn sin_cos_near_agrees_with_sin_cos_to_rounding() {
+        for k in 0..2000 {
+            let th0 = -7.0 + 0.0071 * k as f64;
+            let (s0, c0) = th0.sin_cos();
+            for d in [0.0, 1e-9, -3e-5, 2e-3, -0.02, 1.0 / 32.0, 0.2] {
+                let (s, c) = sin_cos_near(th0 + d, th0, s0, c0);
+                let (se, ce) = (th0 + d).sin_cos();
+                assert!((s - se).abs() < 4e-16 && (c - ce).abs() < 4e-16, "th0={th0} d={d}: {s} {se} / {c} {ce}");
+            }
+        }
+    }
+
+    #[test]
+    fn fast_step_is_the_generic_rk4_step() {
+        let lay = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+        let plant = ModelPlant::new(DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::Consistent).unwrap());
+        let u = SVector::<f64, 4>::new(10.0, -3.0, 7.0, 20.0);
+        for (i, h) in [1e-4, 1e-3, 1e-2, 0.2].into_iter().enumerate() {
+            let x = Vector6::new(0.3, -0.2, 1.0 + i as f64, 0.5, -0.4, 3.0);
+            let fast = plant.step(0.0, &x, &u, h);
+            let slow = rk4_step(|t, s: &Vector6<f64>| plant.derivatives(t, s, &u), 0.0, &x, h);
+            assert!((fast - slow).amax() < 1e-14 * slow.amax(), "h={h}: {fast} vs {slow}");
+        }
     }
 }

@@ -53,29 +53,15 @@ pub fn check_supply<const N: usize, Tr: Trajectory<f64> + ?Sized>(
 ) -> Result<PreflightReport, Infeasible> {
     let limit = controller.limit().max_abs_v();
     let steps = (duration_s / period_s).round().max(1.0) as usize;
-    let mut worst = PreflightReport {
-        peak_required_v: 0.0,
-        at_t_s: 0.0,
-        wheel: 1,
-        limit_v: limit,
-    };
+    let mut worst = PreflightReport { peak_required_v: 0.0, at_t_s: 0.0, wheel: 1, limit_v: limit };
     let mut worst_ref = trajectory.sample(0.0);
     for k in 0..=steps {
         let t = k as f64 * period_s;
         let r = trajectory.sample(t);
         let u = controller.required_voltages(&r);
-        let (i, v) =
-            u.iter().enumerate().fold(
-                (0, 0.0_f64),
-                |b, (i, v)| if v.abs() > b.1 { (i, v.abs()) } else { b },
-            );
+        let (i, v) = u.iter().enumerate().fold((0, 0.0_f64), |b, (i, v)| if v.abs() > b.1 { (i, v.abs()) } else { b });
         if v > worst.peak_required_v {
-            worst = PreflightReport {
-                peak_required_v: v,
-                at_t_s: t,
-                wheel: i + 1,
-                limit_v: limit,
-            };
+            worst = PreflightReport { peak_required_v: v, at_t_s: t, wheel: i + 1, limit_v: limit };
             worst_ref = r;
         }
     }

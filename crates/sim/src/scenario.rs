@@ -10,8 +10,8 @@ use nalgebra::{SVector, Vector3};
 use omnitrack_core::geometry::LayoutError;
 use omnitrack_core::model::ModelError;
 use omnitrack_core::{
-    Circle, Ctlc, CtlcGains, DynamicModel, FeedforwardForm, ModelVariant, ParamError, Reference,
-    RobotParams, StraightLine, Trajectory, VoltageLimit, WheelLayout,
+    Circle, Ctlc, CtlcGains, DynamicModel, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, StraightLine, Trajectory,
+    VoltageLimit, WheelLayout,
 };
 
 use crate::log::{Log, LogRecorder};
@@ -39,8 +39,7 @@ pub struct RobotSpec {
 impl RobotSpec {
     /// The paper's robot: 4 wheels at 45° + 90°(i−1), L = 0.2125 m.
     pub fn paper() -> Self {
-        let lay = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4)
-            .expect("the paper's layout has rank 3");
+        let lay = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).expect("the paper's layout has rank 3");
         Self {
             name: "paper".into(),
             params: RobotParams::paper(),
@@ -56,29 +55,14 @@ impl RobotSpec {
 
     /// The wheel layout with `N` wheels (`N` must be [`RobotSpec::wheel_count`]).
     pub fn layout<const N: usize>(&self) -> Result<WheelLayout<f64, N>, ScenarioError> {
-        let pos: [[f64; 2]; N] = self
-            .wheel_positions_m
-            .as_slice()
-            .try_into()
-            .map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
-        let dir: [[f64; 2]; N] = self
-            .drive_directions
-            .as_slice()
-            .try_into()
-            .map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
+        let pos: [[f64; 2]; N] = self.wheel_positions_m.as_slice().try_into().map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
+        let dir: [[f64; 2]; N] = self.drive_directions.as_slice().try_into().map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
         Ok(WheelLayout::new(pos, dir)?)
     }
 
     /// The dynamic model of this robot under `variant`.
-    pub fn model<const N: usize>(
-        &self,
-        variant: ModelVariant,
-    ) -> Result<DynamicModel<f64, N>, ScenarioError> {
-        Ok(DynamicModel::new(
-            &self.params,
-            &self.layout::<N>()?,
-            variant,
-        )?)
+    pub fn model<const N: usize>(&self, variant: ModelVariant) -> Result<DynamicModel<f64, N>, ScenarioError> {
+        Ok(DynamicModel::new(&self.params, &self.layout::<N>()?, variant)?)
     }
 }
 
@@ -235,10 +219,7 @@ impl Scenario {
         if let Some(r) = &self.controller.robot
             && r.wheel_count() != n
         {
-            return Err(ScenarioError::WheelCountMismatch {
-                plant: n,
-                controller: r.wheel_count(),
-            });
+            return Err(ScenarioError::WheelCountMismatch { plant: n, controller: r.wheel_count() });
         }
         Ok(n)
     }
@@ -265,12 +246,8 @@ struct Built<const N: usize> {
 fn build<const N: usize>(s: &Scenario) -> Result<Built<N>, ScenarioError> {
     let plant = ModelPlant::new(s.robot.model::<N>(s.plant_variant)?);
     let ctrl_robot = s.controller.robot.as_ref().unwrap_or(&s.robot);
-    let ctlc = Ctlc::new(
-        ctrl_robot.model::<N>(s.controller.variant)?,
-        s.controller.gains,
-        s.controller.limit,
-    )?
-    .with_form(s.controller.form);
+    let ctlc =
+        Ctlc::new(ctrl_robot.model::<N>(s.controller.variant)?, s.controller.gains, s.controller.limit)?.with_form(s.controller.form);
     Ok(Built { plant, ctlc })
 }
 
@@ -293,20 +270,12 @@ impl<const N: usize> Observer<N> for Progress<'_, '_> {
     }
 }
 
-fn run_n<const N: usize>(
-    s: &Scenario,
-    mut options: RunOptions<'_>,
-) -> Result<RunResult, ScenarioError> {
+fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
     let b = build::<N>(s)?;
     let mut warnings = Vec::new();
     let preflight = match s.supply_check {
         SupplyCheck::Off => None,
-        mode => match check_supply(
-            &b.ctlc,
-            &s.trajectory,
-            s.duration_s,
-            s.timing.sample_period_s(),
-        ) {
+        mode => match check_supply(&b.ctlc, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
             Ok(r) => Some(r),
             Err(e) if mode == SupplyCheck::Warn => {
                 warnings.push(e.to_string());
@@ -316,35 +285,14 @@ fn run_n<const N: usize>(
         },
     };
     let x0 = ModelPlant::<N>::state(s.initial_pose_world, s.initial_twist_body);
-    let progress = Progress {
-        report: &mut options.progress,
-        every: 1000,
-        count: 0,
-        duration_s: s.duration_s,
-    };
+    let progress = Progress { report: &mut options.progress, every: 1000, count: 0, duration_s: s.duration_s };
     let (summary, log) = if options.record_log {
         let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(), progress);
-        simulate(
-            &b.plant,
-            &b.ctlc,
-            &s.trajectory,
-            x0,
-            s.duration_s,
-            s.timing,
-            &mut obs,
-        )?;
+        simulate(&b.plant, &b.ctlc, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
         (obs.0.summary(), obs.1.into_log())
     } else {
         let mut obs = (SummaryAccumulator::new(), progress);
-        simulate(
-            &b.plant,
-            &b.ctlc,
-            &s.trajectory,
-            x0,
-            s.duration_s,
-            s.timing,
-            &mut obs,
-        )?;
+        simulate(&b.plant, &b.ctlc, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
         (obs.0.summary(), Log::default())
     };
     if summary.saturated_fraction > 0.0 {
@@ -354,14 +302,7 @@ fn run_n<const N: usize>(
             100.0 * summary.saturated_fraction
         ));
     }
-    Ok(RunResult {
-        log,
-        summary,
-        preflight,
-        warnings,
-        wheel_count: N,
-        voltage_limit_v: b.ctlc.limit().max_abs_v(),
-    })
+    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: b.ctlc.limit().max_abs_v() })
 }
 
 fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
@@ -371,15 +312,7 @@ fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, Scena
     for _ in 0..repeat {
         let mut summary = SummaryAccumulator::new();
         let t0 = Instant::now();
-        let out = simulate(
-            &b.plant,
-            &b.ctlc,
-            &s.trajectory,
-            x0,
-            s.duration_s,
-            s.timing,
-            &mut summary,
-        )?;
+        let out = simulate(&b.plant, &b.ctlc, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
         times.push(t0.elapsed().as_secs_f64());
         std::hint::black_box((out, summary.summary()));
     }
@@ -398,18 +331,14 @@ pub fn fig5() -> Scenario {
             variant: ModelVariant::Consistent,
             gains: CtlcGains::paper(),
             form: FeedforwardForm::Exact,
-            limit: VoltageLimit::new(24.0, omnitrack_core::SaturationPolicy::Clip)
-                .expect("24 V is a valid limit"),
+            limit: VoltageLimit::new(24.0, omnitrack_core::SaturationPolicy::Clip).expect("24 V is a valid limit"),
             robot: None,
         },
         trajectory: TrajectorySpec::Circle(Circle::paper(omnitrack_core::HeadingMode::Fixed(0.0))),
         initial_pose_world: Vector3::new(0.0, -0.5, 0.0),
         initial_twist_body: Vector3::zeros(),
         duration_s: 10.0,
-        timing: ControlTiming::Sampled {
-            period_s: 1e-3,
-            substeps: 1,
-        },
+        timing: ControlTiming::Sampled { period_s: 1e-3, substeps: 1 },
         supply_check: SupplyCheck::Error,
     }
 }

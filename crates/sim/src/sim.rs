@@ -138,11 +138,7 @@ where
     O: Observer<N> + ?Sized,
 {
     if !(duration_s.is_finite() && duration_s > 0.0) {
-        return Err(SimError::BadTiming {
-            field: "duration_s",
-            value: duration_s,
-            why: "must be a finite number > 0 s",
-        });
+        return Err(SimError::BadTiming { field: "duration_s", value: duration_s, why: "must be a finite number > 0 s" });
     }
     let period = timing.sample_period_s();
     if !(period.is_finite() && period > 0.0) {
@@ -150,37 +146,22 @@ where
             ControlTiming::Sampled { .. } => "period_s",
             ControlTiming::Continuous { .. } => "step_s",
         };
-        return Err(SimError::BadTiming {
-            field,
-            value: period,
-            why: "must be a finite number > 0 s",
-        });
+        return Err(SimError::BadTiming { field, value: period, why: "must be a finite number > 0 s" });
     }
     let substeps = match timing {
         ControlTiming::Sampled { substeps, .. } => substeps,
         ControlTiming::Continuous { .. } => 1,
     };
     if substeps == 0 {
-        return Err(SimError::BadTiming {
-            field: "substeps",
-            value: 0.0,
-            why: "must be at least 1",
-        });
+        return Err(SimError::BadTiming { field: "substeps", value: 0.0, why: "must be at least 1" });
     }
     let steps = (duration_s / period).round() as usize;
     if steps == 0 {
-        return Err(SimError::BadTiming {
-            field: "period_s",
-            value: period,
-            why: "is longer than the run",
-        });
+        return Err(SimError::BadTiming { field: "period_s", value: period, why: "is longer than the run" });
     }
     let control = |t: f64, s: &P::State| -> (Reference<f64>, Command<f64, N>) {
         let reference = trajectory.sample(t);
-        let est = Estimate {
-            pose_world: plant.pose_world(s),
-            twist_body: plant.twist_body(s),
-        };
+        let est = Estimate { pose_world: plant.pose_world(s), twist_body: plant.twist_body(s) };
         let cmd = controller.update(&est, &reference);
         (reference, cmd)
     };
@@ -209,28 +190,15 @@ where
             ControlTiming::Sampled { .. } => {
                 let u: SVector<f64, N> = command.u;
                 for j in 0..substeps {
-                    x = rk4_step(
-                        |tt, s: &P::State| plant.derivatives(tt, s, &u),
-                        t + j as f64 * h,
-                        &x,
-                        h,
-                    );
+                    x = plant.step(t + j as f64 * h, &x, &u, h);
                 }
             }
             ControlTiming::Continuous { .. } => {
-                x = rk4_step(
-                    |tt, s: &P::State| plant.derivatives(tt, s, &control(tt, s).1.u),
-                    t,
-                    &x,
-                    h,
-                );
+                x = rk4_step(|tt, s: &P::State| plant.derivatives(tt, s, &control(tt, s).1.u), t, &x, h);
             }
         }
     }
-    Ok(SimOutcome {
-        final_state: x,
-        samples: steps + 1,
-    })
+    Ok(SimOutcome { final_state: x, samples: steps + 1 })
 }
 
 /// Integrates `plant` open loop under fixed voltages `u` for `duration_s` with `steps` RK4
@@ -248,12 +216,7 @@ where
     let h = duration_s / steps.max(1) as f64;
     let mut x = initial;
     for j in 0..steps.max(1) {
-        x = rk4_step(
-            |t, s: &P::State| plant.derivatives(t, s, u),
-            j as f64 * h,
-            &x,
-            h,
-        );
+        x = plant.step(j as f64 * h, &x, u, h);
     }
     x
 }

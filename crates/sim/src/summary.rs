@@ -32,12 +32,12 @@ pub struct Summary {
 /// Builds a [`Summary`] as a run goes, without storing the run.
 #[derive(Debug, Clone, Default)]
 pub struct SummaryAccumulator {
-    max_pos: f64,
+    max_pos2: f64,
     sum_sq_pos: f64,
-    final_pos: f64,
+    final_pos2: f64,
     max_head: f64,
     final_head: f64,
-    max_speed: f64,
+    max_speed2: f64,
     peak_u: f64,
     saturated: usize,
     applied: usize,
@@ -54,22 +54,14 @@ impl SummaryAccumulator {
     /// The figures of what was observed.
     pub fn summary(&self) -> Summary {
         Summary {
-            max_position_error_m: self.max_pos,
-            rms_position_error_m: if self.samples > 0 {
-                (self.sum_sq_pos / self.samples as f64).sqrt()
-            } else {
-                0.0
-            },
-            final_position_error_m: self.final_pos,
+            max_position_error_m: self.max_pos2.sqrt(),
+            rms_position_error_m: if self.samples > 0 { (self.sum_sq_pos / self.samples as f64).sqrt() } else { 0.0 },
+            final_position_error_m: self.final_pos2.sqrt(),
             max_heading_error_rad: self.max_head,
             final_heading_error_rad: self.final_head,
-            max_speed_error_m_s: self.max_speed,
+            max_speed_error_m_s: self.max_speed2.sqrt(),
             peak_voltage_v: self.peak_u,
-            saturated_fraction: if self.applied > 0 {
-                self.saturated as f64 / self.applied as f64
-            } else {
-                0.0
-            },
+            saturated_fraction: if self.applied > 0 { self.saturated as f64 / self.applied as f64 } else { 0.0 },
             samples: self.samples,
             duration_s: self.t_end,
         }
@@ -79,15 +71,16 @@ impl SummaryAccumulator {
 impl<const N: usize> Observer<N> for SummaryAccumulator {
     #[inline]
     fn observe(&mut self, s: &Sample<'_, N>) {
+        // squares here, square roots once in `summary()`
         let e = &s.command.error_world;
-        let pos = (e.x * e.x + e.y * e.y).sqrt();
+        let pos2 = e.x * e.x + e.y * e.y;
         let de = &s.command.error_rate_world;
-        self.max_pos = self.max_pos.max(pos);
-        self.sum_sq_pos += pos * pos;
-        self.final_pos = pos;
+        self.max_pos2 = self.max_pos2.max(pos2);
+        self.sum_sq_pos += pos2;
+        self.final_pos2 = pos2;
         self.max_head = self.max_head.max(e.z.abs());
         self.final_head = e.z.abs();
-        self.max_speed = self.max_speed.max((de.x * de.x + de.y * de.y).sqrt());
+        self.max_speed2 = self.max_speed2.max(de.x * de.x + de.y * de.y);
         self.samples += 1;
         self.t_end = s.t_s;
         if !s.last {

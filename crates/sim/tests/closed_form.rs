@@ -4,8 +4,7 @@
 
 use nalgebra::{Vector3, Vector6};
 use omnitrack_core::{
-    Circle, Ctlc, CtlcGains, DynamicModel, FeedforwardForm, HeadingMode, ModelVariant, RobotParams,
-    Trajectory, VoltageLimit, WheelLayout,
+    Circle, Ctlc, CtlcGains, DynamicModel, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout,
 };
 use omnitrack_sim::{ControlTiming, ModelPlant, Sample, simulate};
 
@@ -33,25 +32,15 @@ fn paper_layout() -> WheelLayout<f64, 4> {
 }
 
 /// Largest deviation, over 10 s, of the simulated error from the closed form, m (or rad).
-fn max_deviation(
-    variant: ModelVariant,
-    heading: HeadingMode<f64>,
-    form: FeedforwardForm,
-    initial: Vector6<f64>,
-) -> f64 {
+fn max_deviation(variant: ModelVariant, heading: HeadingMode<f64>, form: FeedforwardForm, initial: Vector6<f64>) -> f64 {
     let model = DynamicModel::new(&RobotParams::paper(), &paper_layout(), variant).unwrap();
     let gains = CtlcGains::paper();
-    let ctlc = Ctlc::new(model.clone(), gains, VoltageLimit::unlimited())
-        .unwrap()
-        .with_form(form);
+    let ctlc = Ctlc::new(model.clone(), gains, VoltageLimit::unlimited()).unwrap().with_form(form);
     let plant = ModelPlant::new(model);
     let traj = Circle::paper(heading);
     let r0 = traj.sample(0.0);
     let pose0 = Vector3::new(initial[0], initial[1], initial[2]);
-    let xdot0 = omnitrack_core::body_to_world(
-        initial[2],
-        &Vector3::new(initial[3], initial[4], initial[5]),
-    );
+    let xdot0 = omnitrack_core::body_to_world(initial[2], &Vector3::new(initial[3], initial[4], initial[5]));
     let e0 = pose0 - r0.pose_world;
     let v0 = xdot0 - r0.velocity_world;
     let mut worst: f64 = 0.0;
@@ -61,16 +50,7 @@ fn max_deviation(
             worst = worst.max((s.command.error_world[axis] - want).abs());
         }
     };
-    simulate(
-        &plant,
-        &ctlc,
-        &traj,
-        initial,
-        10.0,
-        ControlTiming::Continuous { step_s: 5e-4 },
-        &mut obs,
-    )
-    .unwrap();
+    simulate(&plant, &ctlc, &traj, initial, 10.0, ControlTiming::Continuous { step_s: 5e-4 }, &mut obs).unwrap();
     worst
 }
 
@@ -78,69 +58,36 @@ const FIG5_START: [f64; 6] = [0.0, -0.5, 0.0, 0.0, 0.0, 0.0];
 
 #[test]
 fn consistent_model_error_follows_eq_20_closed_form() {
-    let d = max_deviation(
-        ModelVariant::Consistent,
-        HeadingMode::Fixed(0.0),
-        FeedforwardForm::Exact,
-        Vector6::from(FIG5_START),
-    );
+    let d = max_deviation(ModelVariant::Consistent, HeadingMode::Fixed(0.0), FeedforwardForm::Exact, Vector6::from(FIG5_START));
     eprintln!("consistent: {d:e}");
     assert!(d < 1e-8, "deviation {d:e}");
 }
 
 #[test]
 fn paper_model_error_follows_eq_20_closed_form() {
-    let d = max_deviation(
-        ModelVariant::Paper,
-        HeadingMode::Fixed(0.0),
-        FeedforwardForm::Exact,
-        Vector6::from(FIG5_START),
-    );
+    let d = max_deviation(ModelVariant::Paper, HeadingMode::Fixed(0.0), FeedforwardForm::Exact, Vector6::from(FIG5_START));
     assert!(d < 1e-8, "deviation {d:e}");
 }
 
 #[test]
 fn turning_with_the_path_error_follows_eq_20_closed_form() {
     // θ_d = ω t: the robot turns, so the E5 term matters
-    let d = max_deviation(
-        ModelVariant::Consistent,
-        HeadingMode::AlongPath,
-        FeedforwardForm::Exact,
-        Vector6::from(FIG5_START),
-    );
+    let d = max_deviation(ModelVariant::Consistent, HeadingMode::AlongPath, FeedforwardForm::Exact, Vector6::from(FIG5_START));
     assert!(d < 1e-8, "deviation {d:e}");
     // and from an initial error in every coordinate, with the robot already moving
     let start = Vector6::new(0.05, -0.42, 0.3, 0.1, -0.2, 0.5);
-    let d = max_deviation(
-        ModelVariant::Paper,
-        HeadingMode::AlongPath,
-        FeedforwardForm::Exact,
-        start,
-    );
+    let d = max_deviation(ModelVariant::Paper, HeadingMode::AlongPath, FeedforwardForm::Exact, start);
     assert!(d < 1e-8, "deviation {d:e}");
 }
 
 #[test]
 fn dropping_the_e5_term_breaks_eq_20_when_turning() {
     // Eq. (18) as printed drops G ω (V_y, −V_x, 0)ᵀ: MODEL.md E5 says ~8.7 mm steady error.
-    let d = max_deviation(
-        ModelVariant::Consistent,
-        HeadingMode::AlongPath,
-        FeedforwardForm::AsPrinted,
-        Vector6::from(FIG5_START),
-    );
+    let d = max_deviation(ModelVariant::Consistent, HeadingMode::AlongPath, FeedforwardForm::AsPrinted, Vector6::from(FIG5_START));
     eprintln!("as printed, turning: {d:e}");
-    assert!(
-        d > 5e-3,
-        "deviation {d:e}: the test must be able to see the missing term"
-    );
+    assert!(d > 5e-3, "deviation {d:e}: the test must be able to see the missing term");
     // with θ_d = 0 the term is zero only once ω has decayed; it is small but not zero
-    let d0 = max_deviation(
-        ModelVariant::Consistent,
-        HeadingMode::Fixed(0.0),
-        FeedforwardForm::AsPrinted,
-        Vector6::from(FIG5_START),
-    );
+    let d0 = max_deviation(ModelVariant::Consistent, HeadingMode::Fixed(0.0), FeedforwardForm::AsPrinted, Vector6::from(FIG5_START));
     assert!(d0 < d);
 }
 
@@ -153,10 +100,7 @@ fn closed_form_helper_solves_its_ode() {
             let f = |t| closed_form(kp, kv, 0.3, -0.4, t);
             let d1 = (f(t + h) - f(t - h)) / (2.0 * h);
             let d2 = (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h);
-            assert!(
-                (d2 + kv * d1 + kp * f(t)).abs() < 1e-4,
-                "kp={kp} kv={kv} t={t}"
-            );
+            assert!((d2 + kv * d1 + kp * f(t)).abs() < 1e-4, "kp={kp} kv={kv} t={t}");
         }
         assert!((closed_form(kp, kv, 0.3, -0.4, 0.0) - 0.3).abs() < 1e-15);
     }
@@ -165,15 +109,8 @@ fn closed_form_helper_solves_its_ode() {
 #[test]
 fn printed_eq_18_leaves_a_steady_error_of_about_9_mm_when_turning() {
     // MODEL.md E5: about 6.5 N missing on the circle with θ_d = ω t, ~8.7 mm steady error.
-    let model = DynamicModel::new(
-        &RobotParams::paper(),
-        &paper_layout(),
-        ModelVariant::Consistent,
-    )
-    .unwrap();
-    let ctlc = Ctlc::new(model.clone(), CtlcGains::paper(), VoltageLimit::unlimited())
-        .unwrap()
-        .with_form(FeedforwardForm::AsPrinted);
+    let model = DynamicModel::new(&RobotParams::paper(), &paper_layout(), ModelVariant::Consistent).unwrap();
+    let ctlc = Ctlc::new(model.clone(), CtlcGains::paper(), VoltageLimit::unlimited()).unwrap().with_form(FeedforwardForm::AsPrinted);
     let plant = ModelPlant::new(model);
     let traj = Circle::paper(HeadingMode::AlongPath);
     let (mut lo, mut hi) = (f64::MAX, 0.0_f64);
@@ -185,20 +122,7 @@ fn printed_eq_18_leaves_a_steady_error_of_about_9_mm_when_turning() {
             hi = hi.max(p);
         }
     };
-    simulate(
-        &plant,
-        &ctlc,
-        &traj,
-        Vector6::from(FIG5_START),
-        10.0,
-        ControlTiming::Continuous { step_s: 1e-3 },
-        &mut obs,
-    )
-    .unwrap();
-    eprintln!(
-        "steady position error with eq. (18) as printed: {:.2} to {:.2} mm",
-        lo * 1e3,
-        hi * 1e3
-    );
+    simulate(&plant, &ctlc, &traj, Vector6::from(FIG5_START), 10.0, ControlTiming::Continuous { step_s: 1e-3 }, &mut obs).unwrap();
+    eprintln!("steady position error with eq. (18) as printed: {:.2} to {:.2} mm", lo * 1e3, hi * 1e3);
     assert!(lo > 7.0e-3 && hi < 10.0e-3, "{lo} .. {hi}");
 }

@@ -5,11 +5,7 @@ use omnitrack_sim::scenario::fig5;
 use omnitrack_sim::{RunOptions, Scenario};
 
 fn run(s: &Scenario) -> omnitrack_sim::RunResult {
-    s.run(RunOptions {
-        record_log: true,
-        progress: None,
-    })
-    .unwrap()
+    s.run(RunOptions { record_log: true, progress: None }).unwrap()
 }
 
 #[test]
@@ -21,46 +17,22 @@ fn fig5_tracks_the_circle_and_pins_its_summary() {
     assert_eq!(r.log.len(), 10_001);
     // golden figures (tolerance far below any change of the model, controller or loop)
     let pins = [
-        (
-            "max_position_error_m",
-            s.max_position_error_m,
-            3.139982506994574e-2,
-        ),
-        (
-            "rms_position_error_m",
-            s.rms_position_error_m,
-            5.03204058411347e-3,
-        ),
-        (
-            "final_position_error_m",
-            s.final_position_error_m,
-            5.1881580502769626e-5,
-        ),
+        ("max_position_error_m", s.max_position_error_m, 3.139982506994574e-2),
+        ("rms_position_error_m", s.rms_position_error_m, 5.03204058411347e-3),
+        ("final_position_error_m", s.final_position_error_m, 5.1881580502769626e-5),
         ("max_heading_error_rad", s.max_heading_error_rad, 0.0),
         ("max_speed_error_m_s", s.max_speed_error_m_s, 0.4),
         ("peak_voltage_v", s.peak_voltage_v, 10.679209344372063),
     ];
     for (name, got, want) in pins {
-        assert!(
-            (got - want).abs() <= 1e-9 * want.abs() + 1e-12,
-            "{name}: {got:e} vs pinned {want:e}"
-        );
+        assert!((got - want).abs() <= 1e-9 * want.abs() + 1e-12, "{name}: {got:e} vs pinned {want:e}");
     }
     // the circle asks for 0.4 m/s at t = 0 and the robot is at rest: the voltages stay
     // well inside 24 V, so the limit never acts
     assert_eq!(s.saturated_fraction, 0.0);
     // it tracks: once the initial velocity error has decayed, within 0.2 mm of the circle
-    let (t, ex, ey) = (
-        r.log.column("t").unwrap(),
-        r.log.column("ex").unwrap(),
-        r.log.column("ey").unwrap(),
-    );
-    let late = t
-        .iter()
-        .zip(ex.iter().zip(&ey))
-        .filter(|(t, _)| **t >= 3.0)
-        .map(|(_, (x, y))| x.hypot(*y))
-        .fold(0.0, f64::max);
+    let (t, ex, ey) = (r.log.column("t").unwrap(), r.log.column("ex").unwrap(), r.log.column("ey").unwrap());
+    let late = t.iter().zip(ex.iter().zip(&ey)).filter(|(t, _)| **t >= 3.0).map(|(_, (x, y))| x.hypot(*y)).fold(0.0, f64::max);
     assert!(late < 2e-4, "position error after 3 s: {late} m");
     // and the path is a circle of radius 0.5 m about the origin
     let (x, y) = (r.log.column("x").unwrap(), r.log.column("y").unwrap());
@@ -81,13 +53,7 @@ fn sampled_loop_converges_to_the_continuous_controller_as_the_period_shrinks() {
     let cont = figure(omnitrack_sim::ControlTiming::Continuous { step_s: 1e-4 });
     let gaps: Vec<f64> = [4e-3, 2e-3, 1e-3]
         .iter()
-        .map(|&p| {
-            (figure(omnitrack_sim::ControlTiming::Sampled {
-                period_s: p,
-                substeps: 1,
-            }) - cont)
-                .abs()
-        })
+        .map(|&p| (figure(omnitrack_sim::ControlTiming::Sampled { period_s: p, substeps: 1 }) - cont).abs())
         .collect();
     eprintln!("gap to continuous at 4, 2, 1 ms: {gaps:?}");
     assert!(gaps[0] > gaps[1] && gaps[1] > gaps[2], "{gaps:?}");
@@ -98,26 +64,13 @@ fn sampled_loop_converges_to_the_continuous_controller_as_the_period_shrinks() {
 fn supply_check_refuses_a_circle_the_motors_cannot_follow() {
     let mut s = fig5();
     s.trajectory = omnitrack_sim::TrajectorySpec::Circle(
-        omnitrack_core::Circle::new(
-            [0.0, 0.0],
-            0.5,
-            3.0,
-            omnitrack_core::HeadingMode::Fixed(0.0),
-        )
-        .unwrap(),
+        omnitrack_core::Circle::new([0.0, 0.0], 0.5, 3.0, omnitrack_core::HeadingMode::Fixed(0.0)).unwrap(),
     );
     let err = s.run(RunOptions::default()).unwrap_err();
     let msg = err.to_string();
-    assert!(
-        msg.contains("cannot be followed") && msg.contains("24.00 V"),
-        "{msg}"
-    );
+    assert!(msg.contains("cannot be followed") && msg.contains("24.00 V"), "{msg}");
     s.supply_check = omnitrack_sim::SupplyCheck::Warn;
     let r = s.run(RunOptions::default()).unwrap();
-    assert!(
-        r.warnings.iter().any(|w| w.contains("cannot be followed")),
-        "{:?}",
-        r.warnings
-    );
+    assert!(r.warnings.iter().any(|w| w.contains("cannot be followed")), "{:?}", r.warnings);
     assert!(r.summary.saturated_fraction > 0.0);
 }

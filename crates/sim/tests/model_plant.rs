@@ -45,26 +45,13 @@ fn work_of_the_motors_equals_kinetic_energy_change_plus_dissipation() {
     let m = model(ModelVariant::Consistent, &RobotParams::paper());
     let plant = ModelPlant::new(m.clone());
     // varying voltages that make the robot translate and spin at once
-    let u = |t: f64| {
-        SVector::<f64, 4>::new(
-            12.0 * (2.0 * t).sin(),
-            -6.0 + 3.0 * t,
-            20.0 * (0.7 * t).cos(),
-            5.0,
-        )
-    };
+    let u = |t: f64| SVector::<f64, 4>::new(12.0 * (2.0 * t).sin(), -6.0 + 3.0 * t, 20.0 * (0.7 * t).cos(), 5.0);
     let x0 = Vector6::new(0.0, 0.0, 0.0, 0.2, -0.1, 0.5);
     let (x1, work, diss) = run_with_energy(&m, x0, u, 3.0, 1e-3);
     let dk = plant.kinetic_energy(&x1) - plant.kinetic_energy(&x0);
     let rel = (work - diss - dk).abs() / work.abs().max(diss.abs());
-    assert!(
-        rel < 1e-9,
-        "work {work} J, dissipated {diss} J, ΔK {dk} J, relative imbalance {rel:e}"
-    );
-    assert!(
-        x1[5].abs() > 0.1 && (x1[3].abs() + x1[4].abs()) > 0.1,
-        "the test must exercise rotation and translation"
-    );
+    assert!(rel < 1e-9, "work {work} J, dissipated {diss} J, ΔK {dk} J, relative imbalance {rel:e}");
+    assert!(x1[5].abs() > 0.1 && (x1[3].abs() + x1[4].abs()) > 0.1, "the test must exercise rotation and translation");
 }
 
 #[test]
@@ -76,10 +63,7 @@ fn unpowered_robot_coasts_to_rest_losing_exactly_its_kinetic_energy() {
     assert_eq!(work, 0.0);
     assert!(plant.kinetic_energy(&x1) < 1e-12);
     let k0 = plant.kinetic_energy(&x0);
-    assert!(
-        (diss - k0).abs() < 1e-9 * diss,
-        "dissipated {diss} J, initial {k0} J"
-    );
+    assert!((diss - k0).abs() < 1e-9 * diss, "dissipated {diss} J, initial {k0} J");
 }
 
 #[test]
@@ -98,9 +82,7 @@ fn without_rotor_inertia_g_is_the_rigid_body_mass_matrix() {
     let mut p = RobotParams::paper();
     p.rotor_inertia = 0.0;
     let g = *model(ModelVariant::Consistent, &p).g();
-    assert!(
-        (g - nalgebra::Matrix3::from_diagonal(&Vector3::new(20.0, 20.0, 0.301))).norm() < 1e-15
-    );
+    assert!((g - nalgebra::Matrix3::from_diagonal(&Vector3::new(20.0, 20.0, 0.301))).norm() < 1e-15);
 }
 
 #[test]
@@ -111,9 +93,5 @@ fn steady_state_speed_under_constant_voltage_matches_e_v_equals_h_prime_u() {
     let u = m.allocate(&(m.e() * v_target));
     let x = omnitrack_sim::sim::integrate_open_loop(&plant, Vector6::zeros(), &u, 3.0, 3000);
     // slowest time constant G/E = 20.4/279 s ≈ 73 ms: 3 s is > 40 time constants
-    assert!(
-        (plant.twist_body(&x) - v_target).norm() < 1e-9,
-        "{}",
-        plant.twist_body(&x)
-    );
+    assert!((plant.twist_body(&x) - v_target).norm() < 1e-9, "{}", plant.twist_body(&x));
 }
