@@ -26,6 +26,11 @@
 #[cfg(test)]
 extern crate std;
 
+/// The README's Rust examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeDoctests;
+
 pub mod allocation;
 pub mod ctlc;
 pub mod error;

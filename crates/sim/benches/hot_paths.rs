@@ -24,7 +24,7 @@ fn ctlc<T: omnitrack_core::Real>() -> Ctlc<T, 4> {
     Ctlc::new(model(), CtlcGains::paper(), VoltageLimit::new(T::lit(24.0), omnitrack_core::SaturationPolicy::Clip).unwrap()).unwrap()
 }
 
-#[divan::bench(types = [f64, f32])]
+#[divan::bench(types = [f64, f32], sample_count = 200, sample_size = 5000)]
 fn controller_update<T: omnitrack_core::Real>(b: Bencher) {
     let c = ctlc::<T>();
     let traj = Circle::<T>::paper(HeadingMode::Fixed(T::zero()));
@@ -36,13 +36,13 @@ fn controller_update<T: omnitrack_core::Real>(b: Bencher) {
     b.bench_local(|| black_box(c.update(black_box(&est), black_box(&r))));
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 200, sample_size = 5000)]
 fn reference_sample_circle(b: Bencher) {
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
     b.bench_local(|| black_box(traj.sample(black_box(1.3))));
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 200, sample_size = 5000)]
 fn model_plant_rk4_step(b: Bencher) {
     let plant = ModelPlant::new(model::<f64>());
     let x = Vector6::new(0.4, -0.3, 0.2, 0.4, 0.1, 0.05);
@@ -50,7 +50,7 @@ fn model_plant_rk4_step(b: Bencher) {
     b.bench_local(|| black_box(plant.step(0.0, black_box(&x), black_box(&u), 1e-3)));
 }
 
-#[divan::bench]
+#[divan::bench(sample_count = 200, sample_size = 5000)]
 fn model_plant_rk4_step_generic(b: Bencher) {
     // the same step through the generic integrator: four sin_cos instead of one
     let plant = ModelPlant::new(model::<f64>());
@@ -72,8 +72,17 @@ fn fig5_closed_loop_10s_1khz(b: Bencher) {
     });
 }
 
-#[divan::bench(sample_size = 1000)]
+#[divan::bench(sample_count = 200, sample_size = 5000)]
 fn sin_cos_f64(b: Bencher) {
     // the libm call every heading needs: the floor under the other figures
     b.bench_local(|| black_box(black_box(0.2_f64).sin_cos()));
+}
+
+#[divan::bench(sample_count = 200)]
+fn fig5_closed_loop_10s_1khz_c_baseline(b: Bencher) {
+    // the same loop in straightforward scalar C (crates/baseline), timed in the same run
+    let s = fig5();
+    let model = s.robot.model::<4>(s.controller.variant).unwrap();
+    let c = omnitrack_baseline::Fig5C::new(&model, &s.controller.gains, 24.0, 0.5, 0.8, 1e-3, 10.0);
+    b.bench_local(|| black_box(c.run()));
 }
