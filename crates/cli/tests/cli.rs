@@ -228,3 +228,16 @@ fn unknown_command_and_missing_file_do_not_panic() {
     assert_eq!(o.status.code(), Some(1));
     assert!(se.contains("/nonexistent/s.toml: cannot read"), "{se}");
 }
+
+#[test]
+fn every_shipped_robot_prints_its_model() {
+    for entry in std::fs::read_dir(repo().join("configs/robots")).unwrap() {
+        let path = entry.unwrap().path();
+        for variant in ["no-slip", "paper", "consistent"] {
+            let o = bin().arg("model").arg(&path).args(["--variant", variant, "--json"]).output().unwrap();
+            assert!(o.status.success(), "{}: {:?}", path.display(), text(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert!(v["G"][0][0].as_f64().unwrap() > 0.0);
+        }
+    }
+}
