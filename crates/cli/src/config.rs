@@ -12,7 +12,10 @@ use omnitrack_core::{
     Circle, CtlcGains, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, StraightLine, VoltageLimit,
 };
 use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
-use omnitrack_sim::{ControlTiming, ControllerSpec, RobotSpec, Scenario, SupplyCheck, TrajectorySpec};
+use omnitrack_sim::{
+    ControlLaw, ControlTiming, ControllerSpec, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SegmentSpec, SlipLaw, SlipParams,
+    SupplyCheck, Terrain, TrajectorySpec,
+};
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 
@@ -121,6 +124,39 @@ struct RobotFile {
     wheels: WheelsFile,
     motor: MotorFile,
     friction: FrictionFile,
+    #[serde(default)]
+    contact: Option<ContactFile>,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum SlipLawName {
+    #[default]
+    Tanh,
+    Algebraic,
+}
+
+/// The slipping plant's floor and contact parameters (all SI; see `omnitrack_sim::SlipParams`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactFile {
+    floor_mu: f64,
+    #[serde(default)]
+    slip_law: SlipLawName,
+    slip_speed_m_s: f64,
+    cog_height_m: f64,
+    #[serde(default)]
+    load_transfer_time_constant_s: Option<f64>,
+    #[serde(default)]
+    roller_grip_ratio: Option<f64>,
+    #[serde(default)]
+    armature_inductance_h: Option<f64>,
+    #[serde(default)]
+    current_limit_a: Option<f64>,
+    #[serde(default)]
+    gravity_m_s2: Option<f64>,
+    #[serde(default)]
+    edge_smoothing_m: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -230,7 +266,31 @@ pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> 
         return Err(range_err_key(file, key.to_string(), e, factor, unit));
     }
     let (positions, dirs) = wheel_geometry(&rf.wheels, file)?;
+    let contact = match &rf.contact {
+        None => None,
+        Some(c) => {
+            let d = SlipParams::default();
+            let sp = SlipParams {
+                floor_mu: c.floor_mu,
+                slip_law: match c.slip_law {
+                    SlipLawName::Tanh => SlipLaw::Tanh,
+                    SlipLawName::Algebraic => SlipLaw::Algebraic,
+                },
+                slip_speed_m_s: c.slip_speed_m_s,
+                cog_height_m: c.cog_height_m,
+                load_transfer_time_constant_s: c.load_transfer_time_constant_s.unwrap_or(d.load_transfer_time_constant_s),
+                roller_grip_ratio: c.roller_grip_ratio.unwrap_or(d.roller_grip_ratio),
+                armature_inductance_h: c.armature_inductance_h.unwrap_or(d.armature_inductance_h),
+                current_limit_a: c.current_limit_a.unwrap_or(d.current_limit_a),
+                gravity_m_s2: c.gravity_m_s2.unwrap_or(d.gravity_m_s2),
+                edge_smoothing_m: c.edge_smoothing_m.unwrap_or(d.edge_smoothing_m),
+            };
+            sp.validate().map_err(|e| range_err(file, "contact", e, 1.0, e.unit))?;
+            Some(sp)
+        }
+    };
     Ok(RobotSpec {
+        contact,
         name: rf.name.unwrap_or_else(|| Path::new(file).file_stem().map_or("robot".into(), |s| s.to_string_lossy().into_owned())),
         params,
         wheel_positions_m: positions,
@@ -313,6 +373,51 @@ struct ScenarioFile {
     plant: PlantFile,
     #[serde(default)]
     preflight: PreflightFile,
+    #[serde(default)]
+    obstacle: Vec<ObstacleFile>,
+    #[serde(default)]
+    patch: Vec<PatchFile>,
+    #[serde(default)]
+    push: Vec<PushFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleFile {
+    center_m: [f64; 2],
+    size_m: [f64; 2],
+    height_m: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PatchFile {
+    center_m: [f64; 2],
+    size_m: [f64; 2],
+    mu: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PushFile {
+    start_s: f64,
+    #[serde(default)]
+    duration_s: Option<f64>,
+    #[serde(default)]
+    force_world_n: Option<[f64; 2]>,
+    #[serde(default)]
+    impulse_world_n_s: Option<[f64; 2]>,
+    #[serde(default)]
+    point_body_m: [f64; 2],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SegmentFile {
+    at_s: f64,
+    u_v: Vec<f64>,
+    #[serde(default)]
+    ramp_s: f64,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -402,17 +507,22 @@ enum SaturationName {
 enum ControllerKind {
     #[default]
     Ctlc,
+    OpenLoop,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ControllerFile {
     #[serde(default)]
-    #[allow(dead_code)]
     kind: ControllerKind,
-    model: VariantName,
-    kp: [f64; 3],
-    kv: [f64; 3],
+    #[serde(default)]
+    model: Option<VariantName>,
+    #[serde(default)]
+    kp: Option<[f64; 3]>,
+    #[serde(default)]
+    kv: Option<[f64; 3]>,
+    #[serde(default)]
+    segment: Vec<SegmentFile>,
     #[serde(default)]
     feedforward: FormName,
     #[serde(default)]
@@ -430,6 +540,7 @@ struct ControllerFile {
 enum PlantKind {
     #[default]
     Model,
+    Slipping,
 }
 
 fn one() -> usize {
@@ -440,9 +551,9 @@ fn one() -> usize {
 #[serde(deny_unknown_fields)]
 struct PlantFile {
     #[serde(default)]
-    #[allow(dead_code)]
     kind: PlantKind,
-    model: VariantName,
+    #[serde(default)]
+    model: Option<VariantName>,
     #[serde(default = "one")]
     substeps: usize,
 }
@@ -544,12 +655,6 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         }
     };
     let c = &sf.controller;
-    let gains = CtlcGains { kp: Vector3::from(c.kp), kv: Vector3::from(c.kv) };
-    for i in 0..3 {
-        check(["kp[0]", "kp[1]", "kp[2]"][i], c.kp[i], "1/s^2", Domain::Positive)
-            .map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
-        check(["kv[0]", "kv[1]", "kv[2]"][i], c.kv[i], "1/s", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
-    }
     check("period_s", c.period_s, "s", Domain::Closed { min: 1e-7, max: sf.duration_s })
         .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
     let policy = match c.saturation {
@@ -581,21 +686,75 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
     if steps > 1e8 {
         return Err(invalid(f, format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8")));
     }
+    let law = match c.kind {
+        ControllerKind::Ctlc => {
+            if !c.segment.is_empty() {
+                return Err(invalid(f, "controller.segment: voltage segments belong to kind = \"open-loop\""));
+            }
+            let need = |what: &str| invalid(f, format!("controller: missing field `{what}` (kind = \"ctlc\")"));
+            let model = c.model.ok_or_else(|| need("model"))?;
+            let kp = c.kp.ok_or_else(|| need("kp"))?;
+            let kv = c.kv.ok_or_else(|| need("kv"))?;
+            for i in 0..3 {
+                check(["kp[0]", "kp[1]", "kp[2]"][i], kp[i], "1/s^2", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
+                check(["kv[0]", "kv[1]", "kv[2]"][i], kv[i], "1/s", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
+            }
+            ControlLaw::Ctlc {
+                variant: model.into(),
+                gains: CtlcGains { kp: Vector3::from(kp), kv: Vector3::from(kv) },
+                form: match c.feedforward {
+                    FormName::Exact => FeedforwardForm::Exact,
+                    FormName::AsPrinted => FeedforwardForm::AsPrinted,
+                },
+                robot: controller_robot,
+            }
+        }
+        ControllerKind::OpenLoop => {
+            if c.model.is_some() || c.kp.is_some() || c.kv.is_some() || controller_robot.is_some() {
+                return Err(invalid(f, "controller: model, kp, kv and robot belong to kind = \"ctlc\"; an open loop takes [[controller.segment]] entries"));
+            }
+            let n = robot.wheel_count();
+            let mut segments = Vec::new();
+            let mut earliest = 0.0;
+            for (i, g) in c.segment.iter().enumerate() {
+                let pre = format!("controller.segment[{i}]");
+                if g.u_v.len() != n {
+                    return Err(invalid(f, format!("{pre}.u_v: {} voltages given for a robot with {n} wheels", g.u_v.len())));
+                }
+                check("at_s", g.at_s, "s", Domain::Closed { min: earliest, max: 1e9 }).map_err(|e| range_err(f, &pre, e, 1.0, "s; segments in time order, each after the previous ramp"))?;
+                check("ramp_s", g.ramp_s, "s", Domain::NonNegative).map_err(|e| range_err(f, &pre, e, 1.0, "s"))?;
+                for u in &g.u_v {
+                    check("u_v", *u, "V", Domain::Finite).map_err(|e| range_err(f, &pre, e, 1.0, "V"))?;
+                }
+                earliest = g.at_s + g.ramp_s;
+                segments.push(SegmentSpec { at_s: g.at_s, u_v: g.u_v.clone(), ramp_s: g.ramp_s });
+            }
+            ControlLaw::OpenLoop { segments }
+        }
+    };
+    let terrain = terrain_from(&sf, f, robot.params.wheel_radius)?;
+    let plant = match sf.plant.kind {
+        PlantKind::Model => {
+            let variant = sf.plant.model.ok_or_else(|| invalid(f, "plant: missing field `model` (kind = \"model\")"))?;
+            if terrain != Terrain::default() {
+                return Err(invalid(f, "obstacles, patches and pushes need the slipping plant: set plant.kind = \"slipping\""));
+            }
+            PlantSpec::Model { variant: variant.into() }
+        }
+        PlantKind::Slipping => {
+            if sf.plant.model.is_some() {
+                return Err(invalid(f, "plant.model: the slipping plant is not a model variant; remove `model` (its floor and contact come from the robot's [contact] table)"));
+            }
+            let slip = robot.contact.ok_or_else(|| invalid(f, format!("plant.kind = \"slipping\" needs a [contact] table in the robot file {}", sf.robot)))?;
+            PlantSpec::Slipping { slip, terrain }
+        }
+    };
     let scenario = Scenario {
-        name: sf.name.unwrap_or_else(|| Path::new(file).file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned())),
-        description: sf.description.unwrap_or_default(),
+        name: sf.name.clone().unwrap_or_else(|| Path::new(file).file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned())),
+        description: sf.description.clone().unwrap_or_default(),
         robot,
-        plant_variant: sf.plant.model.into(),
-        controller: ControllerSpec {
-            variant: c.model.into(),
-            gains,
-            form: match c.feedforward {
-                FormName::Exact => FeedforwardForm::Exact,
-                FormName::AsPrinted => FeedforwardForm::AsPrinted,
-            },
-            limit,
-            robot: controller_robot,
-        },
+        plant,
+        controller: ControllerSpec { law, limit },
         trajectory,
         initial_pose_world: initial_pose,
         initial_twist_body: Vector3::from(sf.initial.twist_body),
@@ -608,6 +767,38 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         },
     };
     Ok(scenario)
+}
+
+/// The scenario's obstacles, patches and pushes, each checked, errors naming its index.
+fn terrain_from(sf: &ScenarioFile, f: &str, wheel_radius_m: f64) -> Result<Terrain, ConfigError> {
+    let mut t = Terrain::default();
+    let indexed = |kind: &str, i: usize, e: ParamError| {
+        let field = e.field.split('.').nth(1).unwrap_or(e.field).to_string();
+        let unit = e.unit;
+        range_err_key(f, format!("{kind}[{i}].{field}"), e, 1.0, unit)
+    };
+    for (i, o) in sf.obstacle.iter().enumerate() {
+        let ob = Obstacle { center_m: o.center_m, size_m: o.size_m, height_m: o.height_m };
+        Terrain { obstacles: vec![ob], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("obstacle", i, e))?;
+        t.obstacles.push(ob);
+    }
+    for (i, p) in sf.patch.iter().enumerate() {
+        let pa = Patch { center_m: p.center_m, size_m: p.size_m, mu: p.mu };
+        Terrain { patches: vec![pa], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("patch", i, e))?;
+        t.patches.push(pa);
+    }
+    for (i, p) in sf.push.iter().enumerate() {
+        let duration = p.duration_s.unwrap_or(0.005);
+        let force = match (p.force_world_n, p.impulse_world_n_s) {
+            (Some(fw), None) => fw,
+            (None, Some(j)) => [j[0] / duration, j[1] / duration],
+            _ => return Err(invalid(f, format!("push[{i}]: give either force_world_n (N, over duration_s) or impulse_world_n_s (N*s, spread over duration_s, default 5 ms)"))),
+        };
+        let pu = Push { start_s: p.start_s, duration_s: duration, force_world_n: force, point_body_m: p.point_body_m };
+        Terrain { pushes: vec![pu], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("push", i, e))?;
+        t.pushes.push(pu);
+    }
+    Ok(t)
 }
 
 #[cfg(test)]

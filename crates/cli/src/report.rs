@@ -18,8 +18,8 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> serde_json::Valu
         obj.insert("scenario".into(), json!(scenario.name));
         obj.insert("wheel_count".into(), json!(result.wheel_count));
         obj.insert("voltage_limit_v".into(), json!(if result.voltage_limit_v.is_finite() { Some(result.voltage_limit_v) } else { None }));
-        obj.insert("controller_model".into(), json!(scenario.controller.variant.name()));
-        obj.insert("plant_model".into(), json!(scenario.plant_variant.name()));
+        obj.insert("controller".into(), json!(scenario.controller.label()));
+        obj.insert("plant".into(), json!(scenario.plant.label()));
         obj.insert("sample_period_s".into(), json!(scenario.timing.sample_period_s()));
         obj.insert("preflight_peak_required_voltage_v".into(), json!(result.preflight.map(|p| p.peak_required_v)));
         obj.insert("warnings".into(), json!(result.warnings));
@@ -75,13 +75,11 @@ fn report_html(scenario: &Scenario, result: &RunResult, summary: &serde_json::Va
     );
     let _ = writeln!(
         h,
-        "<p>Robot <b>{}</b> ({} wheels); controller: CTLC on the <b>{}</b> model ({:?} feedforward); plant: model plant, <b>{}</b>; \
-         {:?}; {} s simulated.</p>",
+        "<p>Robot <b>{}</b> ({} wheels); controller: <b>{}</b>; plant: <b>{}</b>; {:?}; {} s simulated.</p>",
         esc(&scenario.robot.name),
         result.wheel_count,
-        scenario.controller.variant,
-        scenario.controller.form,
-        scenario.plant_variant,
+        esc(&scenario.controller.label()),
+        esc(&scenario.plant.label()),
         scenario.timing,
         scenario.duration_s
     );

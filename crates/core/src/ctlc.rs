@@ -81,6 +81,16 @@ pub struct Command<T: Real, const N: usize> {
     pub error_rate_world: Vector3<T>,
 }
 
+/// The tracking error `e = X − X_d` (heading wrapped to (−π, π]) and its rate
+/// `ė = T(θ) V_R − Ẋ_d`, world frame, given `cos θ`, `sin θ` of the estimate's heading.
+#[inline]
+pub fn tracking_error<T: Real>(cos_theta: T, sin_theta: T, estimate: &Estimate<T>, reference: &Reference<T>) -> (Vector3<T>, Vector3<T>) {
+    let mut e = estimate.pose_world - reference.pose_world;
+    e.z = wrap_angle(e.z);
+    let edot = rotate(cos_theta, sin_theta, &estimate.twist_body) - reference.velocity_world;
+    (e, edot)
+}
+
 /// The computed-torque-like controller. It owns *its own* model of the robot, which need not
 /// be the plant's.
 #[derive(Debug, Clone, PartialEq)]
@@ -146,10 +156,7 @@ impl<T: Real, const N: usize> Ctlc<T, N> {
     #[inline]
     pub fn update_with_heading(&self, cos_theta: T, sin_theta: T, estimate: &Estimate<T>, reference: &Reference<T>) -> Command<T, N> {
         let v = &estimate.twist_body;
-        let mut e = estimate.pose_world - reference.pose_world;
-        e.z = wrap_angle(e.z);
-        let xdot = rotate(cos_theta, sin_theta, v);
-        let edot = xdot - reference.velocity_world;
+        let (e, edot) = tracking_error(cos_theta, sin_theta, estimate, reference);
         let fb_world = -(self.gains.kv.component_mul(&edot) + self.gains.kp.component_mul(&e));
         // T⁻¹ is the rotation by −θ
         let mut acc_ff = rotate(cos_theta, -sin_theta, &reference.accel_world);

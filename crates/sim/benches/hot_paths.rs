@@ -62,12 +62,12 @@ fn model_plant_rk4_step_generic(b: Bencher) {
 #[divan::bench(sample_count = 200)]
 fn fig5_closed_loop_10s_1khz(b: Bencher) {
     let s = fig5();
-    let plant = ModelPlant::new(s.robot.model::<4>(s.plant_variant).unwrap());
-    let c = Ctlc::new(s.robot.model::<4>(s.controller.variant).unwrap(), s.controller.gains, s.controller.limit).unwrap();
+    let plant = ModelPlant::new(s.robot.model::<4>(ModelVariant::Consistent).unwrap());
+    let mut c = Ctlc::new(s.robot.model::<4>(ModelVariant::Consistent).unwrap(), CtlcGains::paper(), s.controller.limit).unwrap();
     let x0 = ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
     b.bench_local(|| {
         let mut summary = SummaryAccumulator::new();
-        let out = simulate(&plant, &c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary).unwrap();
+        let out = simulate(&plant, &mut c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary).unwrap();
         black_box((out, summary.summary()))
     });
 }
@@ -82,7 +82,7 @@ fn sin_cos_f64(b: Bencher) {
 fn fig5_closed_loop_10s_1khz_c_baseline(b: Bencher) {
     // the same loop in straightforward scalar C (crates/baseline), timed in the same run
     let s = fig5();
-    let model = s.robot.model::<4>(s.controller.variant).unwrap();
-    let c = omnitrack_baseline::Fig5C::new(&model, &s.controller.gains, 24.0, 0.5, 0.8, 1e-3, 10.0);
+    let model = s.robot.model::<4>(omnitrack_core::ModelVariant::Consistent).unwrap();
+    let c = omnitrack_baseline::Fig5C::new(&model, &omnitrack_core::CtlcGains::paper(), 24.0, 0.5, 0.8, 1e-3, 10.0);
     b.bench_local(|| black_box(c.run()));
 }

@@ -15,18 +15,27 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod controller;
 pub mod integrate;
 pub mod log;
 pub mod plant;
 pub mod preflight;
 pub mod scenario;
 pub mod sim;
+pub mod slip;
 pub mod summary;
+pub mod terrain;
 
+pub use controller::{Controller, OpenLoop, VoltageSegment};
 pub use integrate::{OdeState, rk4_step};
 pub use log::{Log, LogRecorder};
-pub use plant::{ModelPlant, Plant};
+pub use plant::{ModelPlant, Plant, WheelReport};
 pub use preflight::{Infeasible, PreflightReport, check_supply};
-pub use scenario::{ControllerSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck, TrajectorySpec};
+pub use scenario::{
+    ControlLaw, ControllerSpec, PlantSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SegmentSpec, SupplyCheck,
+    TrajectorySpec,
+};
 pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
+pub use slip::{SlipLaw, SlipParams, SlipPlant, SlipState};
 pub use summary::{Summary, SummaryAccumulator};
+pub use terrain::{Obstacle, Patch, Push, Terrain};

@@ -85,17 +85,12 @@ impl Log {
 pub struct LogRecorder<const N: usize> {
     log: Log,
     row: Vec<f64>,
-}
-
-impl<const N: usize> Default for LogRecorder<N> {
-    fn default() -> Self {
-        Self::new()
-    }
+    wheels: bool,
 }
 
 impl<const N: usize> LogRecorder<N> {
-    /// An empty recorder.
-    pub fn new() -> Self {
+    /// An empty recorder; `wheels`: also the per-wheel columns.
+    pub fn new(wheels: bool) -> Self {
         let mut cols: Vec<String> =
             ["t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d", "omega_d", "ex", "ey", "etheta"]
                 .iter()
@@ -103,8 +98,13 @@ impl<const N: usize> LogRecorder<N> {
                 .collect();
         cols.extend((1..=N).map(|i| format!("u{i}")));
         cols.push("saturated".into());
+        if wheels {
+            for name in ["w", "slip", "load", "traction_use", "i"] {
+                cols.extend((1..=N).map(|i| format!("{name}{i}")));
+            }
+        }
         let w = cols.len();
-        Self { log: Log::new(cols), row: Vec::with_capacity(w) }
+        Self { log: Log::new(cols), row: Vec::with_capacity(w), wheels }
     }
 
     /// The log so far.
@@ -127,7 +127,21 @@ impl<const N: usize> Observer<N> for LogRecorder<N> {
         self.row.extend(e.iter());
         self.row.extend(s.command.u.iter());
         self.row.push(if s.command.saturated { 1.0 } else { 0.0 });
+        if self.wheels {
+            match s.wheels {
+                Some(w) => {
+                    for a in [&w.speed_rad_s, &w.slip_m_s, &w.load_n, &w.traction_use, &w.current_a] {
+                        self.row.extend_from_slice(a);
+                    }
+                }
+                None => self.row.extend(std::iter::repeat_n(f64::NAN, 5 * N)),
+            }
+        }
         self.log.push_row(&self.row);
+    }
+
+    fn wants_wheels(&self) -> bool {
+        self.wheels
     }
 }
 

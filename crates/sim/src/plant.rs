@@ -5,6 +5,21 @@ use omnitrack_core::{DynamicModel, body_to_world};
 
 use crate::integrate::{OdeState, rk4_step};
 
+/// Per-wheel quantities of a plant at one instant, for logs and plots.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelReport<const N: usize> {
+    /// Wheel spin ω_w, rad/s.
+    pub speed_rad_s: [f64; N],
+    /// Longitudinal slip `s = v_d − R ω_w`, m/s (contact point ahead of the wheel surface > 0).
+    pub slip_m_s: [f64; N],
+    /// Normal load, N.
+    pub load_n: [f64; N],
+    /// |contact force| / its friction limit, [0, 1] (0 for a lifted wheel).
+    pub traction_use: [f64; N],
+    /// Armature current, A.
+    pub current_a: [f64; N],
+}
+
 /// A simulated robot driven by N motor voltages.
 pub trait Plant<const N: usize> {
     /// The plant's state.
@@ -18,6 +33,11 @@ pub trait Plant<const N: usize> {
 
     /// The true body twist (V_x m/s, V_y m/s, ω rad/s) in `state`.
     fn twist_body(&self, state: &Self::State) -> Vector3<f64>;
+
+    /// Per-wheel quantities in `state` under `u`, if this plant models its wheels.
+    fn wheel_report(&self, _t_s: f64, _state: &Self::State, _u: &SVector<f64, N>) -> Option<WheelReport<N>> {
+        None
+    }
 
     /// One classical RK4 step of `h_s` seconds from `t_s` under constant voltages `u`.
     ///

@@ -14,11 +14,15 @@ use omnitrack_core::{
     VoltageLimit, WheelLayout,
 };
 
+use crate::controller::{Controller, OpenLoop, VoltageSegment};
 use crate::log::{Log, LogRecorder};
 use crate::plant::ModelPlant;
+use crate::plant::Plant;
 use crate::preflight::{Infeasible, PreflightReport, check_supply};
 use crate::sim::{ControlTiming, Observer, Sample, SimError, simulate};
+use crate::slip::{SlipParams, SlipPlant};
 use crate::summary::{Summary, SummaryAccumulator};
+use crate::terrain::Terrain;
 
 /// The wheel counts a scenario may have.
 pub const SUPPORTED_WHEEL_COUNTS: core::ops::RangeInclusive<usize> = 3..=8;
@@ -34,6 +38,8 @@ pub struct RobotSpec {
     pub wheel_positions_m: Vec<[f64; 2]>,
     /// Hub drive directions, body frame (any nonzero length).
     pub drive_directions: Vec<[f64; 2]>,
+    /// Floor and contact parameters for the slipping plant, if the robot file gives them.
+    pub contact: Option<SlipParams>,
 }
 
 impl RobotSpec {
@@ -45,6 +51,7 @@ impl RobotSpec {
             params: RobotParams::paper(),
             wheel_positions_m: lay.positions().iter().map(|p| [p.x, p.y]).collect(),
             drive_directions: lay.drive_directions().iter().map(|d| [d.x, d.y]).collect(),
+            contact: Some(SlipParams::default()),
         }
     }
 
@@ -85,20 +92,87 @@ impl Trajectory<f64> for TrajectorySpec {
     }
 }
 
-/// The controller of a scenario. It has its own robot parameters (model mismatch) if `robot`
-/// is given, else the plant's.
+/// The control law of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControlLaw {
+    /// The CTLC on its own model of the robot: the plant's robot, or `robot` if given
+    /// (model mismatch).
+    Ctlc {
+        /// The model variant the controller is built on.
+        variant: ModelVariant,
+        /// PD gains.
+        gains: CtlcGains<f64>,
+        /// Exact or as-printed feedforward.
+        form: FeedforwardForm,
+        /// The controller's own robot, if it differs from the plant's.
+        robot: Option<RobotSpec>,
+    },
+    /// Voltages as a function of time: steps and ramps, for experiments on the robot itself.
+    OpenLoop {
+        /// The schedule (one voltage per wheel in each segment).
+        segments: Vec<SegmentSpec>,
+    },
+}
+
+/// One segment of an open-loop schedule, wheel count known at run time (see
+/// [`crate::VoltageSegment`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentSpec {
+    /// When the change starts, s.
+    pub at_s: f64,
+    /// The voltages it goes to, one per wheel, V.
+    pub u_v: Vec<f64>,
+    /// How long the change takes, s.
+    pub ramp_s: f64,
+}
+
+/// The controller of a scenario: a law and the supply's voltage limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerSpec {
-    /// The model variant the controller is built on.
-    pub variant: ModelVariant,
-    /// PD gains.
-    pub gains: CtlcGains<f64>,
-    /// Exact or as-printed feedforward.
-    pub form: FeedforwardForm,
+    /// The law.
+    pub law: ControlLaw,
     /// Voltage limit and saturation policy.
     pub limit: VoltageLimit<f64>,
-    /// The controller's own robot, if it differs from the plant's.
-    pub robot: Option<RobotSpec>,
+}
+
+impl ControllerSpec {
+    /// A short description for reports: `CTLC on the consistent model` or `open loop`.
+    pub fn label(&self) -> String {
+        match &self.law {
+            ControlLaw::Ctlc { variant, form, .. } => match form {
+                FeedforwardForm::Exact => format!("CTLC on the {variant} model"),
+                FeedforwardForm::AsPrinted => format!("CTLC on the {variant} model, eq. (18) as printed"),
+            },
+            ControlLaw::OpenLoop { .. } => "open-loop voltage schedule".into(),
+        }
+    }
+}
+
+/// The simulated robot of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantSpec {
+    /// The model plant: eq. (17) integrated exactly, under a model variant.
+    Model {
+        /// The variant.
+        variant: ModelVariant,
+    },
+    /// The slipping plant (MODEL.md §7), on a floor with obstacles, patches and pushes.
+    Slipping {
+        /// Floor and contact parameters.
+        slip: SlipParams,
+        /// What is on the floor, and the pushes.
+        terrain: Terrain,
+    },
+}
+
+impl PlantSpec {
+    /// A short description for reports.
+    pub fn label(&self) -> String {
+        match self {
+            PlantSpec::Model { variant } => format!("model plant ({variant})"),
+            PlantSpec::Slipping { slip, .. } => format!("slipping plant (floor mu = {}, v_s = {} m/s)", slip.floor_mu, slip.slip_speed_m_s),
+        }
+    }
 }
 
 /// What to do when the commanded motion needs more voltage than the supply gives.
@@ -122,8 +196,8 @@ pub struct Scenario {
     pub description: String,
     /// The plant's robot.
     pub robot: RobotSpec,
-    /// The plant's model variant (the plant is the model plant, eq. 17).
-    pub plant_variant: ModelVariant,
+    /// The plant.
+    pub plant: PlantSpec,
     /// The controller.
     pub controller: ControllerSpec,
     /// The desired motion.
@@ -162,6 +236,19 @@ pub enum ScenarioError {
     /// An unsupported number of wheels.
     #[error("{0} wheels: omnitrack runs robots with 3 to 8 wheels")]
     WheelCount(usize),
+    /// The slipping plant could not be built.
+    #[error(transparent)]
+    Slip(#[from] crate::slip::SlipPlantError),
+    /// An open-loop segment with the wrong number of voltages.
+    #[error("controller.segment[{index}]: {given} voltages given for {wheels} wheels")]
+    SegmentLength {
+        /// Segment index.
+        index: usize,
+        /// Voltages given.
+        given: usize,
+        /// Wheels.
+        wheels: usize,
+    },
     /// The controller's robot has another number of wheels than the plant's.
     #[error("the controller's robot has {controller} wheels but the plant's has {plant}")]
     WheelCountMismatch {
@@ -216,7 +303,7 @@ macro_rules! dispatch {
 impl Scenario {
     fn check_wheels(&self) -> Result<usize, ScenarioError> {
         let n = self.robot.wheel_count();
-        if let Some(r) = &self.controller.robot
+        if let ControlLaw::Ctlc { robot: Some(r), .. } = &self.controller.law
             && r.wheel_count() != n
         {
             return Err(ScenarioError::WheelCountMismatch { plant: n, controller: r.wheel_count() });
@@ -238,17 +325,39 @@ impl Scenario {
     }
 }
 
-struct Built<const N: usize> {
-    plant: ModelPlant<N>,
-    ctlc: Ctlc<f64, N>,
+enum AnyPlant<const N: usize> {
+    Model(Box<ModelPlant<N>>),
+    Slip(Box<SlipPlant<N>>),
 }
 
-fn build<const N: usize>(s: &Scenario) -> Result<Built<N>, ScenarioError> {
-    let plant = ModelPlant::new(s.robot.model::<N>(s.plant_variant)?);
-    let ctrl_robot = s.controller.robot.as_ref().unwrap_or(&s.robot);
-    let ctlc =
-        Ctlc::new(ctrl_robot.model::<N>(s.controller.variant)?, s.controller.gains, s.controller.limit)?.with_form(s.controller.form);
-    Ok(Built { plant, ctlc })
+enum AnyController<const N: usize> {
+    Ctlc(Box<Ctlc<f64, N>>),
+    Open(OpenLoop<N>),
+}
+
+fn build<const N: usize>(s: &Scenario) -> Result<(AnyPlant<N>, AnyController<N>), ScenarioError> {
+    let plant = match &s.plant {
+        PlantSpec::Model { variant } => AnyPlant::Model(Box::new(ModelPlant::new(s.robot.model::<N>(*variant)?))),
+        PlantSpec::Slipping { slip, terrain } => {
+            AnyPlant::Slip(Box::new(SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?))
+        }
+    };
+    let controller = match &s.controller.law {
+        ControlLaw::Ctlc { variant, gains, form, robot } => {
+            let r = robot.as_ref().unwrap_or(&s.robot);
+            AnyController::Ctlc(Box::new(Ctlc::new(r.model::<N>(*variant)?, *gains, s.controller.limit)?.with_form(*form)))
+        }
+        ControlLaw::OpenLoop { segments } => {
+            let mut segs = Vec::with_capacity(segments.len());
+            for (index, g) in segments.iter().enumerate() {
+                let u_v: [f64; N] =
+                    g.u_v.as_slice().try_into().map_err(|_| ScenarioError::SegmentLength { index, given: g.u_v.len(), wheels: N })?;
+                segs.push(VoltageSegment { at_s: g.at_s, u_v, ramp_s: g.ramp_s });
+            }
+            AnyController::Open(OpenLoop::new(segs, s.controller.limit)?)
+        }
+    };
+    Ok((plant, controller))
 }
 
 struct Progress<'a, 'b> {
@@ -270,12 +379,58 @@ impl<const N: usize> Observer<N> for Progress<'_, '_> {
     }
 }
 
+/// Runs `f` with the concrete plant and controller of a scenario.
+macro_rules! with_parts {
+    ($plant:expr, $ctrl:expr, |$p:ident, $c:ident| $body:expr) => {
+        match ($plant, $ctrl) {
+            (AnyPlant::Model($p), AnyController::Ctlc($c)) => {
+                let ($p, $c) = (&**$p, &mut **$c);
+                $body
+            }
+            (AnyPlant::Model($p), AnyController::Open($c)) => {
+                let $p = &**$p;
+                $body
+            }
+            (AnyPlant::Slip($p), AnyController::Ctlc($c)) => {
+                let ($p, $c) = (&**$p, &mut **$c);
+                $body
+            }
+            (AnyPlant::Slip($p), AnyController::Open($c)) => {
+                let $p = &**$p;
+                $body
+            }
+        }
+    };
+}
+
+fn initial<const N: usize, P: InitialState<N>>(plant: &P, s: &Scenario) -> P::State {
+    plant.initial_state(s.initial_pose_world, s.initial_twist_body)
+}
+
+/// How a plant makes its start state from a pose and a body twist.
+pub trait InitialState<const N: usize>: Plant<N> {
+    /// The state at rest-relative start: pose, twist, everything else consistent with them.
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State;
+}
+
+impl<const N: usize> InitialState<N> for ModelPlant<N> {
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State {
+        ModelPlant::<N>::state(pose_world, twist_body)
+    }
+}
+
+impl<const N: usize> InitialState<N> for SlipPlant<N> {
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State {
+        self.state(pose_world, twist_body)
+    }
+}
+
 fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
-    let b = build::<N>(s)?;
+    let (mut plant, mut controller) = build::<N>(s)?;
     let mut warnings = Vec::new();
-    let preflight = match s.supply_check {
-        SupplyCheck::Off => None,
-        mode => match check_supply(&b.ctlc, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
+    let preflight = match (&controller, s.supply_check) {
+        (_, SupplyCheck::Off) | (AnyController::Open(_), _) => None,
+        (AnyController::Ctlc(c), mode) => match check_supply(&**c, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
             Ok(r) => Some(r),
             Err(e) if mode == SupplyCheck::Warn => {
                 warnings.push(e.to_string());
@@ -284,38 +439,46 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
             Err(e) => return Err(e.into()),
         },
     };
-    let x0 = ModelPlant::<N>::state(s.initial_pose_world, s.initial_twist_body);
-    let progress = Progress { report: &mut options.progress, every: 1000, count: 0, duration_s: s.duration_s };
-    let (summary, log) = if options.record_log {
-        let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(), progress);
-        simulate(&b.plant, &b.ctlc, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
-        (obs.0.summary(), obs.1.into_log())
-    } else {
-        let mut obs = (SummaryAccumulator::new(), progress);
-        simulate(&b.plant, &b.ctlc, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
-        (obs.0.summary(), Log::default())
+    let limit = match &controller {
+        AnyController::Ctlc(c) => c.limit().max_abs_v(),
+        AnyController::Open(o) => o.voltage_limit_v(),
     };
+    let progress = Progress { report: &mut options.progress, every: 1000, count: 0, duration_s: s.duration_s };
+    let wheels = matches!(plant, AnyPlant::Slip(_));
+    let (summary, log) = with_parts!(&mut plant, &mut controller, |p, c| {
+        let x0 = initial(p, s);
+        if options.record_log {
+            let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(wheels), progress);
+            simulate(p, c, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
+            (obs.0.summary(), obs.1.into_log())
+        } else {
+            let mut obs = (SummaryAccumulator::new(), progress);
+            simulate(p, c, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
+            (obs.0.summary(), Log::default())
+        }
+    });
     if summary.saturated_fraction > 0.0 {
         warnings.push(format!(
-            "the voltage limit of {} V was active in {:.1}% of the control periods",
-            b.ctlc.limit().max_abs_v(),
+            "the voltage limit of {limit} V was active in {:.1}% of the control periods",
             100.0 * summary.saturated_fraction
         ));
     }
-    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: b.ctlc.limit().max_abs_v() })
+    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit })
 }
 
 fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
-    let b = build::<N>(s)?;
-    let x0 = ModelPlant::<N>::state(s.initial_pose_world, s.initial_twist_body);
+    let (mut plant, mut controller) = build::<N>(s)?;
     let mut times = Vec::with_capacity(repeat);
-    for _ in 0..repeat {
-        let mut summary = SummaryAccumulator::new();
-        let t0 = Instant::now();
-        let out = simulate(&b.plant, &b.ctlc, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
-        times.push(t0.elapsed().as_secs_f64());
-        std::hint::black_box((out, summary.summary()));
-    }
+    with_parts!(&mut plant, &mut controller, |p, c| {
+        let x0 = initial(p, s);
+        for _ in 0..repeat {
+            let mut summary = SummaryAccumulator::new();
+            let t0 = Instant::now();
+            let out = simulate(p, c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
+            times.push(t0.elapsed().as_secs_f64());
+            std::hint::black_box((out.samples, summary.summary()));
+        }
+    });
     Ok(times)
 }
 
@@ -326,13 +489,15 @@ pub fn fig5() -> Scenario {
         name: "fig5".into(),
         description: "Huang, Cao & Leng (2010) Fig. 5: CTLC tracking the circle of eq. (21)".into(),
         robot: RobotSpec::paper(),
-        plant_variant: ModelVariant::Consistent,
+        plant: PlantSpec::Model { variant: ModelVariant::Consistent },
         controller: ControllerSpec {
-            variant: ModelVariant::Consistent,
-            gains: CtlcGains::paper(),
-            form: FeedforwardForm::Exact,
+            law: ControlLaw::Ctlc {
+                variant: ModelVariant::Consistent,
+                gains: CtlcGains::paper(),
+                form: FeedforwardForm::Exact,
+                robot: None,
+            },
             limit: VoltageLimit::new(24.0, omnitrack_core::SaturationPolicy::Clip).expect("24 V is a valid limit"),
-            robot: None,
         },
         trajectory: TrajectorySpec::Circle(Circle::paper(omnitrack_core::HeadingMode::Fixed(0.0))),
         initial_pose_world: Vector3::new(0.0, -0.5, 0.0),

@@ -1,7 +1,10 @@
 //! The control loop: a controller against a plant, following a trajectory.
 
 use nalgebra::{SVector, Vector3};
-use omnitrack_core::{Command, Ctlc, Estimate, Reference, Trajectory};
+use omnitrack_core::{Command, Estimate, Reference, Trajectory};
+
+use crate::controller::Controller;
+use crate::plant::WheelReport;
 
 use crate::integrate::{OdeState, rk4_step};
 use crate::plant::Plant;
@@ -52,12 +55,19 @@ pub struct Sample<'a, const N: usize> {
     pub command: &'a Command<f64, N>,
     /// Whether this is the last sample (at the end time; its command is not applied).
     pub last: bool,
+    /// Per-wheel quantities, when the plant reports them and an observer asked.
+    pub wheels: Option<&'a WheelReport<N>>,
 }
 
 /// Something that watches a run sample by sample (a log, a summary, progress).
 pub trait Observer<const N: usize> {
     /// Called once per sample, in time order.
     fn observe(&mut self, sample: &Sample<'_, N>);
+
+    /// Whether this observer uses [`Sample::wheels`] (which costs the plant an evaluation).
+    fn wants_wheels(&self) -> bool {
+        false
+    }
 }
 
 impl<const N: usize> Observer<N> for () {
@@ -71,6 +81,10 @@ impl<const N: usize, A: Observer<N>, B: Observer<N>> Observer<N> for (A, B) {
         self.0.observe(s);
         self.1.observe(s);
     }
+
+    fn wants_wheels(&self) -> bool {
+        self.0.wants_wheels() || self.1.wants_wheels()
+    }
 }
 
 impl<const N: usize, A: Observer<N>, B: Observer<N>, C: Observer<N>> Observer<N> for (A, B, C) {
@@ -79,6 +93,10 @@ impl<const N: usize, A: Observer<N>, B: Observer<N>, C: Observer<N>> Observer<N>
         self.0.observe(s);
         self.1.observe(s);
         self.2.observe(s);
+    }
+
+    fn wants_wheels(&self) -> bool {
+        self.0.wants_wheels() || self.1.wants_wheels() || self.2.wants_wheels()
     }
 }
 
@@ -123,9 +141,9 @@ pub struct SimOutcome<S> {
 /// Runs `controller` on `plant` from `initial` for `duration_s` seconds, following
 /// `trajectory`, feeding back the true state. Samples are observed at `t = k T` for
 /// `k = 0..=K`, `K = duration_s / T` rounded.
-pub fn simulate<const N: usize, P, Tr, O>(
+pub fn simulate<const N: usize, P, C, Tr, O>(
     plant: &P,
-    controller: &Ctlc<f64, N>,
+    controller: &mut C,
     trajectory: &Tr,
     initial: P::State,
     duration_s: f64,
@@ -134,6 +152,7 @@ pub fn simulate<const N: usize, P, Tr, O>(
 ) -> Result<SimOutcome<P::State>, SimError>
 where
     P: Plant<N>,
+    C: Controller<N> + ?Sized,
     Tr: Trajectory<f64> + ?Sized,
     O: Observer<N> + ?Sized,
 {
@@ -159,12 +178,13 @@ where
     if steps == 0 {
         return Err(SimError::BadTiming { field: "period_s", value: period, why: "is longer than the run" });
     }
-    let control = |t: f64, s: &P::State| -> (Reference<f64>, Command<f64, N>) {
+    let mut control = |t: f64, s: &P::State| -> (Reference<f64>, Command<f64, N>) {
         let reference = trajectory.sample(t);
         let est = Estimate { pose_world: plant.pose_world(s), twist_body: plant.twist_body(s) };
-        let cmd = controller.update(&est, &reference);
+        let cmd = controller.command(t, &est, &reference);
         (reference, cmd)
     };
+    let wants_wheels = observer.wants_wheels();
     let mut x = initial;
     let h = period / substeps as f64;
     for k in 0..=steps {
@@ -175,7 +195,9 @@ where
             return Err(SimError::Diverged { t_s: t });
         }
         let (reference, command) = control(t, &x);
+        let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         observer.observe(&Sample {
+            wheels: wheels.as_ref(),
             t_s: t,
             pose_world: pose,
             twist_body: twist,

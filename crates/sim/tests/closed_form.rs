@@ -50,7 +50,7 @@ fn max_deviation(variant: ModelVariant, heading: HeadingMode<f64>, form: Feedfor
             worst = worst.max((s.command.error_world[axis] - want).abs());
         }
     };
-    simulate(&plant, &ctlc, &traj, initial, 10.0, ControlTiming::Continuous { step_s: 5e-4 }, &mut obs).unwrap();
+    simulate(&plant, &mut ctlc.clone(), &traj, initial, 10.0, ControlTiming::Continuous { step_s: 5e-4 }, &mut obs).unwrap();
     worst
 }
 
@@ -122,7 +122,8 @@ fn printed_eq_18_leaves_a_steady_error_of_about_9_mm_when_turning() {
             hi = hi.max(p);
         }
     };
-    simulate(&plant, &ctlc, &traj, Vector6::from(FIG5_START), 10.0, ControlTiming::Continuous { step_s: 1e-3 }, &mut obs).unwrap();
+    simulate(&plant, &mut ctlc.clone(), &traj, Vector6::from(FIG5_START), 10.0, ControlTiming::Continuous { step_s: 1e-3 }, &mut obs)
+        .unwrap();
     eprintln!("steady position error with eq. (18) as printed: {:.2} to {:.2} mm", lo * 1e3, hi * 1e3);
     assert!(lo > 7.0e-3 && hi < 10.0e-3, "{lo} .. {hi}");
 }

@@ -1,0 +1,135 @@
+//! What drives the plant: the CTLC, or a voltage schedule for experiments on the robot itself.
+
+use nalgebra::SVector;
+use omnitrack_core::ctlc::tracking_error;
+use omnitrack_core::{Command, Ctlc, Estimate, ParamError, Reference, VoltageLimit};
+
+/// A controller as the loop sees it: time, the state it is shown and the reference in, a
+/// command out.
+pub trait Controller<const N: usize> {
+    /// The command at `t_s`.
+    fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N>;
+
+    /// The voltage limit it applies, V (infinite for none).
+    fn voltage_limit_v(&self) -> f64;
+}
+
+impl<const N: usize> Controller<N> for Ctlc<f64, N> {
+    #[inline]
+    fn command(&mut self, _t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N> {
+        self.update(estimate, reference)
+    }
+
+    fn voltage_limit_v(&self) -> f64 {
+        self.limit().max_abs_v()
+    }
+}
+
+/// One change in an open-loop voltage schedule: from `at_s` on, the voltages move linearly
+/// to `u_v` over `ramp_s` seconds (0: a step), then hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VoltageSegment<const N: usize> {
+    /// When the change starts, s, [0, +∞), increasing from one segment to the next.
+    pub at_s: f64,
+    /// The voltages it goes to, V, finite.
+    pub u_v: [f64; N],
+    /// How long the change takes, s, [0, +∞).
+    pub ramp_s: f64,
+}
+
+/// Open loop: voltages as a function of time only (steps, ramps), within the supply limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpenLoop<const N: usize> {
+    segments: Vec<VoltageSegment<N>>,
+    limit: VoltageLimit<f64>,
+}
+
+impl<const N: usize> OpenLoop<N> {
+    /// A schedule starting from 0 V. Segments must start at increasing times, each after the
+    /// previous ramp has ended.
+    pub fn new(segments: Vec<VoltageSegment<N>>, limit: VoltageLimit<f64>) -> Result<Self, ParamError> {
+        use omnitrack_core::Domain::{Closed, Finite, NonNegative};
+        use omnitrack_core::error::check;
+        let mut earliest = 0.0;
+        for s in &segments {
+            check("at_s", s.at_s, "s", Closed { min: earliest, max: f64::MAX })?;
+            check("ramp_s", s.ramp_s, "s", NonNegative)?;
+            for u in s.u_v {
+                check("u_v", u, "V", Finite)?;
+            }
+            earliest = s.at_s + s.ramp_s;
+        }
+        Ok(Self { segments, limit })
+    }
+
+    /// The scheduled voltages at `t_s`, before the limit.
+    pub fn scheduled(&self, t_s: f64) -> SVector<f64, N> {
+        let mut u = [0.0; N];
+        for s in &self.segments {
+            if t_s < s.at_s {
+                break;
+            }
+            let w = if s.ramp_s > 0.0 { ((t_s - s.at_s) / s.ramp_s).min(1.0) } else { 1.0 };
+            for (ui, target) in u.iter_mut().zip(s.u_v) {
+                *ui += w * (target - *ui);
+            }
+        }
+        SVector::from(u)
+    }
+}
+
+impl<const N: usize> Controller<N> for OpenLoop<N> {
+    fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N> {
+        let (s, c) = estimate.pose_world.z.sin_cos();
+        let (e, edot) = tracking_error(c, s, estimate, reference);
+        let u_unlimited = self.scheduled(t_s);
+        let mut u = u_unlimited;
+        let saturated = self.limit.apply(&mut u);
+        Command {
+            u,
+            u_unlimited,
+            u_feedforward: u_unlimited,
+            u_feedback: SVector::zeros(),
+            saturated,
+            error_world: e,
+            error_rate_world: edot,
+        }
+    }
+
+    fn voltage_limit_v(&self) -> f64 {
+        self.limit.max_abs_v()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omnitrack_core::SaturationPolicy;
+
+    #[test]
+    fn schedule_steps_and_ramps() {
+        let ol = OpenLoop::<2>::new(
+            vec![
+                VoltageSegment { at_s: 1.0, u_v: [10.0, -10.0], ramp_s: 0.0 },
+                VoltageSegment { at_s: 2.0, u_v: [20.0, 0.0], ramp_s: 2.0 },
+            ],
+            VoltageLimit::new(24.0, SaturationPolicy::Clip).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(ol.scheduled(0.5), SVector::<f64, 2>::new(0.0, 0.0));
+        assert_eq!(ol.scheduled(1.5), SVector::<f64, 2>::new(10.0, -10.0));
+        assert_eq!(ol.scheduled(3.0), SVector::<f64, 2>::new(15.0, -5.0));
+        assert_eq!(ol.scheduled(9.0), SVector::<f64, 2>::new(20.0, 0.0));
+    }
+
+    #[test]
+    fn overlapping_segments_are_refused() {
+        let lim = VoltageLimit::new(24.0, SaturationPolicy::Clip).unwrap();
+        let e = OpenLoop::<1>::new(
+            vec![VoltageSegment { at_s: 1.0, u_v: [1.0], ramp_s: 2.0 }, VoltageSegment { at_s: 2.0, u_v: [2.0], ramp_s: 0.0 }],
+            lim,
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "at_s");
+    }
+}

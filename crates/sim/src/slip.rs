@@ -1,0 +1,467 @@
+//! The slipping plant (MODEL.md §7): a robot richer than any controller's model.
+//!
+//! Each wheel has its own spin ω_w. The contact point moves at `v_d = J_i V_R` along the hub
+//! and `v_a = H_F,i V_R` along the rollers; the wheel's rim at `R ω_w`. The longitudinal slip
+//! `s = v_d − R ω_w` gives the hub-direction traction `f_d = −μ N σ(s / v_s)` (σ = tanh, or an
+//! algebraic sigmoid), the rollers give `f_a = −(n/R) μ_F v_a`, and both together stay inside
+//! the friction ellipse `(f_d / μN)² + (f_a / ρμN)² ≤ 1`. Normal loads N_i carry the weight,
+//! shift with acceleration through the centre-of-gravity height (first-order lag τ, a state),
+//! grow and vanish as a wheel rides over an obstacle, and are never negative (lift-off).
+//!
+//! Per wheel: `n² J0 ω̇_w = n k2 i − n μ_T R ω_w − R f_d` (J0 includes the wheel; μ_T is the
+//! shaft damping); the armature current is quasi-static, `i = (u − k3 n ω_w)/R_a`, or follows
+//! `L_a di/dt = u − R_a i − k3 n ω_w`; an optional driver current limit holds |i| ≤ i_max.
+//! Body: `A V̇ + m ω (−V_y, V_x, 0)ᵀ = Jᵀ f_d + H_Fᵀ f_a + (terrain and push forces)`.
+//!
+//! With unbounded grip (μ → ∞, v_s → 0) and no load effects this is the `consistent` model.
+
+use core::ops::{Add, Mul};
+
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
+use omnitrack_core::error::{Domain, check};
+use omnitrack_core::{ParamError, RobotParams, WheelLayout};
+
+use crate::integrate::OdeState;
+use crate::plant::{Plant, WheelReport};
+use crate::terrain::{RideHeight, Terrain};
+
+/// The shape of the traction law `f = −μ N σ(s / v_s)`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SlipLaw {
+    /// σ(x) = tanh x.
+    #[default]
+    Tanh,
+    /// σ(x) = x / √(1 + x²): the same slope at 0, a slower approach to the limit, cheaper.
+    Algebraic,
+}
+
+impl SlipLaw {
+    #[inline]
+    fn sigma(self, x: f64) -> f64 {
+        match self {
+            SlipLaw::Tanh => x.tanh(),
+            SlipLaw::Algebraic => x / (1.0 + x * x).sqrt(),
+        }
+    }
+}
+
+/// The floor and the contact, beyond the robot's own parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlipParams {
+    /// Floor friction coefficient μ, [0, 10].
+    pub floor_mu: f64,
+    /// Traction law shape.
+    pub slip_law: SlipLaw,
+    /// Characteristic slip speed v_s, m/s, (0, 10]: the traction reaches tanh(1) = 76 % of μN
+    /// at this slip.
+    pub slip_speed_m_s: f64,
+    /// Height of the centre of gravity above the floor, m, [0, 10].
+    pub cog_height_m: f64,
+    /// Lag of the load transfer behind the acceleration, s, (0, 1].
+    pub load_transfer_time_constant_s: f64,
+    /// Ratio of the friction ellipse's roller-direction axis to its hub-direction axis, (0, 10].
+    pub roller_grip_ratio: f64,
+    /// Armature inductance L_a, H, [0, 1]; 0: quasi-static current (eq. 9).
+    pub armature_inductance_h: f64,
+    /// Driver current limit, A, (0, +∞]; infinite for none.
+    pub current_limit_a: f64,
+    /// Gravity, m/s², (0, 100].
+    pub gravity_m_s2: f64,
+    /// Height over which an obstacle's first-contact kink is rounded, m, (0, 0.01].
+    pub edge_smoothing_m: f64,
+}
+
+impl Default for SlipParams {
+    fn default() -> Self {
+        Self {
+            floor_mu: 0.8,
+            slip_law: SlipLaw::Tanh,
+            slip_speed_m_s: 0.05,
+            cog_height_m: 0.1,
+            load_transfer_time_constant_s: 0.02,
+            roller_grip_ratio: 1.0,
+            armature_inductance_h: 0.0,
+            current_limit_a: f64::INFINITY,
+            gravity_m_s2: 9.81,
+            edge_smoothing_m: 1e-3,
+        }
+    }
+}
+
+impl SlipParams {
+    /// Checks every field against its domain.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("floor_mu", self.floor_mu, "", Domain::Closed { min: 0.0, max: 10.0 })?;
+        check("slip_speed_m_s", self.slip_speed_m_s, "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
+        check("cog_height_m", self.cog_height_m, "m", Domain::Closed { min: 0.0, max: 10.0 })?;
+        check("load_transfer_time_constant_s", self.load_transfer_time_constant_s, "s", Domain::Closed { min: 1e-5, max: 1.0 })?;
+        check("roller_grip_ratio", self.roller_grip_ratio, "", Domain::Closed { min: 1e-3, max: 10.0 })?;
+        check("armature_inductance_h", self.armature_inductance_h, "H", Domain::Closed { min: 0.0, max: 1.0 })?;
+        if self.current_limit_a != f64::INFINITY {
+            check("current_limit_a", self.current_limit_a, "A", Domain::Positive)?;
+        }
+        check("gravity_m_s2", self.gravity_m_s2, "m/s^2", Domain::Closed { min: 1e-3, max: 100.0 })?;
+        check("edge_smoothing_m", self.edge_smoothing_m, "m", Domain::Closed { min: 1e-6, max: 0.01 })?;
+        Ok(())
+    }
+}
+
+/// The slipping plant's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlipState<const N: usize> {
+    /// `(x, y, θ)` world pose, `(V_x, V_y, ω)` body twist, `(a_x, a_y)` the lagged body
+    /// acceleration the load transfer follows (m/s²).
+    pub body: SVector<f64, 8>,
+    /// Wheel spins ω_w, rad/s.
+    pub wheel_speed: SVector<f64, N>,
+    /// Armature currents, A (a state only with inductance; otherwise unused, kept at 0).
+    pub current: SVector<f64, N>,
+}
+
+impl<const N: usize> Add for SlipState<N> {
+    type Output = Self;
+    #[inline]
+    fn add(self, o: Self) -> Self {
+        Self { body: self.body + o.body, wheel_speed: self.wheel_speed + o.wheel_speed, current: self.current + o.current }
+    }
+}
+
+impl<const N: usize> Mul<f64> for SlipState<N> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, k: f64) -> Self {
+        Self { body: self.body * k, wheel_speed: self.wheel_speed * k, current: self.current * k }
+    }
+}
+
+impl<const N: usize> OdeState for SlipState<N> {}
+
+/// Everything the plant computes at one instant: the derivative and its parts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evaluation<const N: usize> {
+    /// The state derivative.
+    pub derivative: SlipState<N>,
+    /// Per wheel: spin, slip, load, traction use, current.
+    pub wheels: WheelReport<N>,
+    /// Hub-direction traction on the body, N.
+    pub hub_force_n: [f64; N],
+    /// Roller-direction force on the body, N.
+    pub roller_force_n: [f64; N],
+    /// Voltage at each motor's terminals, V (the command, unless the current limit acts).
+    pub terminal_voltage_v: [f64; N],
+    /// Power flows, W: see [`Powers`].
+    pub powers: Powers,
+}
+
+/// Where the power goes at one instant, W. Electrical power in equals the rate of change of
+/// kinetic and magnetic energy plus every loss, minus the work of pushes and terrain:
+/// `electrical = d(KE + E_mag)/dt + joule + shaft_damping + roller + slip + conversion − push − terrain`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Powers {
+    /// Σ terminal voltage × current.
+    pub electrical: f64,
+    /// Σ R_a i².
+    pub joule: f64,
+    /// Σ n μ_T R ω_w².
+    pub shaft_damping: f64,
+    /// Σ −f_a v_a (≥ 0).
+    pub roller: f64,
+    /// Σ −f_d s (≥ 0): the power the slip dissipates.
+    pub slip: f64,
+    /// Σ (k3 − k2) n ω_w i: electrical power the motor constants' mismatch does not convert
+    /// (zero for an ideal motor, k2 = k3 in SI).
+    pub conversion: f64,
+    /// Power of the pushes on the body.
+    pub push: f64,
+    /// Power of the terrain's normal forces on the body (climbing an edge costs power).
+    pub terrain: f64,
+    /// d/dt of ½ L_a Σ i².
+    pub magnetic_rate: f64,
+}
+
+/// The slipping plant of an N-wheeled robot.
+#[derive(Debug, Clone)]
+pub struct SlipPlant<const N: usize> {
+    p: RobotParams<f64>,
+    slip: SlipParams,
+    layout: WheelLayout<f64, N>,
+    terrain: Terrain,
+    /// Minimum-norm split of (m g, −m h a_x, −m h a_y) over the wheels.
+    load_split: SMatrix<f64, N, 3>,
+    wheel_inertia: f64,
+    corner_mass: f64,
+}
+
+/// Why a slipping plant could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SlipPlantError {
+    /// A parameter outside its domain.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The wheel contacts do not span the floor plane, so the loads are undetermined.
+    #[error("the wheel contact points lie on a line: the robot cannot stand")]
+    CannotStand,
+}
+
+impl<const N: usize> SlipPlant<N> {
+    /// A slipping plant. The robot needs `rotor_inertia > 0` here: a wheel with no inertia
+    /// would have no spin dynamics to slip with.
+    pub fn new(params: RobotParams<f64>, layout: WheelLayout<f64, N>, slip: SlipParams, terrain: Terrain) -> Result<Self, SlipPlantError> {
+        params.validate()?;
+        check("rotor_inertia", params.rotor_inertia, "kg*m^2", Domain::Positive)?;
+        slip.validate()?;
+        terrain.validate(params.wheel_radius)?;
+        let mut a = SMatrix::<f64, 3, N>::zeros();
+        for (i, r) in layout.positions().iter().enumerate() {
+            a[(0, i)] = 1.0;
+            a[(1, i)] = r.x;
+            a[(2, i)] = r.y;
+        }
+        let aat = a * a.transpose();
+        let inv = aat.try_inverse().ok_or(SlipPlantError::CannotStand)?;
+        if aat.determinant().abs() < 1e-12 {
+            return Err(SlipPlantError::CannotStand);
+        }
+        let n = params.gear_ratio;
+        Ok(Self {
+            load_split: a.transpose() * inv,
+            wheel_inertia: n * n * params.rotor_inertia,
+            corner_mass: params.mass / N as f64,
+            p: params,
+            slip,
+            layout,
+            terrain,
+        })
+    }
+
+    /// The robot parameters.
+    pub fn params(&self) -> &RobotParams<f64> {
+        &self.p
+    }
+
+    /// The floor and contact parameters.
+    pub fn slip_params(&self) -> &SlipParams {
+        &self.slip
+    }
+
+    /// The wheel layout.
+    pub fn layout(&self) -> &WheelLayout<f64, N> {
+        &self.layout
+    }
+
+    /// A state at `pose_world` with body twist `twist_body`, every wheel rolling without
+    /// slip, no lagged acceleration, zero current.
+    pub fn state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> SlipState<N> {
+        let mut body = SVector::<f64, 8>::zeros();
+        body.fixed_rows_mut::<3>(0).copy_from(&pose_world);
+        body.fixed_rows_mut::<3>(3).copy_from(&twist_body);
+        SlipState { body, wheel_speed: self.layout.hub_speeds(&twist_body) / self.p.wheel_radius, current: SVector::zeros() }
+    }
+
+    /// Kinetic energy, J: body `½ m |v|² + ½ I_z ω²` plus wheels `½ n² J0 Σ ω_w²`.
+    pub fn kinetic_energy(&self, s: &SlipState<N>) -> f64 {
+        let v = s.body.fixed_rows::<3>(3);
+        0.5 * self.p.mass * (v[0] * v[0] + v[1] * v[1])
+            + 0.5 * self.p.inertia_z * v[2] * v[2]
+            + 0.5 * self.wheel_inertia * s.wheel_speed.norm_squared()
+    }
+
+    /// Magnetic energy in the armatures, J.
+    pub fn magnetic_energy(&self, s: &SlipState<N>) -> f64 {
+        0.5 * self.slip.armature_inductance_h * s.current.norm_squared()
+    }
+
+    /// Normal loads, N, for a body-frame acceleration of the centre of gravity `a` (m/s²),
+    /// before obstacles: the minimum-norm split that carries m g and balances the moment
+    /// `−m h a`; wheels that would pull are lifted off and the rest re-split (with fewer than
+    /// three wheels left standing the robot is tipping, and the weight is shared equally).
+    pub fn static_loads(&self, a: &Vector2<f64>) -> [f64; N] {
+        let m = self.p.mass;
+        let h = self.slip.cog_height_m;
+        let b = Vector3::new(m * self.slip.gravity_m_s2, -m * h * a.x, -m * h * a.y);
+        let all = self.load_split * b;
+        let mut loads = [0.0; N];
+        if all.iter().all(|&v| v >= 0.0) {
+            loads.copy_from_slice(all.as_slice());
+            return loads;
+        }
+        let mut active = [true; N];
+        loop {
+            let count = active.iter().filter(|&&a| a).count();
+            let mut s = nalgebra::Matrix3::<f64>::zeros();
+            let rows: [Vector3<f64>; N] = core::array::from_fn(|i| {
+                let r = self.layout.positions()[i];
+                Vector3::new(1.0, r.x, r.y)
+            });
+            for i in 0..N {
+                if active[i] {
+                    s += rows[i] * rows[i].transpose();
+                }
+            }
+            let lam = if count >= 3 { s.try_inverse().map(|inv| inv * b) } else { None };
+            let Some(lam) = lam else {
+                for i in 0..N {
+                    loads[i] = if active[i] { b.x / count.max(1) as f64 } else { 0.0 };
+                }
+                return loads;
+            };
+            let mut worst = None;
+            for i in 0..N {
+                loads[i] = if active[i] { rows[i].dot(&lam) } else { 0.0 };
+                if active[i] && loads[i] < 0.0 && worst.is_none_or(|w: usize| loads[i] < loads[w]) {
+                    worst = Some(i);
+                }
+            }
+            match worst {
+                None => return loads,
+                Some(w) => active[w] = false,
+            }
+        }
+    }
+
+    /// Everything at one instant.
+    pub fn evaluate(&self, t: f64, x: &SlipState<N>, u: &SVector<f64, N>) -> Evaluation<N> {
+        let p = &self.p;
+        let sp = &self.slip;
+        let (r, n) = (p.wheel_radius, p.gear_ratio);
+        let b = &x.body;
+        let th = b[2];
+        let v = Vector3::new(b[3], b[4], b[5]);
+        let a_lt = Vector2::new(b[6], b[7]);
+        let (s_th, c_th) = th.sin_cos();
+        let rot = |q: Vector2<f64>| Vector2::new(c_th * q.x - s_th * q.y, s_th * q.x + c_th * q.y);
+        let unrot = |q: Vector2<f64>| Vector2::new(c_th * q.x + s_th * q.y, -s_th * q.x + c_th * q.y);
+        let mut loads = self.static_loads(&a_lt);
+        let features = self.terrain.has_floor_features();
+        let mut ride = [RideHeight::FLAT; N];
+        let mut mu = [sp.floor_mu; N];
+        if features {
+            for i in 0..N {
+                let ri = self.layout.positions()[i];
+                let pw = Vector2::new(b[0], b[1]) + rot(ri);
+                mu[i] = self.terrain.mu_at(&pw, sp.floor_mu);
+                if !self.terrain.obstacles.is_empty() {
+                    ride[i] = self.terrain.ride_height(&pw, r, sp.edge_smoothing_m);
+                    if ride[i].grad != Vector2::zeros() || ride[i].hess != Matrix2::zeros() {
+                        // the corner's vertical acceleration along the ride height
+                        let vp = rot(Vector2::new(v.x - v.z * ri.y, v.y + v.z * ri.x));
+                        let ap = rot(a_lt - ri * (v.z * v.z));
+                        let zdd = vp.dot(&(ride[i].hess * vp)) + ride[i].grad.dot(&ap);
+                        loads[i] = (loads[i] + self.corner_mass * zdd).max(0.0);
+                    }
+                }
+            }
+        }
+        let j = self.layout.j();
+        let hf = self.layout.h_f();
+        let mut force = Vector3::zeros();
+        let mut d = SlipState { body: SVector::zeros(), wheel_speed: SVector::zeros(), current: SVector::zeros() };
+        let mut rep = WheelReport { speed_rad_s: [0.0; N], slip_m_s: [0.0; N], load_n: loads, traction_use: [0.0; N], current_a: [0.0; N] };
+        let (mut hub_f, mut rol_f, mut term_u) = ([0.0; N], [0.0; N], [0.0; N]);
+        let mut pw = Powers::default();
+        for i in 0..N {
+            let w = x.wheel_speed[i];
+            let vd = j[(i, 0)] * v.x + j[(i, 1)] * v.y + j[(i, 2)] * v.z;
+            let va = hf[(i, 0)] * v.x + hf[(i, 1)] * v.y + hf[(i, 2)] * v.z;
+            let emf = p.back_emf_constant * n * w;
+            let (cur, didt, um) = if sp.armature_inductance_h > 0.0 {
+                let cur = x.current[i];
+                let mut didt = (u[i] - p.armature_resistance * cur - emf) / sp.armature_inductance_h;
+                if cur.abs() >= sp.current_limit_a && didt * cur > 0.0 {
+                    didt = 0.0;
+                }
+                (cur, didt, p.armature_resistance * cur + emf + sp.armature_inductance_h * didt)
+            } else {
+                let cur = ((u[i] - emf) / p.armature_resistance).clamp(-sp.current_limit_a, sp.current_limit_a);
+                (cur, 0.0, p.armature_resistance * cur + emf)
+            };
+            let s = vd - r * w;
+            let lim = mu[i] * loads[i];
+            let (mut fd, mut fa) = (0.0, 0.0);
+            if lim > 0.0 {
+                fd = -lim * sp.slip_law.sigma(s / sp.slip_speed_m_s);
+                fa = -(n / r) * p.roller_friction * va;
+                let q = (fd / lim).powi(2) + (fa / (sp.roller_grip_ratio * lim)).powi(2);
+                if q > 1.0 {
+                    let k = 1.0 / q.sqrt();
+                    fd *= k;
+                    fa *= k;
+                }
+                rep.traction_use[i] = q.sqrt().min(1.0);
+            }
+            force += Vector3::new(j[(i, 0)] * fd + hf[(i, 0)] * fa, j[(i, 1)] * fd + hf[(i, 1)] * fa, j[(i, 2)] * fd + hf[(i, 2)] * fa);
+            // the ground pushes the rim back with −f_d
+            d.wheel_speed[i] = (n * p.torque_constant * cur - n * p.hub_friction * r * w - r * fd) / self.wheel_inertia;
+            d.current[i] = didt;
+            rep.speed_rad_s[i] = w;
+            rep.slip_m_s[i] = s;
+            rep.current_a[i] = cur;
+            hub_f[i] = fd;
+            rol_f[i] = fa;
+            term_u[i] = um;
+            pw.electrical += um * cur;
+            pw.joule += p.armature_resistance * cur * cur;
+            pw.shaft_damping += n * p.hub_friction * r * w * w;
+            pw.roller -= fa * va;
+            pw.slip -= fd * s;
+            pw.conversion += (p.back_emf_constant - p.torque_constant) * n * w * cur;
+            pw.magnetic_rate += sp.armature_inductance_h * cur * didt;
+        }
+        // terrain: the normal force's horizontal part, −N ∇z, at each climbing wheel
+        if !self.terrain.obstacles.is_empty() {
+            for i in 0..N {
+                if ride[i].grad != Vector2::zeros() {
+                    let fw = -ride[i].grad * loads[i];
+                    let fb = unrot(fw);
+                    let ri = self.layout.positions()[i];
+                    let tq = ri.x * fb.y - ri.y * fb.x;
+                    force += Vector3::new(fb.x, fb.y, tq);
+                    pw.terrain += fb.x * (v.x - v.z * ri.y) + fb.y * (v.y + v.z * ri.x);
+                }
+            }
+        }
+        for push in self.terrain.pushes_at(t) {
+            let fb = unrot(Vector2::from(push.force_world_n));
+            let pt = Vector2::from(push.point_body_m);
+            force += Vector3::new(fb.x, fb.y, pt.x * fb.y - pt.y * fb.x);
+            pw.push += fb.x * (v.x - v.z * pt.y) + fb.y * (v.y + v.z * pt.x);
+        }
+        // body: A V̇ + m ω (−V_y, V_x, 0) = force
+        let m = p.mass;
+        let acc_cog = Vector2::new(force.x / m, force.y / m);
+        let vdot = Vector3::new(acc_cog.x + v.z * v.y, acc_cog.y - v.z * v.x, force.z / p.inertia_z);
+        let xy = rot(Vector2::new(v.x, v.y));
+        d.body = SVector::<f64, 8>::from([
+            xy.x,
+            xy.y,
+            v.z,
+            vdot.x,
+            vdot.y,
+            vdot.z,
+            (acc_cog.x - a_lt.x) / sp.load_transfer_time_constant_s,
+            (acc_cog.y - a_lt.y) / sp.load_transfer_time_constant_s,
+        ]);
+        Evaluation { derivative: d, wheels: rep, hub_force_n: hub_f, roller_force_n: rol_f, terminal_voltage_v: term_u, powers: pw }
+    }
+}
+
+impl<const N: usize> Plant<N> for SlipPlant<N> {
+    type State = SlipState<N>;
+
+    #[inline]
+    fn derivatives(&self, t_s: f64, state: &SlipState<N>, u: &SVector<f64, N>) -> SlipState<N> {
+        self.evaluate(t_s, state, u).derivative
+    }
+
+    fn pose_world(&self, s: &SlipState<N>) -> Vector3<f64> {
+        Vector3::new(s.body[0], s.body[1], s.body[2])
+    }
+
+    fn twist_body(&self, s: &SlipState<N>) -> Vector3<f64> {
+        Vector3::new(s.body[3], s.body[4], s.body[5])
+    }
+
+    fn wheel_report(&self, t_s: f64, state: &SlipState<N>, u: &SVector<f64, N>) -> Option<WheelReport<N>> {
+        Some(self.evaluate(t_s, state, u).wheels)
+    }
+}

@@ -1,0 +1,262 @@
+//! Physics of the slipping plant (MODEL.md §7).
+
+use core::ops::{Add, Mul};
+
+use nalgebra::{SVector, Vector2, Vector3};
+use omnitrack_core::{DynamicModel, ModelVariant, RobotParams, WheelLayout};
+use omnitrack_sim::integrate::{OdeState, rk4_step};
+use omnitrack_sim::slip::{SlipParams, SlipPlant, SlipState};
+use omnitrack_sim::{ModelPlant, Obstacle, Plant, Terrain};
+
+fn layout() -> WheelLayout<f64, 4> {
+    WheelLayout::symmetric(0.2125, std::f64::consts::FRAC_PI_4).unwrap()
+}
+
+fn plant(slip: SlipParams) -> SlipPlant<4> {
+    SlipPlant::new(RobotParams::paper(), layout(), slip, Terrain::default()).unwrap()
+}
+
+/// Minimum-norm voltages that drive the consistent model at `v` body twist in steady state.
+fn steady_voltages(v: Vector3<f64>) -> SVector<f64, 4> {
+    let m = DynamicModel::new(&RobotParams::paper(), &layout(), ModelVariant::Consistent).unwrap();
+    m.allocate(&(m.e() * v))
+}
+
+fn run(
+    p: &SlipPlant<4>,
+    x0: SlipState<4>,
+    u: impl Fn(f64) -> SVector<f64, 4>,
+    t_end: f64,
+    h: f64,
+    mut each: impl FnMut(f64, &SlipState<4>),
+) -> SlipState<4> {
+    let n = (t_end / h).round() as usize;
+    let mut x = x0;
+    for k in 0..n {
+        let t = k as f64 * h;
+        each(t, &x);
+        let uk = u(t);
+        x = rk4_step(|tt, s: &SlipState<4>| p.derivatives(tt, s, &uk), t, &x, h);
+    }
+    x
+}
+
+#[test]
+fn unbounded_grip_converges_to_the_consistent_model() {
+    // the same voltages on both plants; as the traction stiffness μN/v_s grows, the slipping
+    // plant's path approaches the model plant's, error shrinking in proportion
+    let model = ModelPlant::new(DynamicModel::new(&RobotParams::paper(), &layout(), ModelVariant::Consistent).unwrap());
+    let u = |t: f64| SVector::<f64, 4>::new(12.0 * (3.0 * t).sin(), -8.0, 10.0 + 4.0 * t, 6.0 * (2.0 * t).cos());
+    let t_end: f64 = 1.0;
+    let mut xm = ModelPlant::<4>::state(Vector3::zeros(), Vector3::zeros());
+    let hm: f64 = 1e-4;
+    for k in 0..(t_end / hm).round() as usize {
+        let uk = u(k as f64 * hm);
+        xm = rk4_step(|t, s: &nalgebra::Vector6<f64>| model.derivatives(t, s, &uk), k as f64 * hm, &xm, hm);
+    }
+    let mut errs = Vec::new();
+    for v_s in [0.2, 0.05, 0.0125] {
+        let p = plant(SlipParams { floor_mu: 10.0, slip_speed_m_s: v_s, cog_height_m: 0.0, ..SlipParams::default() });
+        // step well inside the wheel-slip time constant I_w v_s / (R² μ N)
+        let tau = 1.386e-3 * v_s / (0.08 * 0.08 * 10.0 * 49.05);
+        let h = (tau / 3.0).min(1e-4);
+        let xs = run(&p, p.state(Vector3::zeros(), Vector3::zeros()), u, t_end, h, |_, _| {});
+        let pose_err = (p.pose_world(&xs) - model.pose_world(&xm)).norm();
+        errs.push(pose_err);
+    }
+    eprintln!("pose error against the consistent model at v_s = 0.2, 0.05, 0.0125 m/s: {errs:?}");
+    assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
+    // first order in 1/stiffness: each 4x stiffer grip cuts the error about 4x
+    assert!(errs[1] / errs[2] > 3.0 && errs[0] / errs[1] > 3.0, "{errs:?}");
+    assert!(errs[2] < 1e-3, "{errs:?}");
+}
+
+/// The plant's state with its energy accounts, integrated together.
+#[derive(Clone, Copy)]
+struct Aug(SlipState<4>, SVector<f64, 7>);
+impl Add for Aug {
+    type Output = Aug;
+    fn add(self, o: Aug) -> Aug {
+        Aug(self.0 + o.0, self.1 + o.1)
+    }
+}
+impl Mul<f64> for Aug {
+    type Output = Aug;
+    fn mul(self, k: f64) -> Aug {
+        Aug(self.0 * k, self.1 * k)
+    }
+}
+impl OdeState for Aug {}
+
+fn energy_imbalance(slip: SlipParams, u: impl Fn(f64) -> SVector<f64, 4>) -> (f64, SVector<f64, 7>) {
+    let p = plant(slip);
+    let x0 = p.state(Vector3::zeros(), Vector3::zeros());
+    let f = |t: f64, a: &Aug| {
+        let ev = p.evaluate(t, &a.0, &u(t));
+        let w = ev.powers;
+        Aug(ev.derivative, SVector::from([w.electrical, w.joule, w.shaft_damping, w.roller, w.slip, w.conversion, w.push + w.terrain]))
+    };
+    let mut a = Aug(x0, SVector::zeros());
+    let h = 2e-5;
+    for k in 0..(1.5 / h) as usize {
+        a = rk4_step(f, k as f64 * h, &a, h);
+    }
+    let e = a.1;
+    let stored = p.kinetic_energy(&a.0) + p.magnetic_energy(&a.0) - p.kinetic_energy(&x0) - p.magnetic_energy(&x0);
+    let losses = e[1] + e[2] + e[3] + e[4] + e[5];
+    let imbalance = (e[0] - stored - losses + e[6]).abs() / e[0].abs();
+    (imbalance, e)
+}
+
+/// A launch at full voltage on a slippery floor: the wheels spin up far faster than the body.
+fn launch(t: f64) -> SVector<f64, 4> {
+    let u = SVector::<f64, 4>::new(-24.0, -24.0, 24.0, 24.0);
+    if t < 1.0 { u } else { -u * 0.5 }
+}
+
+#[test]
+fn energy_in_equals_kinetic_energy_plus_every_loss_under_hard_slip() {
+    let slip = SlipParams { floor_mu: 0.3, ..SlipParams::default() };
+    let (imb, e) = energy_imbalance(slip, launch);
+    eprintln!(
+        "energy: in {:.3} J, joule {:.3}, damping {:.3}, roller {:.3}, slip {:.3}, conversion {:.4}; imbalance {imb:e}",
+        e[0], e[1], e[2], e[3], e[4], e[5]
+    );
+    // most of the energy heats the stalled armatures; slip dissipation is the next
+    assert!(e[4] > 0.02 * e[0] && e[4] > 10.0, "the run must slip hard: slip dissipation {} of {} J", e[4], e[0]);
+    assert!(imb < 1e-6, "relative imbalance {imb:e}");
+}
+
+#[test]
+fn energy_balance_holds_with_armature_inductance_and_a_current_limit() {
+    let slip = SlipParams { floor_mu: 0.3, armature_inductance_h: 2e-4, current_limit_a: 10.0, ..SlipParams::default() };
+    let (imb, e) = energy_imbalance(slip, launch);
+    assert!(e[4] > 0.02 * e[0] && e[4] > 10.0, "slip dissipation {} of {} J", e[4], e[0]);
+    assert!(imb < 1e-6, "relative imbalance {imb:e}");
+}
+
+#[test]
+fn a_24_v_launch_accelerates_no_faster_than_traction_allows_and_the_wheels_spin() {
+    // By hand: each wheel pushes at most μ N_i along its drive direction, which is at 45° to
+    // x; the loads sum to m g whatever the load transfer; roller friction only brakes. So
+    // m a_x ≤ Σ μ N_i cos 45° = μ m g cos 45°, i.e. a_x ≤ 0.7071 μ g.
+    let mu = 0.3;
+    let p = plant(SlipParams { floor_mu: mu, ..SlipParams::default() });
+    let bound = mu * 9.81 * std::f64::consts::FRAC_1_SQRT_2;
+    let (mut peak, mut spin) = (0.0_f64, 0.0_f64);
+    let mut last_v = 0.0;
+    let h = 5e-5;
+    run(
+        &p,
+        p.state(Vector3::zeros(), Vector3::zeros()),
+        |_| SVector::<f64, 4>::new(-24.0, -24.0, 24.0, 24.0),
+        1.0,
+        h,
+        |t, x| {
+            let v = x.body[3];
+            if t > 0.0 {
+                peak = peak.max((v - last_v) / h);
+            }
+            last_v = v;
+            let ev = p.evaluate(t, x, &SVector::<f64, 4>::new(-24.0, -24.0, 24.0, 24.0));
+            spin = spin.max(ev.wheels.slip_m_s.iter().map(|s| -s).fold(0.0, f64::max));
+        },
+    );
+    eprintln!("peak a_x {peak:.4} m/s^2, bound {bound:.4}; largest rim-ahead-of-ground slip {spin:.2} m/s");
+    assert!(peak <= bound * (1.0 + 1e-6), "{peak} > {bound}");
+    assert!(peak > 0.8 * bound, "the launch must use the grip: {peak} vs {bound}");
+    assert!(spin > 1.0, "the wheels must spin while the body lags: {spin} m/s");
+}
+
+#[test]
+fn loads_carry_the_weight_balance_the_moment_and_lift_off_when_they_must() {
+    let h = 0.1;
+    let p = plant(SlipParams { cog_height_m: h, ..SlipParams::default() });
+    let (m, g, l) = (20.0, 9.81, 0.2125);
+    let pos = layout().positions().map(|r| Vector2::new(r.x, r.y));
+    for a in [Vector2::new(2.0, 0.0), Vector2::new(-1.0, 3.0), Vector2::new(0.0, 0.0)] {
+        let n = p.static_loads(&a);
+        let sum: f64 = n.iter().sum();
+        let moment = pos.iter().zip(n.iter()).fold(Vector2::zeros(), |acc, (r, ni)| acc + r * *ni);
+        assert!((sum - m * g).abs() < 1e-9, "sum {sum}");
+        assert!((moment + a * (m * h)).norm() < 1e-9, "moment {moment} vs {}", -a * (m * h));
+    }
+    // by hand (symmetric layout): N_i = m g / 4 − m h (a·r_i) / (2 L²), so the wheel at 45°
+    // lifts off when |a| along its direction reaches g L / (2 h)
+    let a_crit = g * l / (2.0 * h);
+    let dir = pos[0] / l;
+    let below = p.static_loads(&(dir * (a_crit * 0.999)));
+    let above = p.static_loads(&(dir * (a_crit * 1.2)));
+    assert!(below.iter().all(|&n| n > 0.0), "{below:?}");
+    assert_eq!(above[0], 0.0, "the leading wheel lifts off: {above:?}");
+    assert!(above[1..].iter().all(|&n| n > 0.0));
+    let sum: f64 = above.iter().sum();
+    let moment = pos.iter().zip(above.iter()).fold(Vector2::zeros(), |acc, (r, ni)| acc + r * *ni);
+    assert!((sum - m * g).abs() < 1e-9);
+    assert!((moment + dir * (a_crit * 1.2 * m * h)).norm() < 1e-9, "three wheels still balance the moment");
+}
+
+#[test]
+fn rolling_at_constant_speed_without_roller_drag_has_no_slip() {
+    let mut params = RobotParams::paper();
+    params.roller_friction = 0.0;
+    let p = SlipPlant::new(params, layout(), SlipParams::default(), Terrain::default()).unwrap();
+    let model = DynamicModel::new(&params, &layout(), ModelVariant::Consistent).unwrap();
+    // (translation only, or rotation only: a robot that does both at once moves its centre on
+    // a circle, and the centripetal force needs traction, hence slip)
+    for v in [Vector3::new(0.6, -0.3, 0.0), Vector3::new(0.0, 0.0, 1.5)] {
+        let u = model.allocate(&(model.e() * v));
+        let x = run(&p, p.state(Vector3::zeros(), Vector3::zeros()), |_| u, 4.0, 1e-4, |_, _| {});
+        let ev = p.evaluate(4.0, &x, &u);
+        let worst = ev.wheels.slip_m_s.iter().fold(0.0_f64, |a, s| a.max(s.abs()));
+        assert!(worst < 1e-7, "{v}: slip {worst} m/s");
+        assert!((p.twist_body(&x) - v).norm() < 1e-6, "{}", p.twist_body(&x));
+    }
+}
+
+#[test]
+fn with_roller_drag_the_steady_slip_is_what_the_traction_law_needs() {
+    // pure rotation: rollers are radial, so they see no motion; a pure x run makes them drag,
+    // and the hub traction that balances the drag needs slip s = −v_s atanh(f / μN)
+    let p = plant(SlipParams { floor_mu: 1.0, cog_height_m: 0.0, ..SlipParams::default() });
+    let v = Vector3::new(0.4, 0.0, 0.0);
+    let u = steady_voltages(v) * 1.2;
+    let x = run(&p, p.state(Vector3::zeros(), v), |_| u, 4.0, 1e-4, |_, _| {});
+    let ev = p.evaluate(4.0, &x, &u);
+    let vs = p.slip_params().slip_speed_m_s;
+    let mu_n = 1.0 * 20.0 * 9.81 / 4.0;
+    for i in 0..4 {
+        let want = -vs * (ev.hub_force_n[i] / mu_n).atanh();
+        assert!((ev.wheels.slip_m_s[i] - want).abs() < 1e-9, "wheel {}: {} vs {want}", i + 1, ev.wheels.slip_m_s[i]);
+        assert!(ev.wheels.slip_m_s[i].abs() > 1e-4, "the rollers' drag needs traction");
+    }
+}
+
+#[test]
+fn climbing_an_edge_costs_the_impulse_its_geometry_says() {
+    // a robot driven at constant speed v past a box: the horizontal impulse of the climbing
+    // wheel's normal force is the work of lifting its share of the weight, m g h / N, over v
+    // (the lifting's own vertical kinetic energy comes back as the wheel crests)
+    let (v, h) = (0.4, 0.01);
+    let terrain = Terrain { obstacles: vec![Obstacle { center_m: [0.5, 0.15], size_m: [0.2, 0.05], height_m: h }], ..Default::default() };
+    let p = SlipPlant::new(
+        RobotParams::paper(),
+        layout(),
+        SlipParams { cog_height_m: 0.0, edge_smoothing_m: 2e-4, ..SlipParams::default() },
+        terrain,
+    )
+    .unwrap();
+    let mut impulse = 0.0;
+    let dt = 2e-6;
+    let mut t = 0.0;
+    // wheel 1 sits at (0.150, 0.150): it meets the box edge at x = 0.4 near t = 0.625 s
+    while t < 1.0 {
+        let x = p.state(Vector3::new(v * t, 0.0, 0.0), Vector3::new(v, 0.0, 0.0));
+        let ev = p.evaluate(t, &x, &SVector::zeros());
+        impulse += ev.powers.terrain / v * dt;
+        t += dt;
+    }
+    let want = -(20.0 / 4.0) * 9.81 * h / v;
+    eprintln!("horizontal impulse {impulse:.6} N s, m g h / (N v) = {want:.6} N s");
+    assert!((impulse - want).abs() < 2e-3 * want.abs(), "{impulse} vs {want}");
+}
