@@ -13,8 +13,8 @@ use omnitrack_core::{
 };
 use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{
-    ControlLaw, ControlTiming, ControllerSpec, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SegmentSpec, SlipLaw, SlipParams,
-    SupplyCheck, Terrain, TrajectorySpec,
+    ControlLaw, ControlTiming, ControllerSpec, Integrator, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SegmentSpec, SlipLaw,
+    SlipParams, SupplyCheck, Terrain, TrajectorySpec,
 };
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
@@ -556,6 +556,20 @@ struct PlantFile {
     model: Option<VariantName>,
     #[serde(default = "one")]
     substeps: usize,
+    #[serde(default)]
+    integrator: Option<IntegratorName>,
+    #[serde(default)]
+    rtol: Option<f64>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum IntegratorName {
+    Rk4,
+    SemiImplicitEuler,
+    RosenbrockW2,
+    RosenbrockW2Adaptive,
+    DormandPrince,
 }
 
 #[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
@@ -670,9 +684,37 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
     if !(1..=10_000).contains(&sf.plant.substeps) {
         return Err(invalid(f, format!("plant.substeps = {}: must be an integer in [1, 10000]", sf.plant.substeps)));
     }
+    // defaults chosen on evidence (docs/INTEGRATORS.md): RK4 for the smooth model plant,
+    // Dormand-Prince at rtol 1e-3 for the stiff, event-laden slipping plant
+    let default_integrator = match sf.plant.kind {
+        PlantKind::Model => IntegratorName::Rk4,
+        PlantKind::Slipping => IntegratorName::DormandPrince,
+    };
+    let integrator = match (sf.plant.integrator.unwrap_or(default_integrator), sf.plant.rtol) {
+        (IntegratorName::Rk4, None) => Integrator::Rk4,
+        (IntegratorName::SemiImplicitEuler, None) => Integrator::SemiImplicitEuler,
+        (IntegratorName::RosenbrockW2, None) => Integrator::RosenbrockW2,
+        (IntegratorName::DormandPrince, rtol) => {
+            let rtol = rtol.unwrap_or(1e-3);
+            check("rtol", rtol, "", Domain::Closed { min: 1e-13, max: 0.1 }).map_err(|e| range_err(f, "plant", e, 1.0, ""))?;
+            Integrator::DormandPrince45 { rtol }
+        }
+        (IntegratorName::RosenbrockW2Adaptive, rtol) => {
+            let rtol = rtol.unwrap_or(1e-4);
+            check("rtol", rtol, "", Domain::Closed { min: 1e-13, max: 0.1 }).map_err(|e| range_err(f, "plant", e, 1.0, ""))?;
+            Integrator::RosenbrockW2Adaptive { rtol }
+        }
+        (_, Some(_)) => return Err(invalid(f, "plant.rtol goes with integrator = \"dormand-prince\"")),
+    };
     let timing = match c.timing {
-        TimingName::Sampled => ControlTiming::Sampled { period_s: c.period_s, substeps: sf.plant.substeps },
+        TimingName::Sampled => ControlTiming::Sampled { period_s: c.period_s, substeps: sf.plant.substeps, integrator },
         TimingName::Continuous => {
+            if sf.plant.integrator.is_some_and(|i| i != IntegratorName::Rk4) {
+                return Err(invalid(
+                    f,
+                    "plant.integrator: a continuous controller is integrated with RK4 (its stages are where the controller runs)",
+                ));
+            }
             if sf.plant.substeps != 1 {
                 return Err(invalid(
                     f,
@@ -696,8 +738,10 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
             let kp = c.kp.ok_or_else(|| need("kp"))?;
             let kv = c.kv.ok_or_else(|| need("kv"))?;
             for i in 0..3 {
-                check(["kp[0]", "kp[1]", "kp[2]"][i], kp[i], "1/s^2", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
-                check(["kv[0]", "kv[1]", "kv[2]"][i], kv[i], "1/s", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
+                check(["kp[0]", "kp[1]", "kp[2]"][i], kp[i], "1/s^2", Domain::Positive)
+                    .map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
+                check(["kv[0]", "kv[1]", "kv[2]"][i], kv[i], "1/s", Domain::Positive)
+                    .map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
             }
             ControlLaw::Ctlc {
                 variant: model.into(),
@@ -706,12 +750,15 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
                     FormName::Exact => FeedforwardForm::Exact,
                     FormName::AsPrinted => FeedforwardForm::AsPrinted,
                 },
-                robot: controller_robot,
+                robot: controller_robot.map(Box::new),
             }
         }
         ControllerKind::OpenLoop => {
             if c.model.is_some() || c.kp.is_some() || c.kv.is_some() || controller_robot.is_some() {
-                return Err(invalid(f, "controller: model, kp, kv and robot belong to kind = \"ctlc\"; an open loop takes [[controller.segment]] entries"));
+                return Err(invalid(
+                    f,
+                    "controller: model, kp, kv and robot belong to kind = \"ctlc\"; an open loop takes [[controller.segment]] entries",
+                ));
             }
             let n = robot.wheel_count();
             let mut segments = Vec::new();
@@ -721,7 +768,8 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
                 if g.u_v.len() != n {
                     return Err(invalid(f, format!("{pre}.u_v: {} voltages given for a robot with {n} wheels", g.u_v.len())));
                 }
-                check("at_s", g.at_s, "s", Domain::Closed { min: earliest, max: 1e9 }).map_err(|e| range_err(f, &pre, e, 1.0, "s; segments in time order, each after the previous ramp"))?;
+                check("at_s", g.at_s, "s", Domain::Closed { min: earliest, max: 1e9 })
+                    .map_err(|e| range_err(f, &pre, e, 1.0, "s; segments in time order, each after the previous ramp"))?;
                 check("ramp_s", g.ramp_s, "s", Domain::NonNegative).map_err(|e| range_err(f, &pre, e, 1.0, "s"))?;
                 for u in &g.u_v {
                     check("u_v", *u, "V", Domain::Finite).map_err(|e| range_err(f, &pre, e, 1.0, "V"))?;
@@ -743,14 +791,22 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         }
         PlantKind::Slipping => {
             if sf.plant.model.is_some() {
-                return Err(invalid(f, "plant.model: the slipping plant is not a model variant; remove `model` (its floor and contact come from the robot's [contact] table)"));
+                return Err(invalid(
+                    f,
+                    "plant.model: the slipping plant is not a model variant; remove `model` (its floor and contact come from the robot's [contact] table)",
+                ));
             }
-            let slip = robot.contact.ok_or_else(|| invalid(f, format!("plant.kind = \"slipping\" needs a [contact] table in the robot file {}", sf.robot)))?;
+            let slip = robot
+                .contact
+                .ok_or_else(|| invalid(f, format!("plant.kind = \"slipping\" needs a [contact] table in the robot file {}", sf.robot)))?;
             PlantSpec::Slipping { slip, terrain }
         }
     };
     let scenario = Scenario {
-        name: sf.name.clone().unwrap_or_else(|| Path::new(file).file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned())),
+        name: sf
+            .name
+            .clone()
+            .unwrap_or_else(|| Path::new(file).file_stem().map_or("scenario".into(), |s| s.to_string_lossy().into_owned())),
         description: sf.description.clone().unwrap_or_default(),
         robot,
         plant,
@@ -792,7 +848,14 @@ fn terrain_from(sf: &ScenarioFile, f: &str, wheel_radius_m: f64) -> Result<Terra
         let force = match (p.force_world_n, p.impulse_world_n_s) {
             (Some(fw), None) => fw,
             (None, Some(j)) => [j[0] / duration, j[1] / duration],
-            _ => return Err(invalid(f, format!("push[{i}]: give either force_world_n (N, over duration_s) or impulse_world_n_s (N*s, spread over duration_s, default 5 ms)"))),
+            _ => {
+                return Err(invalid(
+                    f,
+                    format!(
+                        "push[{i}]: give either force_world_n (N, over duration_s) or impulse_world_n_s (N*s, spread over duration_s, default 5 ms)"
+                    ),
+                ));
+            }
         };
         let pu = Push { start_s: p.start_s, duration_s: duration, force_world_n: force, point_body_m: p.point_body_m };
         Terrain { pushes: vec![pu], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("push", i, e))?;

@@ -4,6 +4,7 @@
 mod config;
 mod plots;
 mod report;
+mod study;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -13,7 +14,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use omnitrack_core::ModelVariant;
-use omnitrack_sim::{RunOptions, Scenario};
+use omnitrack_sim::{ControlLaw, RunOptions, Scenario};
 use serde_json::json;
 
 /// Model, simulate and control omnidirectional mobile robots.
@@ -53,6 +54,22 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Measure something to choose on evidence; write a table and a plot into DIR.
+    Study {
+        /// What to study.
+        what: Study,
+        /// The scenario (TOML) to study it on.
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// RK4 steps per control period of the reference run.
+        #[arg(long, default_value_t = 128)]
+        reference_substeps: usize,
+        /// Timed runs per candidate (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+    },
     /// Time the closed loop of a scenario, in process, without file output.
     Bench {
         /// The scenario (TOML).
@@ -70,6 +87,15 @@ enum Command {
 enum Figure {
     /// Fig. 5: the CTLC follows a circle (MODEL.md section 6).
     Fig5,
+    /// Fig. 7: 1.5 m/s over a 10 mm obstacle on the slipping plant, controller on `no-slip`
+    /// and on `consistent`.
+    Fig7,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Study {
+    /// Integrators on the slipping plant: error against a tight reference versus cost.
+    Integrators,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -97,6 +123,7 @@ struct Shipped;
 
 const SHIPPED: &[(&str, &str)] = &[
     ("scenarios/fig5.toml", include_str!("../../../configs/scenarios/fig5.toml")),
+    ("scenarios/fig7.toml", include_str!("../../../configs/scenarios/fig7.toml")),
     ("robots/paper.toml", include_str!("../../../configs/robots/paper.toml")),
 ];
 
@@ -136,6 +163,15 @@ fn dispatch(cmd: Command) -> Result<()> {
             let (text, name) = config::Source::read(&Shipped, "../scenarios/fig5.toml")?;
             let s = config::scenario_from_str(&text, &name, &Shipped)?;
             run_and_write(&s, &out)
+        }
+        Command::Reproduce { figure: Figure::Fig7, out } => {
+            let (text, name) = config::Source::read(&Shipped, "../scenarios/fig7.toml")?;
+            let s = config::scenario_from_str(&text, &name, &Shipped)?;
+            reproduce_fig7(&s, &out)
+        }
+        Command::Study { what: Study::Integrators, scenario, out, reference_substeps, repeat } => {
+            let s = config::load_scenario(&scenario)?;
+            study::integrators(&s, &out, reference_substeps, repeat)
         }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
@@ -199,6 +235,41 @@ fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
 }
 
 /// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
+/// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`.
+fn reproduce_fig7(base: &Scenario, out: &Path) -> Result<()> {
+    let mut progress = Progress::new();
+    let mut runs = Vec::new();
+    for variant in [ModelVariant::NoSlip, ModelVariant::Consistent] {
+        let mut s = base.clone();
+        if let ControlLaw::Ctlc { variant: v, .. } = &mut s.controller.law {
+            *v = variant;
+        }
+        s.name = format!("{} ({})", base.name, variant);
+        progress.stage(&format!("running the controller on `{variant}`"));
+        let result = {
+            let mut report = |f: f64| progress.fraction(f);
+            s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))?
+        };
+        for w in &result.warnings {
+            eprintln!("warning ({variant}): {w}");
+        }
+        runs.push((variant.name().to_string(), s, result));
+    }
+    let files = report::write_comparison(out, "Fig. 7: straight run over a 10 mm obstacle", &runs, &mut |w| progress.stage(w))?;
+    progress.stage("done");
+    let table: Vec<_> = runs
+        .iter()
+        .map(|(l, s, r)| {
+            let resp =
+                omnitrack_sim::first_obstacle_contact(&r.log, r.wheel_count).and_then(|t| omnitrack_sim::disturbance_response(&r.log, t));
+            (l.clone(), s.controller.label(), r.summary, resp)
+        })
+        .collect();
+    println!("{}", report::verdict(&table));
+    println!("wrote {} files to {} (open report.html)", files.len(), out.display());
+    Ok(())
+}
+
 fn rows<const R: usize, const C: usize>(m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
     let tiny = 1e-12 * m.amax();
     (0..R).map(|r| (0..C).map(|c| if m[(r, c)].abs() < tiny { 0.0 } else { m[(r, c)] }).collect()).collect()

@@ -210,5 +210,63 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         series,
         equal_aspect: false,
     });
+    if log.column("slip1").is_some() {
+        let per_wheel = |prefix: &str| -> Result<Vec<Series>> {
+            (1..=wheels)
+                .map(|i| {
+                    Ok(Series {
+                        name: format!("wheel {i}"),
+                        points: against(&t, &col(log, &format!("{prefix}{i}"))?),
+                        dashed: false,
+                        color: i - 1,
+                    })
+                })
+                .collect()
+        };
+        for (stem, title, label, prefix) in [
+            ("wheel_slip", "longitudinal slip s = v_d - R w", "slip s (m/s)", "slip"),
+            ("traction_use", "traction use |f| / (mu N)", "traction use (1 = at the friction limit)", "traction_use"),
+            ("wheel_loads", "normal loads", "normal load N (N)", "load"),
+        ] {
+            plots.push(Plot {
+                stem: stem.into(),
+                title: format!("{scenario}: {title}"),
+                x_label: "time t (s)".into(),
+                y_label: label.into(),
+                series: per_wheel(prefix)?,
+                equal_aspect: false,
+            });
+        }
+    }
+    Ok(plots)
+}
+
+/// Several runs of one experiment side by side: x(t), y(t) and heading (cf. the paper's
+/// Fig. 7), the desired values dashed.
+pub fn comparison(runs: &[(String, &Log)], scenario: &str) -> Result<Vec<Plot>> {
+    let mut plots = Vec::new();
+    for (stem, what, col_name, desired, unit) in [
+        ("x_t", "x position", "x", "x_d", "m"),
+        ("y_t", "y position (lateral)", "y", "y_d", "m"),
+        ("heading_t", "heading", "theta", "theta_d", "rad"),
+    ] {
+        let mut series = Vec::new();
+        for (k, (label, log)) in runs.iter().enumerate() {
+            let t = col(log, "t")?;
+            series.push(Series { name: label.clone(), points: against(&t, &col(log, col_name)?), dashed: false, color: k });
+        }
+        if let Some((_, log)) = runs.first() {
+            let t = col(log, "t")?;
+            series.push(Series { name: "desired".into(), points: against(&t, &col(log, desired)?), dashed: true, color: 7 });
+        }
+        plots.push(Plot {
+            stem: stem.into(),
+            title: format!("{scenario}: {what}"),
+            x_label: "time t (s)".into(),
+            y_label: format!("{col_name} ({unit})"),
+            series,
+            equal_aspect: false,
+        });
+    }
     Ok(plots)
 }

@@ -6,7 +6,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use omnitrack_sim::{RunResult, Scenario};
+use omnitrack_sim::{RunResult, Scenario, disturbance_response, first_obstacle_contact};
 use serde_json::json;
 
 use crate::plots;
@@ -23,8 +23,118 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> serde_json::Valu
         obj.insert("sample_period_s".into(), json!(scenario.timing.sample_period_s()));
         obj.insert("preflight_peak_required_voltage_v".into(), json!(result.preflight.map(|p| p.peak_required_v)));
         obj.insert("warnings".into(), json!(result.warnings));
+        if let Some(t_hit) = first_obstacle_contact(&result.log, result.wheel_count)
+            && let Some(r) = disturbance_response(&result.log, t_hit)
+        {
+            obj.insert("after_obstacle".into(), json!(r));
+        }
     }
     v
+}
+
+/// Writes the runs of one experiment under different controllers, each into its own
+/// sub-folder, and a comparison page: `comparison.json`, x(t)/y(t)/heading plots of all
+/// runs, and `report.html` saying which controller did better after the obstacle, as
+/// measured.
+pub fn write_comparison(
+    dir: &Path,
+    title: &str,
+    runs: &[(String, Scenario, RunResult)],
+    note: &mut dyn FnMut(&str),
+) -> Result<Vec<PathBuf>> {
+    fs::create_dir_all(dir).with_context(|| format!("creating the output folder {}", dir.display()))?;
+    let mut files = Vec::new();
+    let mut table = Vec::new();
+    for (label, scenario, result) in runs {
+        note(&format!("writing the `{label}` run"));
+        files.extend(write_all(&dir.join(label), scenario, result, note)?);
+        let response = first_obstacle_contact(&result.log, result.wheel_count).and_then(|t| disturbance_response(&result.log, t));
+        table.push((label.clone(), scenario.controller.label(), result.summary, response));
+    }
+    let json = json!(table
+        .iter()
+        .map(|(label, controller, summary, response)| json!({"run": label, "controller": controller, "summary": summary, "after_obstacle": response}))
+        .collect::<Vec<_>>());
+    let cj = dir.join("comparison.json");
+    fs::write(&cj, serde_json::to_string_pretty(&json)? + "\n")?;
+    files.push(cj);
+    let logs: Vec<(String, &omnitrack_sim::Log)> = runs.iter().map(|(l, _, r)| (format!("controller on {l}"), &r.log)).collect();
+    let mut svgs = Vec::new();
+    for p in plots::comparison(&logs, title)? {
+        let (png, svg) = plots::write(&p, dir)?;
+        svgs.push((p.title.clone(), fs::read_to_string(&svg)?));
+        files.push(png);
+        files.push(svg);
+    }
+    let mut h = String::new();
+    let _ = writeln!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>omnitrack: {t}</title>\n<style>\
+         body{{font-family:sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222}}\
+         table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:4px 10px;text-align:left}}\
+         td.num{{text-align:right;font-family:monospace}}.verdict{{background:#e8f4ea;padding:8px;border:1px solid #8c8}}\
+         figure{{margin:1.5em 0}}figure svg{{max-width:100%;height:auto}}</style></head><body>\n<h1>omnitrack: {t}</h1>",
+        t = esc(title)
+    );
+    if let Some((_, s0, _)) = runs.first() {
+        let _ = writeln!(
+            h,
+            "<p>{}</p><p>Plant: <b>{}</b>. The same plant, the same floor and obstacle, for every run; only the controller's model differs.</p>",
+            esc(&s0.description),
+            esc(&s0.plant.label())
+        );
+    }
+    h.push_str("<h2>After the obstacle</h2>\n<table><tr><th>run</th><th>controller</th><th>peak |y - y_d| (mm)</th><th>y - y_d at the end (mm)</th>\
+                <th>peak heading error (rad)</th><th>settling time (s)</th><th>peak voltage (V)</th><th>saturated</th></tr>\n");
+    for (label, controller, summary, response) in &table {
+        let cell = |v: Option<f64>, k: f64, d: usize| v.map_or("-".into(), |x| format!("{:.*}", d, x * k));
+        let _ = writeln!(
+            h,
+            "<tr><td><a href=\"{l}/report.html\">{l}</a></td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.1}%</td></tr>",
+            esc(controller),
+            cell(response.map(|r| r.peak_lateral_deviation_m), 1e3, 2),
+            cell(response.map(|r| r.final_lateral_deviation_m), 1e3, 2),
+            cell(response.map(|r| r.peak_heading_error_rad), 1.0, 4),
+            cell(response.map(|r| r.settling_time_s), 1.0, 3),
+            summary.peak_voltage_v,
+            100.0 * summary.saturated_fraction,
+            l = esc(label)
+        );
+    }
+    h.push_str("</table>\n");
+    let _ = writeln!(h, "<p class=\"verdict\">{}</p>", esc(&verdict(&table)));
+    for (t, svg) in &svgs {
+        let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
+        let _ = writeln!(h, "<figure>{body}<figcaption>{}</figcaption></figure>", esc(t));
+    }
+    h.push_str("<p><small>Data: comparison.json; each run's log, summary, plots and report in its folder.</small></p></body></html>\n");
+    let html = dir.join("report.html");
+    fs::write(&html, h)?;
+    files.push(html);
+    Ok(files)
+}
+
+type Row = (String, String, omnitrack_sim::Summary, Option<omnitrack_sim::DisturbanceResponse>);
+
+/// Which run deviated least sideways after the obstacle, in plain words, with the numbers.
+pub fn verdict(table: &[Row]) -> String {
+    let mut measured: Vec<(&str, f64, f64)> =
+        table.iter().filter_map(|(l, _, _, r)| r.map(|r| (l.as_str(), r.peak_lateral_deviation_m, r.settling_time_s))).collect();
+    if measured.len() < 2 {
+        return "No obstacle was met in at least two runs, so there is nothing to compare.".into();
+    }
+    measured.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let (best, worst) = (measured[0], measured[measured.len() - 1]);
+    format!(
+        "As measured: the controller on the `{}` model deviated least sideways after the obstacle, peak {:.2} mm against {:.2} mm for `{}` ({:.0}% less), settling in {:.3} s against {:.3} s.",
+        best.0,
+        best.1 * 1e3,
+        worst.1 * 1e3,
+        worst.0,
+        100.0 * (1.0 - best.1 / worst.1),
+        best.2,
+        worst.2
+    )
 }
 
 /// Writes `log.csv`, `summary.json`, the plots (PNG + SVG) and `report.html` into `dir`.

@@ -31,7 +31,7 @@ fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
         assert!(svg.contains("<svg") && svg.contains("(s)") || svg.contains("(m)"), "{stem}.svg has axis labels with units");
     }
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    assert_eq!(html.matches("<svg").count(), 4, "four inline plots");
+    assert!(html.matches("<svg").count() >= 4, "the plots inline");
     assert!(!html.contains("src=\"http") && !html.contains("href=\"http"), "report needs no network");
     let csv = std::fs::read_to_string(dir.join("log.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
@@ -80,11 +80,13 @@ fn every_shipped_scenario_runs() {
             let (so, se) = text(&o);
             assert!(o.status.success(), "{}: {so}\n{se}", path.display());
             let s = check_outputs(&out, s_wheels(&out));
-            assert!(s["final_position_error_m"].as_f64().unwrap() < 0.02, "{}: {s}", path.display());
+            if !s["controller"].as_str().unwrap().contains("open-loop") {
+                assert!(s["final_position_error_m"].as_f64().unwrap() < 0.02, "{}: {s}", path.display());
+            }
             n += 1;
         }
     }
-    assert!(n >= 3, "found {n} scenarios");
+    assert!(n >= 6, "found {n} scenarios");
 }
 
 fn s_wheels(out: &Path) -> usize {
@@ -240,4 +242,103 @@ fn every_shipped_robot_prints_its_model() {
             assert!(v["G"][0][0].as_f64().unwrap() > 0.0);
         }
     }
+}
+
+#[test]
+fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them() {
+    let out = tmp("fig7");
+    let o = bin().args(["reproduce", "fig7", "--out"]).arg(&out).output().unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{so}\n{se}");
+    assert!(so.contains("As measured: the controller on the"), "{so}");
+    for run in ["no-slip", "consistent"] {
+        let s = check_outputs(&out.join(run), 4);
+        let csv = std::fs::read_to_string(out.join(run).join("log.csv")).unwrap();
+        let header = csv.lines().next().unwrap();
+        for c in ["w1", "slip4", "load2", "traction_use3", "i1", "z1"] {
+            assert!(header.split(',').any(|h| h == c), "{run}: log.csv has {c}");
+        }
+        for stem in ["wheel_slip", "traction_use", "wheel_loads"] {
+            assert!(out.join(run).join(format!("{stem}.png")).exists(), "{run}: {stem}.png");
+        }
+        let a = &s["after_obstacle"];
+        // the robot meets the obstacle, recovers and goes on
+        assert!(a["t_hit_s"].as_f64().unwrap() > 1.5, "{run}: {a}");
+        assert!(a["final_lateral_deviation_m"].as_f64().unwrap().abs() < 1e-3, "{run}: {a}");
+        assert!(a["settling_time_s"].as_f64().unwrap() < 1.5, "{run}: {a}");
+    }
+    for stem in ["x_t", "y_t", "heading_t"] {
+        assert!(out.join(format!("{stem}.svg")).exists());
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("As measured") && html.contains("no-slip/report.html"));
+    // golden figures of both runs (Dormand-Prince at rtol 1e-3 is deterministic)
+    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
+    let peak = |i: usize| c[i]["after_obstacle"]["peak_lateral_deviation_m"].as_f64().unwrap();
+    assert_eq!(c[0]["run"], "no-slip");
+    assert!((peak(0) - 0.00964040314115635).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
+    assert!((peak(1) - 0.014817271998837969).abs() < 1e-9, "consistent peak |y| {}", peak(1));
+}
+
+#[test]
+fn fig7_at_24_v_is_refused_before_it_runs() {
+    // MODEL.md section 6: the consistent model tops out at 1.394 m/s at 24 V
+    bad_scenario_file("fig7.toml", "fig7-24v", "voltage_limit_v = 36.0", "voltage_limit_v = 24.0", "tops out at 1.394 m/s");
+}
+
+#[test]
+fn bad_disturbances_are_clear_errors() {
+    bad_scenario_file("fig7.toml", "neg-height", "height_m = 0.01", "height_m = -0.01", "obstacle[0].height_m = -0.01");
+    bad_scenario_file(
+        "fig7.toml",
+        "tall",
+        "height_m = 0.01",
+        "height_m = 0.2",
+        "obstacle[0].height_m = 0.2: must be a finite number in [0.000001, 0.072",
+    );
+    bad_scenario_file("fig7.toml", "far", "center_m = [2.005, 0.150]", "center_m = [2.0e6, 0.150]", "obstacle[0].center_m = 2000000");
+    bad_scenario_file(
+        "line_push.toml",
+        "patch-mu",
+        "size_m = [1.0, 2.0]\nmu = 0.4",
+        "size_m = [1.0, 2.0]\nmu = -0.4",
+        "patch[0].mu = -0.4",
+    );
+    bad_scenario_file(
+        "line_push.toml",
+        "push",
+        "impulse_world_n_s = [0.0, 6.0]",
+        "force_world_n = [0.0, 1.0]\nimpulse_world_n_s = [0.0, 6.0]",
+        "push[0]: give either",
+    );
+    bad_scenario_file(
+        "line_push.toml",
+        "model-with-push",
+        "kind = \"slipping\"",
+        "kind = \"model\"\nmodel = \"consistent\"",
+        "need the slipping plant",
+    );
+    bad_scenario_file(
+        "launch_open_loop.toml",
+        "segment",
+        "u_v = [-24.0, -24.0, 24.0, 24.0]",
+        "u_v = [-24.0, 24.0]",
+        "controller.segment[0].u_v: 2 voltages given for a robot with 4 wheels",
+    );
+}
+
+/// A shipped scenario with one edit, run through `omnitrack run`: must fail cleanly, naming `key`.
+fn bad_scenario_file(file: &str, name: &str, from: &str, to: &str, key: &str) {
+    let good = std::fs::read_to_string(repo().join("configs/scenarios").join(file)).unwrap();
+    assert!(good.contains(from), "test edit `{from}` must apply to {file}");
+    let dir = tmp(&format!("bad-{name}"));
+    let robots = repo().join("configs/robots").canonicalize().unwrap();
+    let edited = good.replacen(from, to, 1).replace("\"../robots/", &format!("\"{}/", robots.display()));
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, edited).unwrap();
+    let o = bin().arg("run").arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{name}: {se}");
+    assert!(!se.contains("panicked"), "{name}: {se}");
+    assert!(se.contains(key), "{name}: message must name `{key}`: {se}");
 }

@@ -23,11 +23,12 @@ pub mod preflight;
 pub mod scenario;
 pub mod sim;
 pub mod slip;
+pub mod study;
 pub mod summary;
 pub mod terrain;
 
 pub use controller::{Controller, OpenLoop, VoltageSegment};
-pub use integrate::{OdeState, rk4_step};
+pub use integrate::{Integrator, OdeState, rk4_step};
 pub use log::{Log, LogRecorder};
 pub use plant::{ModelPlant, Plant, WheelReport};
 pub use preflight::{Infeasible, PreflightReport, check_supply};
@@ -37,5 +38,5 @@ pub use scenario::{
 };
 pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use slip::{SlipLaw, SlipParams, SlipPlant, SlipState};
-pub use summary::{Summary, SummaryAccumulator};
+pub use summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};
 pub use terrain::{Obstacle, Patch, Push, Terrain};

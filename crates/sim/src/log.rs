@@ -99,7 +99,7 @@ impl<const N: usize> LogRecorder<N> {
         cols.extend((1..=N).map(|i| format!("u{i}")));
         cols.push("saturated".into());
         if wheels {
-            for name in ["w", "slip", "load", "traction_use", "i"] {
+            for name in ["w", "slip", "load", "traction_use", "i", "z"] {
                 cols.extend((1..=N).map(|i| format!("{name}{i}")));
             }
         }
@@ -130,11 +130,11 @@ impl<const N: usize> Observer<N> for LogRecorder<N> {
         if self.wheels {
             match s.wheels {
                 Some(w) => {
-                    for a in [&w.speed_rad_s, &w.slip_m_s, &w.load_n, &w.traction_use, &w.current_a] {
+                    for a in [&w.speed_rad_s, &w.slip_m_s, &w.load_n, &w.traction_use, &w.current_a, &w.ride_height_m] {
                         self.row.extend_from_slice(a);
                     }
                 }
-                None => self.row.extend(std::iter::repeat_n(f64::NAN, 5 * N)),
+                None => self.row.extend(std::iter::repeat_n(f64::NAN, 6 * N)),
             }
         }
         self.log.push_row(&self.row);

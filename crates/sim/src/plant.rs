@@ -18,6 +18,8 @@ pub struct WheelReport<const N: usize> {
     pub traction_use: [f64; N],
     /// Armature current, A.
     pub current_a: [f64; N],
+    /// Height of the wheel's lowest point above the floor (riding over an obstacle), m.
+    pub ride_height_m: [f64; N],
 }
 
 /// A simulated robot driven by N motor voltages.
@@ -37,6 +39,25 @@ pub trait Plant<const N: usize> {
     /// Per-wheel quantities in `state` under `u`, if this plant models its wheels.
     fn wheel_report(&self, _t_s: f64, _state: &Self::State, _u: &SVector<f64, N>) -> Option<WheelReport<N>> {
         None
+    }
+
+    /// One step of [`crate::Integrator::SemiImplicitEuler`]: explicit Euler by default; a
+    /// plant with stiff parts treats them implicitly.
+    fn semi_implicit_step(&self, t_s: f64, state: &Self::State, u: &SVector<f64, N>, h_s: f64) -> Self::State {
+        *state + self.derivatives(t_s, state, u) * h_s
+    }
+
+    /// One step of [`crate::Integrator::RosenbrockW2`]. The default treats nothing as stiff,
+    /// which makes it Heun's method; a plant with stiff parts overrides it.
+    fn rosenbrock_w2_step(&self, t_s: f64, x: &Self::State, u: &SVector<f64, N>, h: f64) -> Self::State {
+        self.rosenbrock_w2_pair(t_s, x, u, h).0
+    }
+
+    /// [`Plant::rosenbrock_w2_step`] and its embedded first-order solution `x + h k1`.
+    fn rosenbrock_w2_pair(&self, t_s: f64, x: &Self::State, u: &SVector<f64, N>, h: f64) -> (Self::State, Self::State) {
+        let k1 = self.derivatives(t_s, x, u);
+        let k2 = self.derivatives(t_s + h, &(*x + k1 * h), u) + k1 * (-2.0);
+        (*x + k1 * (1.5 * h) + k2 * (0.5 * h), *x + k1 * h)
     }
 
     /// One classical RK4 step of `h_s` seconds from `t_s` under constant voltages `u`.

@@ -105,7 +105,7 @@ pub enum ControlLaw {
         /// Exact or as-printed feedforward.
         form: FeedforwardForm,
         /// The controller's own robot, if it differs from the plant's.
-        robot: Option<RobotSpec>,
+        robot: Option<Box<RobotSpec>>,
     },
     /// Voltages as a function of time: steps and ramps, for experiments on the robot itself.
     OpenLoop {
@@ -344,7 +344,7 @@ fn build<const N: usize>(s: &Scenario) -> Result<(AnyPlant<N>, AnyController<N>)
     };
     let controller = match &s.controller.law {
         ControlLaw::Ctlc { variant, gains, form, robot } => {
-            let r = robot.as_ref().unwrap_or(&s.robot);
+            let r = robot.as_deref().unwrap_or(&s.robot);
             AnyController::Ctlc(Box::new(Ctlc::new(r.model::<N>(*variant)?, *gains, s.controller.limit)?.with_form(*form)))
         }
         ControlLaw::OpenLoop { segments } => {
@@ -503,7 +503,7 @@ pub fn fig5() -> Scenario {
         initial_pose_world: Vector3::new(0.0, -0.5, 0.0),
         initial_twist_body: Vector3::zeros(),
         duration_s: 10.0,
-        timing: ControlTiming::Sampled { period_s: 1e-3, substeps: 1 },
+        timing: ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::Rk4 },
         supply_check: SupplyCheck::Error,
     }
 }

@@ -6,7 +6,7 @@ use omnitrack_core::{Command, Estimate, Reference, Trajectory};
 use crate::controller::Controller;
 use crate::plant::WheelReport;
 
-use crate::integrate::{OdeState, rk4_step};
+use crate::integrate::{Integrator, OdeState, adaptive, dp45, rk4_step};
 use crate::plant::Plant;
 
 /// When the controller runs.
@@ -18,8 +18,11 @@ pub enum ControlTiming {
     Sampled {
         /// Control period, s, (0, +∞).
         period_s: f64,
-        /// RK4 steps per control period, ≥ 1.
+        /// Integrator steps per control period, ≥ 1 (for the adaptive integrator: the first
+        /// step it tries is the period over this).
         substeps: usize,
+        /// How the plant is integrated over a period.
+        integrator: Integrator,
     },
     /// The paper's continuous controller: evaluated at every RK4 stage, step `step_s` seconds.
     /// Samples are observed once per step.
@@ -187,6 +190,7 @@ where
     let wants_wheels = observer.wants_wheels();
     let mut x = initial;
     let h = period / substeps as f64;
+    let mut h_adaptive = h;
     for k in 0..=steps {
         let t = k as f64 * period;
         let pose = plant.pose_world(&x);
@@ -209,10 +213,42 @@ where
             break;
         }
         match timing {
-            ControlTiming::Sampled { .. } => {
+            ControlTiming::Sampled { integrator, .. } => {
                 let u: SVector<f64, N> = command.u;
-                for j in 0..substeps {
-                    x = plant.step(t + j as f64 * h, &x, &u, h);
+                match integrator {
+                    Integrator::Rk4 => {
+                        for j in 0..substeps {
+                            x = plant.step(t + j as f64 * h, &x, &u, h);
+                        }
+                    }
+                    Integrator::RosenbrockW2 => {
+                        for j in 0..substeps {
+                            x = plant.rosenbrock_w2_step(t + j as f64 * h, &x, &u, h);
+                        }
+                    }
+                    Integrator::SemiImplicitEuler => {
+                        for j in 0..substeps {
+                            x = plant.semi_implicit_step(t + j as f64 * h, &x, &u, h);
+                        }
+                    }
+                    Integrator::RosenbrockW2Adaptive { rtol } => {
+                        let (x1, h_next) = adaptive(
+                            |tt, s: &P::State, hh| plant.rosenbrock_w2_pair(tt, s, &u, hh),
+                            t,
+                            &x,
+                            t + period,
+                            rtol,
+                            2,
+                            h_adaptive,
+                        );
+                        x = x1;
+                        h_adaptive = h_next.min(period);
+                    }
+                    Integrator::DormandPrince45 { rtol } => {
+                        let (x1, h_next, _) = dp45(|tt, s: &P::State| plant.derivatives(tt, s, &u), t, &x, t + period, rtol, h_adaptive);
+                        x = x1;
+                        h_adaptive = h_next.min(period);
+                    }
                 }
             }
             ControlTiming::Continuous { .. } => {

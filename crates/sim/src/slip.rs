@@ -43,6 +43,15 @@ impl SlipLaw {
             SlipLaw::Algebraic => x / (1.0 + x * x).sqrt(),
         }
     }
+
+    /// dσ/dx.
+    #[inline]
+    fn slope(self, x: f64) -> f64 {
+        match self {
+            SlipLaw::Tanh => 1.0 - x.tanh().powi(2),
+            SlipLaw::Algebraic => (1.0 + x * x).powf(-1.5),
+        }
+    }
 }
 
 /// The floor and the contact, beyond the robot's own parameters.
@@ -134,7 +143,14 @@ impl<const N: usize> Mul<f64> for SlipState<N> {
     }
 }
 
-impl<const N: usize> OdeState for SlipState<N> {}
+impl<const N: usize> OdeState for SlipState<N> {
+    fn scaled_error(e: &Self, a: &Self, b: &Self, atol: f64, rtol: f64) -> f64 {
+        use crate::integrate::scaled_error_of as f;
+        f(e.body.as_slice(), a.body.as_slice(), b.body.as_slice(), atol, rtol)
+            .max(f(e.wheel_speed.as_slice(), a.wheel_speed.as_slice(), b.wheel_speed.as_slice(), atol, rtol))
+            .max(f(e.current.as_slice(), a.current.as_slice(), b.current.as_slice(), atol, rtol))
+    }
+}
 
 /// Everything the plant computes at one instant: the derivative and its parts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,6 +167,8 @@ pub struct Evaluation<const N: usize> {
     pub terminal_voltage_v: [f64; N],
     /// Power flows, W: see [`Powers`].
     pub powers: Powers,
+    /// `∂ω̇_w,i / ∂ω_w,i`, 1/s (≤ 0): how fast wheel i's own spin relaxes; the stiff part.
+    pub wheel_stiffness: [f64; N],
 }
 
 /// Where the power goes at one instant, W. Electrical power in equals the rate of change of
@@ -356,9 +374,17 @@ impl<const N: usize> SlipPlant<N> {
         let hf = self.layout.h_f();
         let mut force = Vector3::zeros();
         let mut d = SlipState { body: SVector::zeros(), wheel_speed: SVector::zeros(), current: SVector::zeros() };
-        let mut rep = WheelReport { speed_rad_s: [0.0; N], slip_m_s: [0.0; N], load_n: loads, traction_use: [0.0; N], current_a: [0.0; N] };
+        let mut rep = WheelReport {
+            speed_rad_s: [0.0; N],
+            slip_m_s: [0.0; N],
+            load_n: loads,
+            traction_use: [0.0; N],
+            current_a: [0.0; N],
+            ride_height_m: ride.map(|r| r.z),
+        };
         let (mut hub_f, mut rol_f, mut term_u) = ([0.0; N], [0.0; N], [0.0; N]);
         let mut pw = Powers::default();
+        let mut stiff = [0.0; N];
         for i in 0..N {
             let w = x.wheel_speed[i];
             let vd = j[(i, 0)] * v.x + j[(i, 1)] * v.y + j[(i, 2)] * v.z;
@@ -378,8 +404,16 @@ impl<const N: usize> SlipPlant<N> {
             let s = vd - r * w;
             let lim = mu[i] * loads[i];
             let (mut fd, mut fa) = (0.0, 0.0);
+            let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
+            let motor = if sp.armature_inductance_h > 0.0 || limited {
+                0.0
+            } else {
+                n * p.torque_constant * n * p.back_emf_constant / p.armature_resistance
+            };
+            stiff[i] = -(n * p.hub_friction * r + motor) / self.wheel_inertia;
             if lim > 0.0 {
                 fd = -lim * sp.slip_law.sigma(s / sp.slip_speed_m_s);
+                stiff[i] -= r * r * lim * sp.slip_law.slope(s / sp.slip_speed_m_s) / (sp.slip_speed_m_s * self.wheel_inertia);
                 fa = -(n / r) * p.roller_friction * va;
                 let q = (fd / lim).powi(2) + (fa / (sp.roller_grip_ratio * lim)).powi(2);
                 if q > 1.0 {
@@ -441,7 +475,15 @@ impl<const N: usize> SlipPlant<N> {
             (acc_cog.x - a_lt.x) / sp.load_transfer_time_constant_s,
             (acc_cog.y - a_lt.y) / sp.load_transfer_time_constant_s,
         ]);
-        Evaluation { derivative: d, wheels: rep, hub_force_n: hub_f, roller_force_n: rol_f, terminal_voltage_v: term_u, powers: pw }
+        Evaluation {
+            derivative: d,
+            wheels: rep,
+            hub_force_n: hub_f,
+            roller_force_n: rol_f,
+            terminal_voltage_v: term_u,
+            powers: pw,
+            wheel_stiffness: stiff,
+        }
     }
 }
 
@@ -463,5 +505,41 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
 
     fn wheel_report(&self, t_s: f64, state: &SlipState<N>, u: &SVector<f64, N>) -> Option<WheelReport<N>> {
         Some(self.evaluate(t_s, state, u).wheels)
+    }
+
+    /// ROS2 with W = I − γ h diag(stiff part): wheel spins (their own slip stiffness) and
+    /// currents (−R_a/L_a); explicit in the body. See [`crate::Integrator::RosenbrockW2`].
+    fn rosenbrock_w2_pair(&self, t_s: f64, x: &SlipState<N>, u: &SVector<f64, N>, h: f64) -> (SlipState<N>, SlipState<N>) {
+        const GAMMA: f64 = 1.0 + core::f64::consts::FRAC_1_SQRT_2;
+        let ev = self.evaluate(t_s, x, u);
+        let el = if self.slip.armature_inductance_h > 0.0 { -self.p.armature_resistance / self.slip.armature_inductance_h } else { 0.0 };
+        let w_inv = |v: SlipState<N>| {
+            let mut o = v;
+            for i in 0..N {
+                o.wheel_speed[i] /= 1.0 - GAMMA * h * ev.wheel_stiffness[i];
+                o.current[i] /= 1.0 - GAMMA * h * el;
+            }
+            o
+        };
+        let k1 = w_inv(ev.derivative);
+        let f2 = self.evaluate(t_s + h, &(*x + k1 * h), u).derivative;
+        let k2 = w_inv(f2 + k1 * (-2.0));
+        (*x + k1 * (1.5 * h) + k2 * (0.5 * h), *x + k1 * h)
+    }
+
+    /// Explicit Euler for the body, linearly implicit Euler for each wheel's spin (and
+    /// current): `Δω = h f / (1 − h ∂f/∂ω)` with the wheel's own stiffness
+    /// ([`Evaluation::wheel_stiffness`]).
+    fn semi_implicit_step(&self, t_s: f64, x: &SlipState<N>, u: &SVector<f64, N>, h: f64) -> SlipState<N> {
+        let ev = self.evaluate(t_s, x, u);
+        let d = &ev.derivative;
+        let mut next = SlipState { body: x.body + d.body * h, wheel_speed: x.wheel_speed, current: x.current };
+        for i in 0..N {
+            next.wheel_speed[i] += h * d.wheel_speed[i] / (1.0 - h * ev.wheel_stiffness[i]);
+            let tau_e =
+                if self.slip.armature_inductance_h > 0.0 { -self.p.armature_resistance / self.slip.armature_inductance_h } else { 0.0 };
+            next.current[i] += h * d.current[i] / (1.0 - h * tau_e);
+        }
+        next
     }
 }

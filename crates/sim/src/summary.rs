@@ -90,3 +90,60 @@ impl<const N: usize> Observer<N> for SummaryAccumulator {
         }
     }
 }
+
+/// How a run answered a disturbance that began at `t_hit_s` (figures from its log).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DisturbanceResponse {
+    /// When the disturbance began, s.
+    pub t_hit_s: f64,
+    /// Largest |y − y_d| after it, m.
+    pub peak_lateral_deviation_m: f64,
+    /// y − y_d at the end, m.
+    pub final_lateral_deviation_m: f64,
+    /// Largest |θ − θ_d| after it, rad.
+    pub peak_heading_error_rad: f64,
+    /// Time from the hit until |y − y_d| stays within `settle_band_m` for good, s (the rest
+    /// of the run if it never does).
+    pub settling_time_s: f64,
+    /// The band: 5 % of the peak lateral deviation, at least 1 mm, m.
+    pub settle_band_m: f64,
+}
+
+/// The [`DisturbanceResponse`] in `log` (columns `t`, `ey`, `etheta`) after `t_hit_s`.
+pub fn disturbance_response(log: &crate::Log, t_hit_s: f64) -> Option<DisturbanceResponse> {
+    let t = log.column("t")?;
+    let ey = log.column("ey")?;
+    let eth = log.column("etheta")?;
+    let after: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= t_hit_s).collect();
+    let first = *after.first()?;
+    let peak_y = after.iter().map(|&i| ey[i].abs()).fold(0.0, f64::max);
+    let peak_th = after.iter().map(|&i| eth[i].abs()).fold(0.0, f64::max);
+    let band = (0.05 * peak_y).max(1e-3);
+    let last_out = after.iter().rev().find(|&&i| ey[i].abs() > band).copied();
+    let settle = match last_out {
+        None => 0.0,
+        Some(i) if i + 1 < t.len() => t[i + 1] - t[first],
+        Some(_) => t[t.len() - 1] - t[first],
+    };
+    Some(DisturbanceResponse {
+        t_hit_s,
+        peak_lateral_deviation_m: peak_y,
+        final_lateral_deviation_m: ey[t.len() - 1],
+        peak_heading_error_rad: peak_th,
+        settling_time_s: settle,
+        settle_band_m: band,
+    })
+}
+
+/// The first time any wheel rides on an obstacle (a `z1..zN` column above 0), if ever.
+pub fn first_obstacle_contact(log: &crate::Log, wheels: usize) -> Option<f64> {
+    let t = log.column("t")?;
+    let mut best: Option<f64> = None;
+    for i in 1..=wheels {
+        let z = log.column(&format!("z{i}"))?;
+        if let Some(k) = z.iter().position(|&v| v > 0.0) {
+            best = Some(best.map_or(t[k], |b: f64| b.min(t[k])));
+        }
+    }
+    best
+}

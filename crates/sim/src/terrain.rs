@@ -152,6 +152,9 @@ pub fn box_ride_height(o: &Obstacle, p: &Vector2<f64>, r: f64, eps: f64) -> Ride
     if qx <= 0.0 && qy <= 0.0 {
         return RideHeight { z: h, ..RideHeight::FLAT };
     }
+    if qx >= r || qy >= r {
+        return RideHeight::FLAT;
+    }
     // distance to the footprint, its gradient n and (at corners) its Hessian
     let (mx, my) = (qx.max(0.0), qy.max(0.0));
     let d = (mx * mx + my * my).sqrt();

@@ -53,7 +53,10 @@ fn sampled_loop_converges_to_the_continuous_controller_as_the_period_shrinks() {
     let cont = figure(omnitrack_sim::ControlTiming::Continuous { step_s: 1e-4 });
     let gaps: Vec<f64> = [4e-3, 2e-3, 1e-3]
         .iter()
-        .map(|&p| (figure(omnitrack_sim::ControlTiming::Sampled { period_s: p, substeps: 1 }) - cont).abs())
+        .map(|&p| {
+            (figure(omnitrack_sim::ControlTiming::Sampled { period_s: p, substeps: 1, integrator: omnitrack_sim::Integrator::Rk4 }) - cont)
+                .abs()
+        })
         .collect();
     eprintln!("gap to continuous at 4, 2, 1 ms: {gaps:?}");
     assert!(gaps[0] > gaps[1] && gaps[1] > gaps[2], "{gaps:?}");
@@ -73,4 +76,19 @@ fn supply_check_refuses_a_circle_the_motors_cannot_follow() {
     let r = s.run(RunOptions::default()).unwrap();
     assert!(r.warnings.iter().any(|w| w.contains("cannot be followed")), "{:?}", r.warnings);
     assert!(r.summary.saturated_fraction > 0.0);
+}
+
+#[test]
+fn a_controller_whose_model_is_wrong_tracks_worse_and_the_mismatch_is_one_line() {
+    let matched = run(&fig5()).summary;
+    let mut s = fig5();
+    let mut heavy = omnitrack_sim::RobotSpec::paper();
+    heavy.params.mass *= 1.2; // the controller believes the robot is 20 % heavier
+    if let omnitrack_sim::ControlLaw::Ctlc { robot, .. } = &mut s.controller.law {
+        *robot = Some(Box::new(heavy));
+    }
+    let mismatched = run(&s).summary;
+    eprintln!("rms position error: matched {:.3} mm, mass +20 % in the controller {:.3} mm", matched.rms_position_error_m * 1e3, mismatched.rms_position_error_m * 1e3);
+    assert!(mismatched.rms_position_error_m > 1.05 * matched.rms_position_error_m);
+    assert!(mismatched.final_position_error_m < 5e-3, "still tracks");
 }

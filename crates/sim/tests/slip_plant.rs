@@ -86,7 +86,11 @@ impl Mul<f64> for Aug {
         Aug(self.0 * k, self.1 * k)
     }
 }
-impl OdeState for Aug {}
+impl OdeState for Aug {
+    fn scaled_error(e: &Self, a: &Self, b: &Self, atol: f64, rtol: f64) -> f64 {
+        SlipState::scaled_error(&e.0, &a.0, &b.0, atol, rtol)
+    }
+}
 
 fn energy_imbalance(slip: SlipParams, u: impl Fn(f64) -> SVector<f64, 4>) -> (f64, SVector<f64, 7>) {
     let p = plant(slip);
