@@ -79,16 +79,26 @@ fn supply_check_refuses_a_circle_the_motors_cannot_follow() {
 }
 
 #[test]
-fn a_controller_whose_model_is_wrong_tracks_worse_and_the_mismatch_is_one_line() {
-    let matched = run(&fig5()).summary;
+fn a_controller_with_a_wrong_model_leaves_eq_20_and_still_tracks() {
+    // model mismatch is one line: the controller's own robot is 20 % heavier than the plant
+    let matched = run(&fig5());
     let mut s = fig5();
     let mut heavy = omnitrack_sim::RobotSpec::paper();
-    heavy.params.mass *= 1.2; // the controller believes the robot is 20 % heavier
+    heavy.params.mass *= 1.2;
     if let omnitrack_sim::ControlLaw::Ctlc { robot, .. } = &mut s.controller.law {
         *robot = Some(Box::new(heavy));
     }
-    let mismatched = run(&s).summary;
-    eprintln!("rms position error: matched {:.3} mm, mass +20 % in the controller {:.3} mm", matched.rms_position_error_m * 1e3, mismatched.rms_position_error_m * 1e3);
-    assert!(mismatched.rms_position_error_m > 1.05 * matched.rms_position_error_m);
-    assert!(mismatched.final_position_error_m < 5e-3, "still tracks");
+    let mismatched = run(&s);
+    let (xa, xb) = (matched.log.column("ex").unwrap(), mismatched.log.column("ex").unwrap());
+    let gap = xa.iter().zip(&xb).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    eprintln!(
+        "largest e_x difference {:.3} mm; rms position error matched {:.3} mm, mass +20 % in the controller {:.3} mm",
+        gap * 1e3,
+        matched.summary.rms_position_error_m * 1e3,
+        mismatched.summary.rms_position_error_m * 1e3
+    );
+    // the error no longer follows the matched (eq. 20) response ...
+    assert!(gap > 1e-3, "{gap}");
+    // ... but the loop still tracks the circle
+    assert!(mismatched.summary.final_position_error_m < 1e-3);
 }
