@@ -887,6 +887,37 @@ mod tests {
         }
     }
 
+    fn shipped(name: &str) -> Scenario {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios");
+        load_scenario(&dir.join(name)).unwrap()
+    }
+
+    #[test]
+    fn shipped_fig5_and_fig7_files_are_the_presets_the_benchmarks_run() {
+        for (file, preset) in
+            [("fig5.toml", omnitrack_sim::scenario::fig5()), ("fig7.toml", omnitrack_sim::scenario::fig7(ModelVariant::Consistent))]
+        {
+            let mut s = shipped(file);
+            assert_eq!(s.name, preset.name);
+            s.description = preset.description.clone();
+            s.robot.name = preset.robot.name.clone();
+            // the file's robot is read from paper.toml; equal to the preset's to rounding of the unit conversions
+            for ((a, va, _, _), (_, vb, _, _)) in s.robot.params.fields().into_iter().zip(preset.robot.params.fields()) {
+                assert!((va - vb).abs() <= 1e-12 * vb.abs(), "{file}: {a}");
+            }
+            s.robot.params = preset.robot.params;
+            for (p, q) in s.robot.wheel_positions_m.iter_mut().zip(&preset.robot.wheel_positions_m) {
+                assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
+                *p = *q;
+            }
+            for (p, q) in s.robot.drive_directions.iter_mut().zip(&preset.robot.drive_directions) {
+                assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
+                *p = *q;
+            }
+            assert_eq!(s, preset, "{file} and its preset in omnitrack-sim have drifted apart");
+        }
+    }
+
     fn err(text: &str) -> String {
         robot_from_str(text, "r.toml").unwrap_err().to_string()
     }

@@ -86,3 +86,22 @@ fn fig5_closed_loop_10s_1khz_c_baseline(b: Bencher) {
     let c = omnitrack_baseline::Fig5C::new(&model, &omnitrack_core::CtlcGains::paper(), 24.0, 0.5, 0.8, 1e-3, 10.0);
     b.bench_local(|| black_box(c.run()));
 }
+
+#[divan::bench(sample_count = 200, sample_size = 2000)]
+fn slipping_plant_evaluate(b: Bencher) {
+    // one evaluation of the slipping plant (4 wheels, an obstacle in the world, flat here)
+    let s = omnitrack_sim::scenario::fig7(ModelVariant::Consistent);
+    let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
+    let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
+    let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
+    let u = SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5);
+    b.bench_local(|| black_box(p.evaluate(0.0, black_box(&x), black_box(&u)).derivative));
+}
+
+#[divan::bench(sample_count = 20)]
+fn fig7_closed_loop_10s_slipping(b: Bencher) {
+    // Fig. 7 for 10 s (the obstacle at 2 s), controller on consistent, Dormand–Prince rtol 1e-3
+    let mut s = omnitrack_sim::scenario::fig7(ModelVariant::Consistent);
+    s.duration_s = 10.0;
+    b.bench_local(|| black_box(s.time_runs(1).unwrap()));
+}

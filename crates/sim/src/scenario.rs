@@ -508,6 +508,31 @@ pub fn fig5() -> Scenario {
     }
 }
 
+/// The paper's Fig. 7 as `configs/scenarios/fig7.toml` states it: 1.5 m/s along x after a
+/// 1.5 s smooth ramp, a 10 mm bar under wheel 1 at x = 1.85 m, CTLC on `variant` at 1 kHz
+/// with a 36 V supply (clip), the slipping plant integrated by Dormand–Prince at rtol 1e-3.
+pub fn fig7(variant: ModelVariant) -> Scenario {
+    let mut s = fig5();
+    s.name = "fig7".into();
+    s.description = "Huang, Cao & Leng (2010) Fig. 7: 1.5 m/s along x over a 10 mm obstacle, slipping plant".into();
+    s.plant = PlantSpec::Slipping {
+        slip: SlipParams::default(),
+        terrain: Terrain {
+            obstacles: vec![crate::terrain::Obstacle { center_m: [2.005, 0.150], size_m: [0.01, 0.04], height_m: 0.01 }],
+            ..Terrain::default()
+        },
+    };
+    s.controller = ControllerSpec {
+        law: ControlLaw::Ctlc { variant, gains: CtlcGains::paper(), form: FeedforwardForm::Exact, robot: None },
+        limit: VoltageLimit::new(36.0, omnitrack_core::SaturationPolicy::Clip).expect("36 V is a valid limit"),
+    };
+    s.trajectory = TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.5, 1.5).expect("a valid line"));
+    s.initial_pose_world = Vector3::zeros();
+    s.duration_s = 4.0;
+    s.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::DormandPrince45 { rtol: 1e-3 } };
+    s
+}
+
 /// Voltages as a plain slice, for callers that do not know `N`.
 pub fn voltages_of<const N: usize>(u: &SVector<f64, N>) -> Vec<f64> {
     u.iter().copied().collect()

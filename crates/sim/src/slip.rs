@@ -80,13 +80,14 @@ pub struct SlipParams {
     pub edge_smoothing_m: f64,
 }
 
+/// The values of `configs/robots/paper.toml`'s `[contact]` table (not the paper's: it has none).
 impl Default for SlipParams {
     fn default() -> Self {
         Self {
-            floor_mu: 0.8,
+            floor_mu: 1.5,
             slip_law: SlipLaw::Tanh,
             slip_speed_m_s: 0.05,
-            cog_height_m: 0.1,
+            cog_height_m: 0.12,
             load_transfer_time_constant_s: 0.02,
             roller_grip_ratio: 1.0,
             armature_inductance_h: 0.0,
