@@ -200,19 +200,7 @@ fn degenerate_layout_is_a_clear_error() {
 
 /// The shipped Fig. 5 scenario with one edit, run through `omnitrack run`.
 fn bad_scenario(name: &str, from: &str, to: &str, key: &str) {
-    let good = std::fs::read_to_string(repo().join("configs/scenarios/fig5.toml")).unwrap();
-    assert!(good.contains(from), "test edit `{from}` must apply");
-    let dir = tmp(&format!("bad-scenario-{name}"));
-    let robots = repo().join("configs/robots").canonicalize().unwrap();
-    let edited = good.replacen(from, to, 1).replace("\"../robots/", &format!("\"{}/", robots.display()));
-    let path = dir.join("scenario.toml");
-    std::fs::write(&path, edited).unwrap();
-    let o = bin().arg("run").arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
-    let (_, se) = text(&o);
-    assert_eq!(o.status.code(), Some(1), "{name}: {se}");
-    assert!(!se.contains("panicked"), "{name}: {se}");
-    assert!(se.contains(key), "{name}: message must name `{key}`: {se}");
-    assert!(!dir.join("out").join("log.csv").exists(), "{name}: nothing written on error");
+    bad_scenario_file("fig5.toml", name, from, to, key);
 }
 
 #[test]
@@ -348,4 +336,5 @@ fn bad_scenario_file(file: &str, name: &str, from: &str, to: &str, key: &str) {
     assert_eq!(o.status.code(), Some(1), "{name}: {se}");
     assert!(!se.contains("panicked"), "{name}: {se}");
     assert!(se.contains(key), "{name}: message must name `{key}`: {se}");
+    assert!(!dir.join("out").join("log.csv").exists(), "{name}: nothing written on error");
 }
