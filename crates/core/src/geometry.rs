@@ -64,6 +64,8 @@ pub struct WheelLayout<T: Real, const N: usize> {
     drive: [Vector2<T>; N],
     j: SMatrix<T, N, 3>,
     h_f: SMatrix<T, N, 3>,
+    /// `J⁺ = (Jᵀ J)⁻¹ Jᵀ` (3×N): the least-squares inverse of the kinematics.
+    j_pinv: SMatrix<T, 3, N>,
 }
 
 /// Planar cross product `p × q = p_y q_x − p_x q_y`: the moment arm of `q` seen along `p`.
@@ -113,7 +115,12 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
             scale = scale.max(r.norm());
         }
         check_rank(&j, scale)?;
-        Ok(Self { positions, drive, j, h_f })
+        let jtj: Matrix3<T> = j.transpose() * j;
+        let j_pinv = match jtj.cholesky() {
+            Some(ch) => ch.inverse() * j.transpose(),
+            None => return Err(LayoutError::Degenerate { direction: [0.0; 3], scale_m: scale.as_f64(), ratio: 0.0 }),
+        };
+        Ok(Self { positions, drive, j, h_f, j_pinv })
     }
 
     /// N wheels evenly spaced on a circle of radius `distance_m`, the first at angle
@@ -166,13 +173,17 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
     ///
     /// Exact when the speeds are consistent (no slip); otherwise the best fit. The layout is
     /// known to have rank 3, so the normal equations are solvable.
+    #[inline]
     pub fn twist_from_hub_speeds(&self, speeds: &SVector<T, N>) -> Vector3<T> {
-        let jtj: Matrix3<T> = self.j.transpose() * self.j;
-        let rhs = self.j.transpose() * speeds;
-        match jtj.cholesky() {
-            Some(ch) => ch.solve(&rhs),
-            None => Vector3::zeros(),
-        }
+        self.j_pinv * speeds
+    }
+
+    /// The part of `speeds` no body twist explains, `V_ω − J J⁺ V_ω`, m/s: zero when every
+    /// wheel rolls without slip (for N > 3; three wheels have no redundancy, so it is always
+    /// zero). For the paper's 4-wheel layout it lies along (1, −1, 1, −1), the null space of Jᵀ.
+    #[inline]
+    pub fn hub_speed_residual(&self, speeds: &SVector<T, N>) -> SVector<T, N> {
+        speeds - self.j * (self.j_pinv * speeds)
     }
 }
 
