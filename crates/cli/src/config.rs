@@ -9,11 +9,11 @@ use std::path::{Path, PathBuf};
 use omnitrack_core::error::{Domain, ParamError, check};
 use omnitrack_core::nalgebra::Vector3;
 use omnitrack_core::{
-    Circle, CtlcGains, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, StraightLine, VoltageLimit,
+    Circle, CtlcGains, EkfConfig, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, StraightLine, VoltageLimit,
 };
 use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{
-    ControlLaw, ControlTiming, ControllerSpec, Integrator, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SegmentSpec, SlipLaw,
+    ControlLaw, ControlTiming, ControllerSpec, EncoderConfig, FeedbackSpec, GyroConfig, Integrator, PoseSensorConfig, SensorConfig, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SegmentSpec, SlipLaw,
     SlipParams, SupplyCheck, Terrain, TrajectorySpec,
 };
 use serde::Deserialize;
@@ -374,11 +374,138 @@ struct ScenarioFile {
     #[serde(default)]
     preflight: PreflightFile,
     #[serde(default)]
+    feedback: Option<FeedbackFile>,
+    #[serde(default)]
     obstacle: Vec<ObstacleFile>,
     #[serde(default)]
     patch: Vec<PatchFile>,
     #[serde(default)]
     push: Vec<PushFile>,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+enum FeedbackKind {
+    Truth,
+    Odometry,
+    Fused,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FeedbackFile {
+    kind: FeedbackKind,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default)]
+    slip_threshold_m_s: Option<f64>,
+    #[serde(default)]
+    encoder: Option<EncoderFile>,
+    #[serde(default)]
+    gyro: Option<GyroFile>,
+    #[serde(default)]
+    pose: Option<PoseFile>,
+    #[serde(default)]
+    estimator: Option<EstimatorFile>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EncoderFile {
+    counts_per_motor_rev: f64,
+    #[serde(default = "yes")]
+    quadrature: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GyroFile {
+    noise_rad_s: f64,
+    #[serde(default)]
+    bias_rad_s: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseFile {
+    rate_hz: f64,
+    noise_m: f64,
+    noise_rad: f64,
+    #[serde(default)]
+    latency_s: f64,
+    #[serde(default)]
+    dropout: f64,
+    #[serde(default)]
+    outlier_probability: f64,
+    #[serde(default)]
+    outlier_m: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EstimatorFile {
+    #[serde(default)]
+    twist_sigma: Option<[f64; 3]>,
+    #[serde(default)]
+    slip_inflation: Option<f64>,
+    #[serde(default)]
+    gate_chi2: Option<f64>,
+    #[serde(default)]
+    compensate_latency: Option<bool>,
+}
+
+/// The scenario's `[feedback]` table as a spec; errors name `feedback.…`.
+fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, ConfigError> {
+    let Some(fb) = fb else { return Ok(FeedbackSpec::Truth) };
+    if fb.kind == FeedbackKind::Truth {
+        if fb.encoder.is_some() || fb.gyro.is_some() || fb.pose.is_some() || fb.estimator.is_some() {
+            return Err(invalid(f, "feedback: sensors and estimator belong to kind = \"odometry\" or \"fused\""));
+        }
+        return Ok(FeedbackSpec::Truth);
+    }
+    let enc = fb.encoder.as_ref().ok_or_else(|| invalid(f, "feedback: missing table [feedback.encoder] (odometry needs encoders)"))?;
+    let sensors = SensorConfig {
+        encoder: EncoderConfig { counts_per_motor_rev: enc.counts_per_motor_rev, quadrature: enc.quadrature },
+        gyro: fb.gyro.as_ref().map(|g| GyroConfig { noise_rad_s: g.noise_rad_s, bias_rad_s: g.bias_rad_s }),
+        pose: fb.pose.as_ref().map(|p| PoseSensorConfig {
+            rate_hz: p.rate_hz,
+            noise_m: p.noise_m,
+            noise_rad: p.noise_rad,
+            latency_s: p.latency_s,
+            dropout: p.dropout,
+            outlier_probability: p.outlier_probability,
+            outlier_m: p.outlier_m,
+        }),
+        seed: fb.seed,
+    };
+    sensors.validate().map_err(|e| range_err(f, "feedback", e, 1.0, e.unit))?;
+    let slip_threshold_m_s = fb.slip_threshold_m_s.unwrap_or(0.05);
+    check("slip_threshold_m_s", slip_threshold_m_s, "m/s", Domain::Positive).map_err(|e| range_err(f, "feedback", e, 1.0, "m/s"))?;
+    match fb.kind {
+        FeedbackKind::Odometry => {
+            if fb.pose.is_some() || fb.estimator.is_some() {
+                return Err(invalid(f, "feedback: [feedback.pose] and [feedback.estimator] need kind = \"fused\"; odometry uses the encoders (and a gyro, if given) alone"));
+            }
+            Ok(FeedbackSpec::Odometry { sensors, slip_threshold_m_s })
+        }
+        _ => {
+            let est = fb.estimator.as_ref();
+            let pose = sensors.pose.ok_or_else(|| invalid(f, "feedback: kind = \"fused\" needs a [feedback.pose] sensor"))?;
+            let ekf = EkfConfig {
+                twist_sigma: Vector3::from(est.and_then(|e| e.twist_sigma).unwrap_or([0.01, 0.01, 0.01])),
+                slip_inflation: est.and_then(|e| e.slip_inflation).unwrap_or(100.0),
+                pose_sigma: Vector3::new(pose.noise_m.max(1e-6), pose.noise_m.max(1e-6), pose.noise_rad.max(1e-6)),
+                gate_chi2: est.and_then(|e| e.gate_chi2).unwrap_or(16.27),
+                compensate_latency: est.and_then(|e| e.compensate_latency).unwrap_or(true),
+            };
+            ekf.validate().map_err(|e| range_err(f, "feedback.estimator", e, 1.0, ""))?;
+            Ok(FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf })
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -802,7 +929,12 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
             PlantSpec::Slipping { slip, terrain }
         }
     };
+    let feedback = feedback_from(sf.feedback.as_ref(), f)?;
+    if feedback != FeedbackSpec::Truth && matches!(timing, ControlTiming::Continuous { .. }) {
+        return Err(invalid(f, "feedback: a continuous controller needs kind = \"truth\" (sensors sample at the control period)"));
+    }
     let scenario = Scenario {
+        feedback,
         name: sf
             .name
             .clone()

@@ -87,6 +87,8 @@ pub struct DynamicModel<T: Real, const N: usize> {
     /// `m G⁻¹` restricted to its first two columns: `G⁻¹ m ω (−V_y, V_x, 0)ᵀ` in 6 products.
     g_inv_mass_xy: SMatrix<T, 3, 2>,
     allocation: SMatrix<T, N, 3>,
+    /// J / R: body twist to wheel spins, rad/s (the layout's kinematics, for sensors).
+    j_over_r: SMatrix<T, N, 3>,
 }
 
 impl<T: Real, const N: usize> DynamicModel<T, N> {
@@ -134,6 +136,7 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
             g_inv_h_prime: g_inv * h_prime,
             g_inv_mass_xy: g_inv.fixed_columns::<2>(0) * p.mass,
             allocation,
+            j_over_r: j / r,
         })
     }
 
@@ -209,6 +212,12 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
     #[inline]
     pub fn generalized_force(&self, twist_body: &Vector3<T>, accel_body: &Vector3<T>) -> Vector3<T> {
         self.g * accel_body + self.e * twist_body + self.coriolis(twist_body)
+    }
+
+    /// Wheel spins, rad/s, of a robot rolling without slip at `twist_body`: `J V_R / R`.
+    #[inline]
+    pub fn wheel_speeds(&self, twist_body: &Vector3<T>) -> SVector<T, N> {
+        self.j_over_r * twist_body
     }
 
     /// Minimum-norm voltages `U = H'ᵀ (H' H'ᵀ)⁻¹ τ`, V, for a generalised force τ.

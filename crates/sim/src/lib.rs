@@ -16,11 +16,13 @@
 #![forbid(unsafe_code)]
 
 pub mod controller;
+pub mod feedback;
 pub mod integrate;
 pub mod log;
 pub mod plant;
 pub mod preflight;
 pub mod scenario;
+pub mod sensors;
 pub mod sim;
 pub mod slip;
 pub mod study;
@@ -28,6 +30,8 @@ pub mod summary;
 pub mod terrain;
 
 pub use controller::{Controller, OpenLoop, VoltageSegment};
+pub use feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+pub use sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};
 pub use integrate::{Integrator, OdeState, rk4_step};
 pub use log::{Log, LogRecorder};
 pub use plant::{ModelPlant, Plant, WheelReport};

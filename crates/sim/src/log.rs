@@ -86,11 +86,13 @@ pub struct LogRecorder<const N: usize> {
     log: Log,
     row: Vec<f64>,
     wheels: bool,
+    estimates: bool,
 }
 
 impl<const N: usize> LogRecorder<N> {
-    /// An empty recorder; `wheels`: also the per-wheel columns.
-    pub fn new(wheels: bool) -> Self {
+    /// An empty recorder; `wheels`: also the per-wheel columns; `estimates`: also the
+    /// estimate and slip-signal columns.
+    pub fn new(wheels: bool, estimates: bool) -> Self {
         let mut cols: Vec<String> =
             ["t", "x", "y", "theta", "vx", "vy", "omega", "x_d", "y_d", "theta_d", "vx_d", "vy_d", "omega_d", "ex", "ey", "etheta"]
                 .iter()
@@ -103,8 +105,11 @@ impl<const N: usize> LogRecorder<N> {
                 cols.extend((1..=N).map(|i| format!("{name}{i}")));
             }
         }
+        if estimates {
+            cols.extend(["x_hat", "y_hat", "theta_hat", "vx_hat", "vy_hat", "omega_hat", "slip_signal", "slip_flag"].iter().map(|s| s.to_string()));
+        }
         let w = cols.len();
-        Self { log: Log::new(cols), row: Vec::with_capacity(w), wheels }
+        Self { log: Log::new(cols), row: Vec::with_capacity(w), wheels, estimates }
     }
 
     /// The log so far.
@@ -117,7 +122,7 @@ impl<const N: usize> Observer<N> for LogRecorder<N> {
     fn observe(&mut self, s: &Sample<'_, N>) {
         let r = s.reference;
         let vd = omnitrack_core::world_to_body(r.pose_world.z, &r.velocity_world);
-        let e = &s.command.error_world;
+        let (e, _) = s.true_error();
         self.row.clear();
         self.row.push(s.t_s);
         self.row.extend(s.pose_world.iter());
@@ -136,6 +141,12 @@ impl<const N: usize> Observer<N> for LogRecorder<N> {
                 }
                 None => self.row.extend(std::iter::repeat_n(f64::NAN, 6 * N)),
             }
+        }
+        if self.estimates {
+            self.row.extend(s.estimate.pose_world.iter());
+            self.row.extend(s.estimate.twist_body.iter());
+            self.row.push(s.feedback.slip_signal_m_s);
+            self.row.push(if s.feedback.slip { 1.0 } else { 0.0 });
         }
         self.log.push_row(&self.row);
     }

@@ -36,6 +36,9 @@ pub trait Plant<const N: usize> {
     /// The true body twist (V_x m/s, V_y m/s, ω rad/s) in `state`.
     fn twist_body(&self, state: &Self::State) -> Vector3<f64>;
 
+    /// The wheels' true spins in `state`, rad/s (what an encoder counts).
+    fn wheel_speeds(&self, state: &Self::State) -> SVector<f64, N>;
+
     /// Per-wheel quantities in `state` under `u`, if this plant models its wheels.
     fn wheel_report(&self, _t_s: f64, _state: &Self::State, _u: &SVector<f64, N>) -> Option<WheelReport<N>> {
         None
@@ -159,6 +162,10 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
         let (s, c) = sin_cos_near(x4[2], th0, s0, c0);
         let k4 = self.derivatives_with(&x4, s, c, u);
         x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+    }
+
+    fn wheel_speeds(&self, s: &Vector6<f64>) -> SVector<f64, N> {
+        self.model.wheel_speeds(&Vector3::new(s[3], s[4], s[5]))
     }
 
     #[inline]

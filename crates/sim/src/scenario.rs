@@ -10,7 +10,7 @@ use nalgebra::{SVector, Vector3};
 use omnitrack_core::geometry::LayoutError;
 use omnitrack_core::model::ModelError;
 use omnitrack_core::{
-    Circle, Ctlc, CtlcGains, DynamicModel, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, StraightLine, Trajectory,
+    Circle, Ctlc, CtlcGains, DynamicModel, Estimate, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, StraightLine, Trajectory,
     VoltageLimit, WheelLayout,
 };
 
@@ -19,7 +19,8 @@ use crate::log::{Log, LogRecorder};
 use crate::plant::ModelPlant;
 use crate::plant::Plant;
 use crate::preflight::{Infeasible, PreflightReport, check_supply};
-use crate::sim::{ControlTiming, Observer, Sample, SimError, simulate};
+use crate::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+use crate::sim::{ControlTiming, Observer, Sample, SimError, simulate_with};
 use crate::slip::{SlipParams, SlipPlant};
 use crate::summary::{Summary, SummaryAccumulator};
 use crate::terrain::Terrain;
@@ -212,6 +213,8 @@ pub struct Scenario {
     pub timing: ControlTiming,
     /// The supply check before the run.
     pub supply_check: SupplyCheck,
+    /// What the controller is shown: truth, odometry or the fused estimate.
+    pub feedback: FeedbackSpec,
 }
 
 /// Why a scenario could not be run.
@@ -330,6 +333,32 @@ enum AnyPlant<const N: usize> {
     Slip(Box<SlipPlant<N>>),
 }
 
+enum AnyFeedback<const N: usize> {
+    Truth,
+    Sensed(Box<Sensed<N>>),
+}
+
+impl<const N: usize> Feedback<N> for AnyFeedback<N> {
+    #[inline]
+    fn estimate<P: Plant<N>>(&mut self, t: f64, plant: &P, s: &P::State) -> (Estimate<f64>, FeedbackInfo) {
+        match self {
+            AnyFeedback::Truth => Truth.estimate(t, plant, s),
+            AnyFeedback::Sensed(f) => f.estimate(t, plant, s),
+        }
+    }
+
+    fn is_truth(&self) -> bool {
+        matches!(self, AnyFeedback::Truth)
+    }
+}
+
+fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback<N>, ScenarioError> {
+    Ok(match &s.feedback {
+        FeedbackSpec::Truth => AnyFeedback::Truth,
+        spec => AnyFeedback::Sensed(Box::new(Sensed::new(spec, s.robot.layout::<N>()?, s.robot.params.wheel_radius, s.robot.params.gear_ratio, s.initial_pose_world)?)),
+    })
+}
+
 enum AnyController<const N: usize> {
     Ctlc(Box<Ctlc<f64, N>>),
     Open(OpenLoop<N>),
@@ -445,15 +474,17 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
     };
     let progress = Progress { report: &mut options.progress, every: 1000, count: 0, duration_s: s.duration_s };
     let wheels = matches!(plant, AnyPlant::Slip(_));
+    let mut feedback = build_feedback::<N>(s)?;
+    let estimates = !feedback.is_truth();
     let (summary, log) = with_parts!(&mut plant, &mut controller, |p, c| {
         let x0 = initial(p, s);
         if options.record_log {
-            let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(wheels), progress);
-            simulate(p, c, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
+            let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(wheels, estimates), progress);
+            simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
             (obs.0.summary(), obs.1.into_log())
         } else {
             let mut obs = (SummaryAccumulator::new(), progress);
-            simulate(p, c, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
+            simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
             (obs.0.summary(), Log::default())
         }
     });
@@ -473,8 +504,9 @@ fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, Scena
         let x0 = initial(p, s);
         for _ in 0..repeat {
             let mut summary = SummaryAccumulator::new();
+            let mut feedback = build_feedback::<N>(s)?;
             let t0 = Instant::now();
-            let out = simulate(p, c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
+            let out = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
             times.push(t0.elapsed().as_secs_f64());
             std::hint::black_box((out.samples, summary.summary()));
         }
@@ -505,6 +537,7 @@ pub fn fig5() -> Scenario {
         duration_s: 10.0,
         timing: ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::Rk4 },
         supply_check: SupplyCheck::Error,
+        feedback: FeedbackSpec::Truth,
     }
 }
 

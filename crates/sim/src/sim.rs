@@ -4,6 +4,7 @@ use nalgebra::{SVector, Vector3};
 use omnitrack_core::{Command, Estimate, Reference, Trajectory};
 
 use crate::controller::Controller;
+use crate::feedback::{Feedback, FeedbackInfo, Truth};
 use crate::plant::WheelReport;
 
 use crate::integrate::{Integrator, OdeState, adaptive, dp45, rk4_step};
@@ -60,6 +61,21 @@ pub struct Sample<'a, const N: usize> {
     pub last: bool,
     /// Per-wheel quantities, when the plant reports them and an observer asked.
     pub wheels: Option<&'a WheelReport<N>>,
+    /// What the controller was shown (the true state under truth feedback).
+    pub estimate: &'a Estimate<f64>,
+    /// The feedback's slip signal and measurement counts.
+    pub feedback: FeedbackInfo,
+}
+
+impl<const N: usize> Sample<'_, N> {
+    /// The true tracking error `X − X_d` (heading wrapped) and its rate, world frame: what
+    /// the robot actually did, whatever the controller was shown.
+    #[inline]
+    pub fn true_error(&self) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
+        let (s, c) = self.pose_world.z.sin_cos();
+        let truth = Estimate { pose_world: self.pose_world, twist_body: self.twist_body };
+        omnitrack_core::ctlc::tracking_error(c, s, &truth, self.reference)
+    }
 }
 
 /// Something that watches a run sample by sample (a log, a summary, progress).
@@ -159,6 +175,33 @@ where
     Tr: Trajectory<f64> + ?Sized,
     O: Observer<N> + ?Sized,
 {
+    simulate_with(plant, controller, &mut Truth, trajectory, initial, duration_s, timing, observer)
+}
+
+/// [`simulate`] with the controller shown what `feedback` makes of the state (odometry, a
+/// fused estimate, …) instead of the truth. Only truth feedback works with a continuous
+/// controller: sensors sample at the control period.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_with<const N: usize, P, C, F, Tr, O>(
+    plant: &P,
+    controller: &mut C,
+    feedback: &mut F,
+    trajectory: &Tr,
+    initial: P::State,
+    duration_s: f64,
+    timing: ControlTiming,
+    observer: &mut O,
+) -> Result<SimOutcome<P::State>, SimError>
+where
+    P: Plant<N>,
+    C: Controller<N> + ?Sized,
+    F: Feedback<N>,
+    Tr: Trajectory<f64> + ?Sized,
+    O: Observer<N> + ?Sized,
+{
+    if matches!(timing, ControlTiming::Continuous { .. }) && !feedback.is_truth() {
+        return Err(SimError::BadTiming { field: "timing", value: 0.0, why: "a continuous controller needs truth feedback (sensors sample at the control period)" });
+    }
     if !(duration_s.is_finite() && duration_s > 0.0) {
         return Err(SimError::BadTiming { field: "duration_s", value: duration_s, why: "must be a finite number > 0 s" });
     }
@@ -181,12 +224,6 @@ where
     if steps == 0 {
         return Err(SimError::BadTiming { field: "period_s", value: period, why: "is longer than the run" });
     }
-    let mut control = |t: f64, s: &P::State| -> (Reference<f64>, Command<f64, N>) {
-        let reference = trajectory.sample(t);
-        let est = Estimate { pose_world: plant.pose_world(s), twist_body: plant.twist_body(s) };
-        let cmd = controller.command(t, &est, &reference);
-        (reference, cmd)
-    };
     let wants_wheels = observer.wants_wheels();
     let mut x = initial;
     let h = period / substeps as f64;
@@ -198,10 +235,14 @@ where
         if !(pose.iter().chain(twist.iter()).all(|v| v.is_finite())) {
             return Err(SimError::Diverged { t_s: t });
         }
-        let (reference, command) = control(t, &x);
+        let reference = trajectory.sample(t);
+        let (estimate, info) = feedback.estimate(t, plant, &x);
+        let command = controller.command(t, &estimate, &reference);
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         observer.observe(&Sample {
             wheels: wheels.as_ref(),
+            estimate: &estimate,
+            feedback: info,
             t_s: t,
             pose_world: pose,
             twist_body: twist,
@@ -252,7 +293,16 @@ where
                 }
             }
             ControlTiming::Continuous { .. } => {
-                x = rk4_step(|tt, s: &P::State| plant.derivatives(tt, s, &control(tt, s).1.u), t, &x, h);
+                x = rk4_step(
+                    |tt, s: &P::State| {
+                        let r = trajectory.sample(tt);
+                        let est = Estimate { pose_world: plant.pose_world(s), twist_body: plant.twist_body(s) };
+                        plant.derivatives(tt, s, &controller.command(tt, &est, &r).u)
+                    },
+                    t,
+                    &x,
+                    h,
+                );
             }
         }
     }

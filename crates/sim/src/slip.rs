@@ -496,6 +496,10 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
         self.evaluate(t_s, state, u).derivative
     }
 
+    fn wheel_speeds(&self, s: &SlipState<N>) -> SVector<f64, N> {
+        s.wheel_speed
+    }
+
     fn pose_world(&self, s: &SlipState<N>) -> Vector3<f64> {
         Vector3::new(s.body[0], s.body[1], s.body[2])
     }

@@ -23,6 +23,13 @@ pub struct Summary {
     pub peak_voltage_v: f64,
     /// Fraction of control periods in which the voltage limit changed the command, [0, 1].
     pub saturated_fraction: f64,
+    /// Largest distance between the estimate the controller was shown and the truth, m (0
+    /// under truth feedback).
+    pub max_estimate_error_m: f64,
+    /// Root mean square of that distance, m.
+    pub rms_estimate_error_m: f64,
+    /// Fraction of samples in which the odometry flagged slip, [0, 1].
+    pub slip_flagged_fraction: f64,
     /// Samples observed.
     pub samples: usize,
     /// Simulated time, s.
@@ -43,6 +50,9 @@ pub struct SummaryAccumulator {
     applied: usize,
     samples: usize,
     t_end: f64,
+    max_est2: f64,
+    sum_est2: f64,
+    slip_flags: usize,
 }
 
 impl SummaryAccumulator {
@@ -62,6 +72,9 @@ impl SummaryAccumulator {
             max_speed_error_m_s: self.max_speed2.sqrt(),
             peak_voltage_v: self.peak_u,
             saturated_fraction: if self.applied > 0 { self.saturated as f64 / self.applied as f64 } else { 0.0 },
+            max_estimate_error_m: self.max_est2.sqrt(),
+            rms_estimate_error_m: if self.samples > 0 { (self.sum_est2 / self.samples as f64).sqrt() } else { 0.0 },
+            slip_flagged_fraction: if self.samples > 0 { self.slip_flags as f64 / self.samples as f64 } else { 0.0 },
             samples: self.samples,
             duration_s: self.t_end,
         }
@@ -71,10 +84,14 @@ impl SummaryAccumulator {
 impl<const N: usize> Observer<N> for SummaryAccumulator {
     #[inline]
     fn observe(&mut self, s: &Sample<'_, N>) {
-        // squares here, square roots once in `summary()`
-        let e = &s.command.error_world;
+        // squares here, square roots once in `summary()`; errors of the true state
+        let (e, de) = s.true_error();
         let pos2 = e.x * e.x + e.y * e.y;
-        let de = &s.command.error_rate_world;
+        let d = s.estimate.pose_world - s.pose_world;
+        let est2 = d.x * d.x + d.y * d.y;
+        self.max_est2 = self.max_est2.max(est2);
+        self.sum_est2 += est2;
+        self.slip_flags += s.feedback.slip as usize;
         self.max_pos2 = self.max_pos2.max(pos2);
         self.sum_sq_pos += pos2;
         self.final_pos2 = pos2;
