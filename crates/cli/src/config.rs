@@ -451,6 +451,10 @@ struct EstimatorFile {
     #[serde(default)]
     twist_sigma: Option<[f64; 3]>,
     #[serde(default)]
+    twist_sigma_per_speed: Option<[f64; 3]>,
+    #[serde(default)]
+    max_consecutive_rejections: Option<u32>,
+    #[serde(default)]
     slip_inflation: Option<f64>,
     #[serde(default)]
     gate_chi2: Option<f64>,
@@ -497,6 +501,8 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
             let pose = sensors.pose.ok_or_else(|| invalid(f, "feedback: kind = \"fused\" needs a [feedback.pose] sensor"))?;
             let ekf = EkfConfig {
                 twist_sigma: Vector3::from(est.and_then(|e| e.twist_sigma).unwrap_or([0.01, 0.01, 0.01])),
+                twist_sigma_per_speed: Vector3::from(est.and_then(|e| e.twist_sigma_per_speed).unwrap_or([0.15, 0.15, 0.15])),
+                max_consecutive_rejections: est.and_then(|e| e.max_consecutive_rejections).unwrap_or(10),
                 slip_inflation: est.and_then(|e| e.slip_inflation).unwrap_or(100.0),
                 pose_sigma: Vector3::new(pose.noise_m.max(1e-6), pose.noise_m.max(1e-6), pose.noise_rad.max(1e-6)),
                 gate_chi2: est.and_then(|e| e.gate_chi2).unwrap_or(16.27),

@@ -23,8 +23,15 @@ use crate::wrap_angle;
 /// Noise and tuning of the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EkfConfig<T: Real> {
-    /// Standard deviation of each odometry twist component per step: m/s, m/s, rad/s, (0, +∞).
+    /// Standard deviation of each odometry twist component per step at rest: m/s, m/s,
+    /// rad/s, (0, +∞).
     pub twist_sigma: Vector3<T>,
+    /// Growth of that standard deviation with the translational speed, per m/s of speed
+    /// (odometry errors grow with speed: slip, wheel wear, carpet), [0, +∞).
+    pub twist_sigma_per_speed: Vector3<T>,
+    /// After this many pose measurements in a row refused by the gate, the next one is
+    /// applied anyway (the estimate, not the sensor, has gone astray); 0: never, [0, 1e6].
+    pub max_consecutive_rejections: u32,
     /// Factor on the twist variance while slip is flagged, [1, +∞).
     pub slip_inflation: T,
     /// Pose measurement standard deviations: m, m, rad, (0, +∞).
@@ -42,7 +49,11 @@ impl<T: Real> EkfConfig<T> {
             check("twist_sigma", self.twist_sigma[i].as_f64(), "", Domain::Positive)?;
             check("pose_sigma", self.pose_sigma[i].as_f64(), "", Domain::Positive)?;
         }
+        for i in 0..3 {
+            check("twist_sigma_per_speed", self.twist_sigma_per_speed[i].as_f64(), "", Domain::NonNegative)?;
+        }
         check("slip_inflation", self.slip_inflation.as_f64(), "", Domain::Closed { min: 1.0, max: 1e12 })?;
+        check("max_consecutive_rejections", self.max_consecutive_rejections as f64, "", Domain::Closed { min: 0.0, max: 1e6 })?;
         check("gate_chi2", self.gate_chi2.as_f64(), "", Domain::Positive)?;
         Ok(())
     }
@@ -82,6 +93,7 @@ pub struct PoseEkf<T: Real, const H: usize> {
     ring: [Step<T>; H],
     head: usize,
     len: usize,
+    rejected_in_a_row: u32,
 }
 
 impl<T: Real, const H: usize> PoseEkf<T, H> {
@@ -89,7 +101,7 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
     pub fn new(cfg: EkfConfig<T>, pose_world: Vector3<T>, p0: Matrix3<T>, t0_s: T) -> Result<Self, ParamError> {
         cfg.validate()?;
         let s = Step { t: t0_s, dt: T::zero(), twist: Vector3::zeros(), q_scale: T::one(), x: pose_world, p: p0 };
-        Ok(Self { cfg, x: pose_world, p: p0, t: t0_s, twist: Vector3::zeros(), ring: [s; H], head: 0, len: 0 })
+        Ok(Self { cfg, x: pose_world, p: p0, t: t0_s, twist: Vector3::zeros(), ring: [s; H], head: 0, len: 0, rejected_in_a_row: 0 })
     }
 
     /// The current estimate: pose and the last twist.
@@ -105,6 +117,11 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
     /// Time of the estimate, s.
     pub fn time_s(&self) -> T {
         self.t
+    }
+
+    fn sigma(&self, twist: &Vector3<T>) -> Vector3<T> {
+        let speed = (twist.x * twist.x + twist.y * twist.y).sqrt();
+        self.cfg.twist_sigma + self.cfg.twist_sigma_per_speed * speed
     }
 
     fn propagate(x: &Vector3<T>, p: &Matrix3<T>, twist: &Vector3<T>, dt: T, q_scale: T, sigma: &Vector3<T>) -> (Vector3<T>, Matrix3<T>) {
@@ -124,7 +141,8 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
     /// if available); `slip`: the odometry flags slip.
     pub fn predict(&mut self, dt_s: T, twist_body: &Vector3<T>, slip: bool) {
         let q_scale = if slip { self.cfg.slip_inflation } else { T::one() };
-        let (x, p) = Self::propagate(&self.x, &self.p, twist_body, dt_s, q_scale, &self.cfg.twist_sigma);
+        let sigma = self.sigma(twist_body);
+        let (x, p) = Self::propagate(&self.x, &self.p, twist_body, dt_s, q_scale, &sigma);
         self.x = x;
         self.p = p;
         self.t += dt_s;
@@ -136,9 +154,15 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
         }
     }
 
-    fn correct(x: &mut Vector3<T>, p: &mut Matrix3<T>, z: &Vector3<T>, r: &Matrix3<T>, gate: T) -> UpdateOutcome<T> {
+    fn correct(x: &mut Vector3<T>, p: &mut Matrix3<T>, z: &Vector3<T>, r: &Matrix3<T>, gate: Option<T>) -> UpdateOutcome<T> {
         let mut nu = z - *x;
         nu.z = wrap_angle(nu.z);
+        let Some(gate) = gate else {
+            // forced through after a run of refusals: the estimate has lost its way, so
+            // widen its covariance to make this innovation plausible, then correct
+            *p += Matrix3::from_diagonal(&nu.component_mul(&nu));
+            return Self::correct(x, p, z, r, Some(T::max_value().unwrap_or(T::one())));
+        };
         let s = *p + *r;
         let Some(s_inv) = s.try_inverse() else { return UpdateOutcome::OutOfWindow };
         let d2 = (nu.transpose() * s_inv * nu)[(0, 0)];
@@ -156,8 +180,19 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
 
     /// A pose measurement `pose_world` (x m, y m, θ rad) taken at `t_meas_s`.
     pub fn update_pose(&mut self, t_meas_s: T, pose_world: &Vector3<T>) -> UpdateOutcome<T> {
+        let lim = self.cfg.max_consecutive_rejections;
+        let forced = lim > 0 && self.rejected_in_a_row >= lim;
+        let out = self.update_pose_gated(t_meas_s, pose_world, if forced { None } else { Some(self.cfg.gate_chi2) });
+        match out {
+            UpdateOutcome::Rejected(_) => self.rejected_in_a_row += 1,
+            UpdateOutcome::Applied(_) => self.rejected_in_a_row = 0,
+            UpdateOutcome::OutOfWindow => {}
+        }
+        out
+    }
+
+    fn update_pose_gated(&mut self, t_meas_s: T, pose_world: &Vector3<T>, gate: Option<T>) -> UpdateOutcome<T> {
         let r = Matrix3::from_diagonal(&self.cfg.pose_sigma.component_mul(&self.cfg.pose_sigma));
-        let gate = self.cfg.gate_chi2;
         if !self.cfg.compensate_latency || H == 0 || self.len == 0 || t_meas_s >= self.t {
             if t_meas_s > self.t + T::lit(1e-9) {
                 return UpdateOutcome::OutOfWindow;
@@ -186,7 +221,8 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
         for j in (0..k).rev() {
             let i = (self.head + H - j) % H;
             let st = self.ring[i];
-            let (x1, p1) = Self::propagate(&x, &p, &st.twist, st.dt, st.q_scale, &self.cfg.twist_sigma);
+            let sigma = self.sigma(&st.twist);
+            let (x1, p1) = Self::propagate(&x, &p, &st.twist, st.dt, st.q_scale, &sigma);
             x = x1;
             p = p1;
             self.ring[i].x = x;
@@ -205,6 +241,8 @@ mod tests {
     fn cfg(compensate: bool) -> EkfConfig<f64> {
         EkfConfig {
             twist_sigma: Vector3::new(0.01, 0.01, 0.01),
+            twist_sigma_per_speed: Vector3::zeros(),
+            max_consecutive_rejections: 0,
             slip_inflation: 100.0,
             pose_sigma: Vector3::new(0.01, 0.01, 0.01),
             gate_chi2: 16.27,
@@ -248,6 +286,20 @@ mod tests {
         let out = f.update_pose(1e-3, &Vector3::new(2.0, -1.0, 0.0));
         assert!(matches!(out, UpdateOutcome::Rejected(d2) if d2 > 16.27), "{out:?}");
         assert_eq!(f.estimate().pose_world, before);
+    }
+
+    #[test]
+    fn a_run_of_rejections_lets_the_next_measurement_through() {
+        let mut c = cfg(true);
+        c.max_consecutive_rejections = 3;
+        let mut f = PoseEkf::<f64, 16>::new(c, Vector3::zeros(), Matrix3::identity() * 1e-6, 0.0).unwrap();
+        f.predict(1e-3, &Vector3::zeros(), false);
+        // the robot was really put down elsewhere: three refusals, then the estimate follows
+        for k in 0..3 {
+            assert!(matches!(f.update_pose(1e-3, &Vector3::new(1.0, 0.0, 0.0)), UpdateOutcome::Rejected(_)), "{k}");
+        }
+        assert!(matches!(f.update_pose(1e-3, &Vector3::new(1.0, 0.0, 0.0)), UpdateOutcome::Applied(_)));
+        assert!(f.estimate().pose_world.x > 0.5);
     }
 
     #[test]
