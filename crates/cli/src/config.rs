@@ -13,8 +13,8 @@ use omnitrack_core::{
 };
 use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{
-    ControlLaw, ControlTiming, ControllerSpec, EncoderConfig, FeedbackSpec, GyroConfig, Integrator, PoseSensorConfig, SensorConfig, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SegmentSpec, SlipLaw,
-    SlipParams, SupplyCheck, Terrain, TrajectorySpec,
+    ControlLaw, ControlTiming, ControllerSpec, EncoderConfig, FeedbackSpec, GyroConfig, Integrator, Obstacle, Patch, PlantSpec,
+    PoseSensorConfig, Push, RobotSpec, Scenario, SegmentSpec, SensorConfig, SlipLaw, SlipParams, SupplyCheck, Terrain, TrajectorySpec,
 };
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
@@ -492,7 +492,10 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
     match fb.kind {
         FeedbackKind::Odometry => {
             if fb.pose.is_some() || fb.estimator.is_some() {
-                return Err(invalid(f, "feedback: [feedback.pose] and [feedback.estimator] need kind = \"fused\"; odometry uses the encoders (and a gyro, if given) alone"));
+                return Err(invalid(
+                    f,
+                    "feedback: [feedback.pose] and [feedback.estimator] need kind = \"fused\"; odometry uses the encoders (and a gyro, if given) alone",
+                ));
             }
             Ok(FeedbackSpec::Odometry { sensors, slip_threshold_m_s })
         }

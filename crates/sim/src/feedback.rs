@@ -43,6 +43,8 @@ pub struct FeedbackInfo {
     pub poses_applied: usize,
     /// Pose measurements refused as outliers so far.
     pub poses_rejected: usize,
+    /// The fused estimator's pose covariance (m², rad²), when there is one.
+    pub covariance: Option<Matrix3<f64>>,
 }
 
 /// Turns the plant's state into what the controller sees, once per control sample.
@@ -84,7 +86,13 @@ pub struct Sensed<const N: usize> {
 impl<const N: usize> Sensed<N> {
     /// Feedback per `spec` (not [`FeedbackSpec::Truth`]) for a robot with `layout`, wheels
     /// of `wheel_radius_m`, motors geared `gear_ratio`, starting at `pose_world`.
-    pub fn new(spec: &FeedbackSpec, layout: WheelLayout<f64, N>, wheel_radius_m: f64, gear_ratio: f64, pose_world: Vector3<f64>) -> Result<Self, ParamError> {
+    pub fn new(
+        spec: &FeedbackSpec,
+        layout: WheelLayout<f64, N>,
+        wheel_radius_m: f64,
+        gear_ratio: f64,
+        pose_world: Vector3<f64>,
+    ) -> Result<Self, ParamError> {
         let (sensors, thr, ekf) = match spec {
             FeedbackSpec::Truth => unreachable!("truth feedback needs no sensors"),
             FeedbackSpec::Odometry { sensors, slip_threshold_m_s } => (sensors, *slip_threshold_m_s, None),
@@ -126,6 +134,7 @@ impl<const N: usize> Sensed<N> {
                         omnitrack_core::UpdateOutcome::OutOfWindow => {}
                     }
                 }
+                self.info.covariance = Some(*f.covariance());
                 let mut e = f.estimate();
                 e.twist_body = twist;
                 e

@@ -31,7 +31,6 @@ pub mod terrain;
 
 pub use controller::{Controller, OpenLoop, VoltageSegment};
 pub use feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
-pub use sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};
 pub use integrate::{Integrator, OdeState, rk4_step};
 pub use log::{Log, LogRecorder};
 pub use plant::{ModelPlant, Plant, WheelReport};
@@ -40,6 +39,7 @@ pub use scenario::{
     ControlLaw, ControllerSpec, PlantSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SegmentSpec, SupplyCheck,
     TrajectorySpec,
 };
+pub use sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};
 pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use slip::{SlipLaw, SlipParams, SlipPlant, SlipState};
 pub use summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};

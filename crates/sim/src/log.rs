@@ -106,7 +106,9 @@ impl<const N: usize> LogRecorder<N> {
             }
         }
         if estimates {
-            cols.extend(["x_hat", "y_hat", "theta_hat", "vx_hat", "vy_hat", "omega_hat", "slip_signal", "slip_flag"].iter().map(|s| s.to_string()));
+            cols.extend(
+                ["x_hat", "y_hat", "theta_hat", "vx_hat", "vy_hat", "omega_hat", "slip_signal", "slip_flag"].iter().map(|s| s.to_string()),
+            );
         }
         let w = cols.len();
         Self { log: Log::new(cols), row: Vec::with_capacity(w), wheels, estimates }

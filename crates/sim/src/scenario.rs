@@ -10,16 +10,16 @@ use nalgebra::{SVector, Vector3};
 use omnitrack_core::geometry::LayoutError;
 use omnitrack_core::model::ModelError;
 use omnitrack_core::{
-    Circle, Ctlc, CtlcGains, DynamicModel, Estimate, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, StraightLine, Trajectory,
-    VoltageLimit, WheelLayout,
+    Circle, Ctlc, CtlcGains, DynamicModel, Estimate, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, StraightLine,
+    Trajectory, VoltageLimit, WheelLayout,
 };
 
 use crate::controller::{Controller, OpenLoop, VoltageSegment};
+use crate::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 use crate::log::{Log, LogRecorder};
 use crate::plant::ModelPlant;
 use crate::plant::Plant;
 use crate::preflight::{Infeasible, PreflightReport, check_supply};
-use crate::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 use crate::sim::{ControlTiming, Observer, Sample, SimError, simulate_with};
 use crate::slip::{SlipParams, SlipPlant};
 use crate::summary::{Summary, SummaryAccumulator};
@@ -242,6 +242,23 @@ pub enum ScenarioError {
     /// The slipping plant could not be built.
     #[error(transparent)]
     Slip(#[from] crate::slip::SlipPlantError),
+    /// A fixed explicit step too long for the slipping plant's wheels: the run would blow up
+    /// or be garbage.
+    #[error(
+        "plant: {integrator} with a step of {step_s:e} s is unstable on the slipping plant, whose wheel-slip time \
+         constant is about {tau_s:.2e} s (n^2 J0 v_s / (R^2 mu N)); use integrator = \"dormand-prince\" (the default \
+         for this plant), \"rosenbrock-w2\" or \"semi-implicit-euler\", or at least {substeps} substeps"
+    )]
+    StepTooLong {
+        /// The integrator's name.
+        integrator: &'static str,
+        /// Its step, s.
+        step_s: f64,
+        /// The wheel-slip time constant, s.
+        tau_s: f64,
+        /// Substeps per control period that would be stable.
+        substeps: usize,
+    },
     /// An open-loop segment with the wrong number of voltages.
     #[error("controller.segment[{index}]: {given} voltages given for {wheels} wheels")]
     SegmentLength {
@@ -355,7 +372,13 @@ impl<const N: usize> Feedback<N> for AnyFeedback<N> {
 fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback<N>, ScenarioError> {
     Ok(match &s.feedback {
         FeedbackSpec::Truth => AnyFeedback::Truth,
-        spec => AnyFeedback::Sensed(Box::new(Sensed::new(spec, s.robot.layout::<N>()?, s.robot.params.wheel_radius, s.robot.params.gear_ratio, s.initial_pose_world)?)),
+        spec => AnyFeedback::Sensed(Box::new(Sensed::new(
+            spec,
+            s.robot.layout::<N>()?,
+            s.robot.params.wheel_radius,
+            s.robot.params.gear_ratio,
+            s.initial_pose_world,
+        )?)),
     })
 }
 
@@ -364,10 +387,37 @@ enum AnyController<const N: usize> {
     Open(OpenLoop<N>),
 }
 
+/// Refuses fixed explicit steps the slipping plant's stiff wheels would make unstable.
+fn check_step(s: &Scenario, slip: &SlipParams, terrain: &Terrain) -> Result<(), ScenarioError> {
+    let ControlTiming::Sampled { period_s, substeps, integrator } = s.timing else { return Ok(()) };
+    let name = match integrator {
+        crate::Integrator::Rk4 => "rk4",
+        _ => return Ok(()),
+    };
+    let p = &s.robot.params;
+    let mu = terrain.patches.iter().map(|q| q.mu).fold(slip.floor_mu, f64::max);
+    // a loaded wheel carries at most about twice its share of the weight
+    let n_max = 2.0 * p.mass * slip.gravity_m_s2 / s.robot.wheel_count() as f64;
+    let tau =
+        p.gear_ratio * p.gear_ratio * p.rotor_inertia * slip.slip_speed_m_s / (p.wheel_radius * p.wheel_radius * mu.max(1e-9) * n_max);
+    let h = period_s / substeps as f64;
+    // RK4's real stability limit is 2.78 / |λ|; keep a margin
+    if h > 2.0 * tau {
+        return Err(ScenarioError::StepTooLong {
+            integrator: name,
+            step_s: h,
+            tau_s: tau,
+            substeps: (period_s / (2.0 * tau)).ceil() as usize,
+        });
+    }
+    Ok(())
+}
+
 fn build<const N: usize>(s: &Scenario) -> Result<(AnyPlant<N>, AnyController<N>), ScenarioError> {
     let plant = match &s.plant {
         PlantSpec::Model { variant } => AnyPlant::Model(Box::new(ModelPlant::new(s.robot.model::<N>(*variant)?))),
         PlantSpec::Slipping { slip, terrain } => {
+            check_step(s, slip, terrain)?;
             AnyPlant::Slip(Box::new(SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?))
         }
     };

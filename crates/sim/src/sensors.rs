@@ -185,7 +185,13 @@ impl<const N: usize> SensorSuite<N> {
 
     /// Samples every sensor at `t_s` for the true pose, twist and wheel spins. The encoder
     /// angles advance by the trapezoid of the wheel spins since the last sample.
-    pub fn sample(&mut self, t_s: f64, pose_world: &Vector3<f64>, twist_body: &Vector3<f64>, wheel_speeds: &SVector<f64, N>) -> Measurements<N> {
+    pub fn sample(
+        &mut self,
+        t_s: f64,
+        pose_world: &Vector3<f64>,
+        twist_body: &Vector3<f64>,
+        wheel_speeds: &SVector<f64, N>,
+    ) -> Measurements<N> {
         let dt = self.t_last.map_or(0.0, |t0| t_s - t0);
         let k = 1.0 / self.wheel_rad_per_count();
         let mut counts = [0i64; N];
@@ -210,7 +216,8 @@ impl<const N: usize> SensorSuite<N> {
                 self.next_pose_s += 1.0 / p.rate_hz;
                 let lost = self.rng.uniform() < p.dropout;
                 let outlier = self.rng.uniform() < p.outlier_probability;
-                let mut z = *pose_world + Vector3::new(p.noise_m * self.rng.normal(), p.noise_m * self.rng.normal(), p.noise_rad * self.rng.normal());
+                let mut z = *pose_world
+                    + Vector3::new(p.noise_m * self.rng.normal(), p.noise_m * self.rng.normal(), p.noise_rad * self.rng.normal());
                 if outlier {
                     let a = std::f64::consts::TAU * self.rng.uniform();
                     z += Vector3::new(p.outlier_m * a.cos(), p.outlier_m * a.sin(), 0.0);
@@ -239,7 +246,15 @@ mod tests {
         SensorConfig {
             encoder: EncoderConfig { counts_per_motor_rev: 500.0, quadrature: true },
             gyro: Some(GyroConfig { noise_rad_s: 0.01, bias_rad_s: 0.002 }),
-            pose: Some(PoseSensorConfig { rate_hz: 50.0, noise_m: 0.01, noise_rad: 0.01, latency_s: 0.04, dropout: 0.0, outlier_probability: 0.0, outlier_m: 0.0 }),
+            pose: Some(PoseSensorConfig {
+                rate_hz: 50.0,
+                noise_m: 0.01,
+                noise_rad: 0.01,
+                latency_s: 0.04,
+                dropout: 0.0,
+                outlier_probability: 0.0,
+                outlier_m: 0.0,
+            }),
             seed: 7,
         }
     }

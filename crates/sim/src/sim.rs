@@ -200,7 +200,11 @@ where
     O: Observer<N> + ?Sized,
 {
     if matches!(timing, ControlTiming::Continuous { .. }) && !feedback.is_truth() {
-        return Err(SimError::BadTiming { field: "timing", value: 0.0, why: "a continuous controller needs truth feedback (sensors sample at the control period)" });
+        return Err(SimError::BadTiming {
+            field: "timing",
+            value: 0.0,
+            why: "a continuous controller needs truth feedback (sensors sample at the control period)",
+        });
     }
     if !(duration_s.is_finite() && duration_s > 0.0) {
         return Err(SimError::BadTiming { field: "duration_s", value: duration_s, why: "must be a finite number > 0 s" });
