@@ -376,11 +376,40 @@ struct ScenarioFile {
     #[serde(default)]
     feedback: Option<FeedbackFile>,
     #[serde(default)]
+    bridge: Option<BridgeFile>,
+    #[serde(default)]
     obstacle: Vec<ObstacleFile>,
     #[serde(default)]
     patch: Vec<PatchFile>,
     #[serde(default)]
     push: Vec<PushFile>,
+}
+
+/// `omnitrack control --stdio`'s settings.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeFile {
+    /// Control periods without a measurement line before the bridge answers 0 V, [1, 1e6].
+    pub watchdog_periods: u32,
+}
+
+impl Default for BridgeFile {
+    fn default() -> Self {
+        Self { watchdog_periods: 50 }
+    }
+}
+
+/// A scenario file read for the bridge: the scenario and its `[bridge]` settings.
+pub fn load_bridge(path: &Path) -> Result<(Scenario, BridgeFile), ConfigError> {
+    let s = load_scenario(path)?;
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
+    let sf: ScenarioFile = parse(&text, &name)?;
+    let b = sf.bridge.unwrap_or_default();
+    if !(1..=1_000_000).contains(&b.watchdog_periods) {
+        return Err(invalid(&name, format!("bridge.watchdog_periods = {}: must be an integer in [1, 1000000]", b.watchdog_periods)));
+    }
+    Ok((s, b))
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq)]

@@ -1,6 +1,7 @@
 //! The `omnitrack` program: run scenarios, reproduce the paper's figures, print the model's
 //! matrices, time the closed loop.
 
+mod bridge;
 mod config;
 mod plots;
 mod report;
@@ -69,6 +70,15 @@ enum Command {
         /// Timed runs per candidate (the median is reported).
         #[arg(long, default_value_t = 5)]
         repeat: usize,
+    },
+    /// Run a scenario's controller and estimator against a plant outside the program: one
+    /// line of measurements in on stdin, one line of voltages out on stdout, per period.
+    Control {
+        /// Use stdin/stdout (the only transport so far).
+        #[arg(long)]
+        stdio: bool,
+        /// The scenario (TOML) with `[feedback]` (odometry or fused) and optionally `[bridge]`.
+        scenario: PathBuf,
     },
     /// Time the closed loop of a scenario, in process, without file output.
     Bench {
@@ -174,6 +184,13 @@ fn dispatch(cmd: Command) -> Result<()> {
             study::integrators(&s, &out, reference_substeps, repeat)
         }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
+        Command::Control { stdio, scenario } => {
+            if !stdio {
+                bail!("give --stdio: the bridge speaks over stdin and stdout");
+            }
+            let (s, settings) = config::load_bridge(&scenario)?;
+            bridge::run(&s, settings)
+        }
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
     }
 }

@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod bridge;
 pub mod controller;
 pub mod feedback;
 pub mod integrate;

@@ -1,0 +1,116 @@
+//! `omnitrack control --stdio SCENARIO`: the controller and estimator of a scenario against a
+//! plant outside the program. The protocol is in `omnitrack_sim::bridge` and the README.
+
+use std::io::{BufRead, Write};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use omnitrack_core::Ctlc;
+use omnitrack_sim::bridge::{Bridge, Columns, format_voltages};
+use omnitrack_sim::{ControlLaw, FeedbackSpec, Scenario, Sensed};
+
+use crate::config::BridgeFile;
+
+/// Runs the bridge until stdin closes.
+pub fn run(s: &Scenario, settings: BridgeFile) -> Result<()> {
+    match s.robot.wheel_count() {
+        3 => run_n::<3>(s, settings),
+        4 => run_n::<4>(s, settings),
+        5 => run_n::<5>(s, settings),
+        6 => run_n::<6>(s, settings),
+        7 => run_n::<7>(s, settings),
+        8 => run_n::<8>(s, settings),
+        n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"),
+    }
+}
+
+fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile) -> Result<()> {
+    let ControlLaw::Ctlc { variant, gains, form, robot } = &s.controller.law else {
+        bail!("controller: the bridge runs the CTLC; an open-loop schedule needs no measurements");
+    };
+    let sensors = match &s.feedback {
+        FeedbackSpec::Truth => {
+            bail!("feedback: the bridge estimates the state from measurements; set feedback.kind = \"odometry\" or \"fused\"")
+        }
+        FeedbackSpec::Odometry { sensors, .. } | FeedbackSpec::Fused { sensors, .. } => *sensors,
+    };
+    let r = robot.as_deref().unwrap_or(&s.robot);
+    let ctlc = Ctlc::new(r.model::<N>(*variant)?, *gains, s.controller.limit)?.with_form(*form);
+    let p = &s.robot.params;
+    let sensed = Sensed::<N>::new(&s.feedback, s.robot.layout::<N>()?, p.wheel_radius, p.gear_ratio, s.initial_pose_world)?;
+    let per_line = if sensors.encoder.quadrature { 4.0 } else { 1.0 };
+    let rad_per_count = std::f64::consts::TAU / (sensors.encoder.counts_per_motor_rev * per_line) / p.gear_ratio;
+    let mut bridge = Bridge::new(Columns::default_for(N), sensed, ctlc, rad_per_count);
+
+    // stdin on its own thread, so that silence can be noticed
+    let (tx, rx) = mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        let stdin = std::io::stdin();
+        let mut lock = stdin.lock();
+        let mut buf = Vec::new();
+        loop {
+            buf.clear();
+            match lock.read_until(b'\n', &mut buf) {
+                Ok(0) | Err(_) => break,
+                Ok(_) => {
+                    if tx.send(String::from_utf8_lossy(&buf).into_owned()).is_err() {
+                        break;
+                    }
+                }
+            }
+        }
+    });
+    let period = Duration::from_secs_f64(s.timing.sample_period_s());
+    let zeros = format_voltages(&omnitrack_core::nalgebra::SVector::<f64, N>::zeros());
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let (mut lineno, mut silent, mut data_seen) = (0usize, 0u32, false);
+    loop {
+        match rx.recv_timeout(period) {
+            Ok(line) => {
+                lineno += 1;
+                silent = 0;
+                let line = line.trim();
+                if line.is_empty() {
+                    continue;
+                }
+                if line.starts_with('#') {
+                    if data_seen {
+                        eprintln!("line {lineno}: a header after data is ignored");
+                        continue;
+                    }
+                    match Columns::from_header(line, N) {
+                        Ok(c) => bridge.set_columns(c),
+                        Err(e) => bail!("line {lineno}: {e}"),
+                    }
+                    continue;
+                }
+                data_seen = true;
+                let reply = match bridge.line(&s.trajectory, line) {
+                    Ok((u, _)) => format_voltages(&u),
+                    Err(e) => {
+                        eprintln!("line {lineno}: {e}; answering 0 V");
+                        zeros.clone()
+                    }
+                };
+                writeln!(out, "{reply}").context("writing to stdout")?;
+                out.flush().context("writing to stdout")?;
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                silent = silent.saturating_add(1);
+                if silent >= settings.watchdog_periods {
+                    if silent == settings.watchdog_periods {
+                        eprintln!(
+                            "watchdog: no measurements for {} control periods; answering 0 V until they resume",
+                            settings.watchdog_periods
+                        );
+                    }
+                    writeln!(out, "{zeros}").context("writing to stdout")?;
+                    out.flush().context("writing to stdout")?;
+                }
+            }
+            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! `omnitrack control --stdio`: the controller and estimator as a separate process, driven
+//! the way a robot's driver would drive it.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use omnitrack_core::nalgebra::{SVector, Vector3};
+use omnitrack_core::{ModelVariant, Trajectory};
+use omnitrack_sim::{ModelPlant, Plant, RobotSpec, SensorSuite};
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn spawn(scenario: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(["control", "--stdio"])
+        .arg(repo().join("configs/scenarios").join(scenario))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The child's stdout, line by line, on a channel (so a test can wait with a timeout).
+fn lines_of(child: &mut Child) -> mpsc::Receiver<String> {
+    let out = child.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for l in BufReader::new(out).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+fn volts(line: &str) -> Vec<f64> {
+    line.split_whitespace().map(|v| v.parse().unwrap()).collect()
+}
+
+#[test]
+fn the_bridge_drives_the_model_plant_around_the_fig5_circle() {
+    // this test is the robot: the model plant, its encoders, gyro and pose sensor; the
+    // bridge process gets their readings and sends back voltages, period by period
+    let mut child = spawn("fig5_fused.toml");
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    let robot = RobotSpec::paper();
+    let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
+    let mut sensors = SensorSuite::<4>::new(
+        omnitrack_sim::SensorConfig {
+            encoder: omnitrack_sim::EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
+            gyro: Some(omnitrack_sim::GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0005 }),
+            pose: Some(omnitrack_sim::PoseSensorConfig {
+                rate_hz: 30.0,
+                noise_m: 0.005,
+                noise_rad: 0.005,
+                latency_s: 0.05,
+                dropout: 0.05,
+                outlier_probability: 0.0,
+                outlier_m: 0.0,
+            }),
+            seed: 11,
+        },
+        14.0,
+    )
+    .unwrap();
+    writeln!(stdin, "# t c1 c2 c3 c4 gyro pose_t x y theta").unwrap();
+    let mut x = ModelPlant::<4>::state(Vector3::new(0.0, -0.5, 0.0), Vector3::zeros());
+    let circle = omnitrack_core::Circle::<f64>::paper(omnitrack_core::HeadingMode::Fixed(0.0));
+    let mut pending: Vec<(f64, Vector3<f64>)> = Vec::new();
+    let mut peak: f64 = 0.0;
+    for k in 0..4000 {
+        let t = k as f64 * 1e-3;
+        let m = sensors.sample(t, &plant.pose_world(&x), &plant.twist_body(&x), &plant.wheel_speeds(&x));
+        pending.extend(m.poses.iter().copied());
+        let pose = match pending.pop() {
+            Some((taken, z)) => format!("{taken} {} {} {}", z.x, z.y, z.z),
+            None => "- - - -".into(),
+        };
+        pending.clear();
+        writeln!(stdin, "{t} {} {} {} {} {} {pose}", m.counts[0], m.counts[1], m.counts[2], m.counts[3], m.gyro_rad_s.unwrap()).unwrap();
+        let reply = rx.recv_timeout(Duration::from_secs(5)).expect("one line of voltages per line of measurements");
+        let u = volts(&reply);
+        assert_eq!(u.len(), 4, "{reply}");
+        peak = peak.max(u.iter().fold(0.0, |a, b| a.max(b.abs())));
+        let u = SVector::<f64, 4>::from_column_slice(&u);
+        x = plant.step(t, &x, &u, 1e-3);
+    }
+    drop(stdin);
+    let status = child.wait().unwrap();
+    assert!(status.success());
+    let err = (plant.pose_world(&x) - circle.sample(4.0).pose_world).fixed_rows::<2>(0).norm();
+    eprintln!("after 4 s through the bridge: {:.2} mm from the circle, peak {peak:.2} V", err * 1e3);
+    assert!(err < 5e-3, "{err}");
+    assert!(peak > 1.0 && peak < 24.0);
+}
+
+#[test]
+fn malformed_lines_nan_and_wrong_column_counts_are_answered_with_zero_volts() {
+    let mut child = spawn("fig5_fused.toml");
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    let good = ["0 0 0 0 0", "0.001 1 -1 1 -1"];
+    let bad = [
+        "0.002 1 2 3",
+        "0.002 one 2 3 4",
+        "0.002 1 2 nan 4",
+        "0.002 1 2 inf 4",
+        "0.001 1 1 1 1",
+        "\u{fffd}\u{1}garbage",
+        "0.002 1 2 3 4 5",
+    ];
+    for l in good.iter().chain(bad.iter()) {
+        writeln!(stdin, "{l}").unwrap();
+    }
+    writeln!(stdin, "0.003 1 -1 1 -1").unwrap();
+    drop(stdin);
+    let replies: Vec<String> = (0..good.len() + bad.len() + 1).map(|_| rx.recv_timeout(Duration::from_secs(5)).unwrap()).collect();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    for (i, r) in replies.iter().enumerate().skip(good.len()).take(bad.len()) {
+        assert_eq!(r, "0.000 0.000 0.000 0.000", "line {}: {r}", i + 1);
+        assert!(stderr.contains(&format!("line {}:", i + 1)), "line {} reported: {stderr}", i + 1);
+    }
+    assert!(stderr.contains("4 columns, expected 5") && stderr.contains("6 columns, expected 5"), "{stderr}");
+    assert!(stderr.contains("`one` is not a number"), "{stderr}");
+    assert!(stderr.contains("NaN is not a finite number") && stderr.contains("inf is not a finite number"), "{stderr}");
+    assert!(stderr.contains("does not come after"), "{stderr}");
+    assert!(!stderr.contains("panicked"));
+    assert_ne!(replies.last().unwrap(), "0.000 0.000 0.000 0.000", "good lines are answered again");
+}
+
+#[test]
+fn silence_trips_the_watchdog_and_measurements_resume_control() {
+    let mut child = spawn("fig5_fused.toml"); // watchdog_periods = 20 at 1 ms
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0 0 0 0 0").unwrap();
+    stdin.flush().unwrap();
+    let first = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+    assert_ne!(first, "0.000 0.000 0.000 0.000", "the circle asks for motion at t = 0");
+    // say nothing: after 20 silent periods, 0 V every period
+    std::thread::sleep(Duration::from_millis(300));
+    let zeros: Vec<String> = rx.try_iter().collect();
+    assert!(zeros.len() >= 20, "{} zero lines", zeros.len());
+    assert!(zeros.iter().all(|l| l == "0.000 0.000 0.000 0.000"));
+    // measurements resume: so does control
+    writeln!(stdin, "0.3 0 0 0 0").unwrap();
+    stdin.flush().unwrap();
+    let resumed = loop {
+        let l = rx.recv_timeout(Duration::from_secs(5)).unwrap();
+        if l != "0.000 0.000 0.000 0.000" {
+            break l;
+        }
+    };
+    assert_eq!(volts(&resumed).len(), 4);
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("watchdog: no measurements for 20 control periods"));
+}
+
+#[test]
+fn a_bad_header_or_truth_feedback_is_refused_with_a_message() {
+    let mut child = spawn("fig5_fused.toml");
+    writeln!(child.stdin.take().unwrap(), "# t w1 w2 banana").unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 1: header: unknown column `banana`"));
+    let out = spawn("fig5.toml").wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("set feedback.kind = \"odometry\" or \"fused\""));
+}

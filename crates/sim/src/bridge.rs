@@ -1,0 +1,269 @@
+//! The bridge to a plant outside the program (a real robot's driver, another simulator):
+//! one line of measurements in, one line of voltages out, every control period.
+//!
+//! # Protocol
+//!
+//! Input, one line per control period, numbers separated by spaces or commas. An optional
+//! first line names the columns: `# t w1 w2 w3 w4 gyro pose_t x y theta` (any order):
+//!
+//! | column | unit | meaning |
+//! | --- | --- | --- |
+//! | `t` | s | measurement time (required, increasing) |
+//! | `w1..wN` | rad/s | wheel spins, or |
+//! | `c1..cN` | counts | encoder counts on the motor shafts since start (cumulative) |
+//! | `gyro` | rad/s | yaw rate (optional) |
+//! | `x y theta` | m, m, rad | a pose measurement (optional; `nan` or `-` when none this period) |
+//! | `pose_t` | s | when that pose was taken (optional; default `t`) |
+//!
+//! Without a header the columns are `t w1..wN`. Output: one line of N voltages per input
+//! line, e.g. `-3.210 4.005 3.210 -4.005`. A line that cannot be read (too few or too many
+//! columns, text, NaN or infinity where a number belongs, time not increasing) is reported
+//! on stderr and answered with 0 V. The program never panics on input.
+
+use nalgebra::{SVector, Vector3};
+use omnitrack_core::{Ctlc, Trajectory};
+
+use crate::feedback::{FeedbackInfo, Sensed};
+use crate::sensors::Measurements;
+
+/// Where the wheel information comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wheels {
+    Speeds,
+    Counts,
+}
+
+/// The column layout of the input lines.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    t: usize,
+    wheels: Vec<usize>,
+    kind: Wheels,
+    gyro: Option<usize>,
+    pose: Option<[usize; 3]>,
+    pose_t: Option<usize>,
+    count: usize,
+}
+
+/// Why a line was not used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LineError {
+    /// The header is not understood.
+    #[error("header: {0}")]
+    Header(String),
+    /// Wrong number of columns.
+    #[error("{got} columns, expected {want}")]
+    Count {
+        /// Columns found.
+        got: usize,
+        /// Columns expected.
+        want: usize,
+    },
+    /// A field that is not a number.
+    #[error("column {column} (`{name}`): `{text}` is not a number")]
+    NotANumber {
+        /// 1-based column.
+        column: usize,
+        /// Its name.
+        name: String,
+        /// What was there.
+        text: String,
+    },
+    /// NaN or infinity where a finite number is required.
+    #[error("column {column} (`{name}`): {value} is not a finite number")]
+    NotFinite {
+        /// 1-based column.
+        column: usize,
+        /// Its name.
+        name: String,
+        /// The value.
+        value: f64,
+    },
+    /// Time did not increase.
+    #[error("t = {t} s does not come after the previous t = {previous} s")]
+    TimeNotIncreasing {
+        /// This line's time.
+        t: f64,
+        /// The previous line's.
+        previous: f64,
+    },
+}
+
+impl Columns {
+    /// The default layout: `t w1..wN`.
+    pub fn default_for(n: usize) -> Self {
+        Self { t: 0, wheels: (1..=n).collect(), kind: Wheels::Speeds, gyro: None, pose: None, pose_t: None, count: n + 1 }
+    }
+
+    /// A layout from a header line (`# t w1 … wN …`).
+    pub fn from_header(line: &str, n: usize) -> Result<Self, LineError> {
+        let names: Vec<&str> =
+            line.trim_start_matches('#').split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
+        let known = |s: &str| {
+            s == "t"
+                || s == "gyro"
+                || s == "x"
+                || s == "y"
+                || s == "theta"
+                || s == "pose_t"
+                || (1..=n).any(|i| s == format!("w{i}") || s == format!("c{i}"))
+        };
+        if let Some(bad) = names.iter().find(|s| !known(s)) {
+            return Err(LineError::Header(format!("unknown column `{bad}`")));
+        }
+        let find = |name: &str| names.iter().position(|n| *n == name);
+        let t = find("t").ok_or_else(|| LineError::Header("no `t` column".into()))?;
+        let ws: Option<Vec<usize>> = (1..=n).map(|i| find(&format!("w{i}"))).collect();
+        let cs: Option<Vec<usize>> = (1..=n).map(|i| find(&format!("c{i}"))).collect();
+        let (wheels, kind) = match (ws, cs) {
+            (Some(w), None) => (w, Wheels::Speeds),
+            (None, Some(c)) => (c, Wheels::Counts),
+            (Some(_), Some(_)) => return Err(LineError::Header("give wheel speeds `w1..` or encoder counts `c1..`, not both".into())),
+            (None, None) => return Err(LineError::Header(format!("need `w1`..`w{n}` (rad/s) or `c1`..`c{n}` (counts)"))),
+        };
+        let pose = match (find("x"), find("y"), find("theta")) {
+            (Some(x), Some(y), Some(th)) => Some([x, y, th]),
+            (None, None, None) => None,
+            _ => return Err(LineError::Header("a pose needs all of `x`, `y`, `theta`".into())),
+        };
+        Ok(Self { t, wheels, kind, gyro: find("gyro"), pose, pose_t: find("pose_t"), count: names.len() })
+    }
+
+    fn name(&self, i: usize) -> String {
+        if i == self.t {
+            return "t".into();
+        }
+        if let Some(k) = self.wheels.iter().position(|&w| w == i) {
+            return format!("{}{}", if self.kind == Wheels::Speeds { "w" } else { "c" }, k + 1);
+        }
+        if Some(i) == self.gyro {
+            return "gyro".into();
+        }
+        if Some(i) == self.pose_t {
+            return "pose_t".into();
+        }
+        if let Some(p) = self.pose {
+            for (k, n) in ["x", "y", "theta"].iter().enumerate() {
+                if p[k] == i {
+                    return (*n).into();
+                }
+            }
+        }
+        format!("#{}", i + 1)
+    }
+
+    fn is_pose(&self, i: usize) -> bool {
+        self.pose.is_some_and(|p| p.contains(&i)) || Some(i) == self.pose_t
+    }
+}
+
+/// The controller and estimator behind the bridge, for a robot with N wheels.
+pub struct Bridge<const N: usize> {
+    columns: Columns,
+    feedback: Sensed<N>,
+    ctlc: Ctlc<f64, N>,
+    rad_per_count: f64,
+    t_prev: Option<f64>,
+    counts_prev: Option<[f64; N]>,
+}
+
+impl<const N: usize> Bridge<N> {
+    /// A bridge with `feedback` (odometry or fused) and `ctlc`; `rad_per_count` converts
+    /// encoder counts to wheel radians.
+    pub fn new(columns: Columns, feedback: Sensed<N>, ctlc: Ctlc<f64, N>, rad_per_count: f64) -> Self {
+        Self { columns, feedback, ctlc, rad_per_count, t_prev: None, counts_prev: None }
+    }
+
+    /// The column layout.
+    pub fn columns(&self) -> &Columns {
+        &self.columns
+    }
+
+    /// Replaces the layout (a header line).
+    pub fn set_columns(&mut self, c: Columns) {
+        self.columns = c;
+    }
+
+    /// Reads one line; the measurements or why not. Does not change the bridge.
+    pub fn parse(&self, line: &str) -> Result<(f64, Vec<f64>), LineError> {
+        let fields: Vec<&str> = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
+        if fields.len() != self.columns.count {
+            return Err(LineError::Count { got: fields.len(), want: self.columns.count });
+        }
+        let mut v = Vec::with_capacity(fields.len());
+        for (i, f) in fields.iter().enumerate() {
+            let pose = self.columns.is_pose(i);
+            let x = if pose && (*f == "-" || f.eq_ignore_ascii_case("nan")) {
+                f64::NAN
+            } else {
+                f.parse::<f64>().map_err(|_| LineError::NotANumber { column: i + 1, name: self.columns.name(i), text: (*f).to_string() })?
+            };
+            if !x.is_finite() && !(pose && x.is_nan()) {
+                return Err(LineError::NotFinite { column: i + 1, name: self.columns.name(i), value: x });
+            }
+            v.push(x);
+        }
+        let t = v[self.columns.t];
+        if let Some(p) = self.t_prev
+            && t <= p
+        {
+            return Err(LineError::TimeNotIncreasing { t, previous: p });
+        }
+        Ok((t, v))
+    }
+
+    /// One control period from an input line: the voltages, or 0 V and why.
+    pub fn line(&mut self, trajectory: &impl Trajectory<f64>, line: &str) -> Result<(SVector<f64, N>, FeedbackInfo), LineError> {
+        let (t, v) = self.parse(line)?;
+        let c = &self.columns;
+        let mut speeds = SVector::<f64, N>::zeros();
+        let mut counts = [0i64; N];
+        match c.kind {
+            Wheels::Speeds => {
+                for (i, &col) in c.wheels.iter().enumerate() {
+                    speeds[i] = v[col];
+                }
+            }
+            Wheels::Counts => {
+                let now: [f64; N] = core::array::from_fn(|i| v[c.wheels[i]]);
+                if let (Some(prev), Some(tp)) = (self.counts_prev, self.t_prev) {
+                    for i in 0..N {
+                        speeds[i] = (now[i] - prev[i]) * self.rad_per_count / (t - tp);
+                    }
+                }
+                for i in 0..N {
+                    counts[i] = now[i] as i64;
+                }
+                self.counts_prev = Some(now);
+            }
+        }
+        let mut poses = Vec::new();
+        if let Some([ix, iy, ith]) = c.pose {
+            let z = Vector3::new(v[ix], v[iy], v[ith]);
+            if z.iter().all(|x| x.is_finite()) {
+                let taken = c.pose_t.map_or(t, |i| v[i]);
+                if taken.is_finite() {
+                    poses.push((taken, z));
+                }
+            }
+        }
+        let m = Measurements { t_s: t, counts, wheel_speeds_rad_s: speeds, gyro_rad_s: c.gyro.map(|i| v[i]), poses };
+        self.t_prev = Some(t);
+        let (est, info) = self.feedback.step(&m);
+        let cmd = self.ctlc.update(&est, &trajectory.sample(t));
+        Ok((cmd.u, info))
+    }
+}
+
+/// A line of N voltages, millivolt resolution.
+pub fn format_voltages<const N: usize>(u: &SVector<f64, N>) -> String {
+    let mut s = String::with_capacity(8 * N);
+    for (i, x) in u.iter().enumerate() {
+        if i > 0 {
+            s.push(' ');
+        }
+        use std::fmt::Write as _;
+        let _ = write!(s, "{x:.3}");
+    }
+    s
+}
