@@ -198,7 +198,7 @@ impl<const N: usize> Bridge<N> {
             } else {
                 f.parse::<f64>().map_err(|_| LineError::NotANumber { column: i + 1, name: self.columns.name(i), text: (*f).to_string() })?
             };
-            if !x.is_finite() && !(pose && x.is_nan()) {
+            if !(x.is_finite() || pose && x.is_nan()) {
                 return Err(LineError::NotFinite { column: i + 1, name: self.columns.name(i), value: x });
             }
             v.push(x);
