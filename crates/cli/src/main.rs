@@ -134,6 +134,8 @@ struct Shipped;
 const SHIPPED: &[(&str, &str)] = &[
     ("scenarios/fig5.toml", include_str!("../../../configs/scenarios/fig5.toml")),
     ("scenarios/fig7.toml", include_str!("../../../configs/scenarios/fig7.toml")),
+    ("scenarios/fig5_fused.toml", include_str!("../../../configs/scenarios/fig5_fused.toml")),
+    ("scenarios/fig7_fused.toml", include_str!("../../../configs/scenarios/fig7_fused.toml")),
     ("robots/paper.toml", include_str!("../../../configs/robots/paper.toml")),
 ];
 
@@ -147,6 +149,11 @@ impl config::Source for Shipped {
             .map(|(k, text)| (text.to_string(), format!("(shipped) configs/{k}")))
             .ok_or_else(|| config::ConfigError::Invalid { file: "(shipped)".into(), message: format!("no shipped file {path}") })
     }
+}
+
+fn shipped(file: &str) -> Result<Scenario> {
+    let (text, name) = config::Source::read(&Shipped, &format!("../scenarios/{file}"))?;
+    Ok(config::scenario_from_str(&text, &name, &Shipped)?)
 }
 
 fn main() -> ExitCode {
@@ -170,15 +177,11 @@ fn dispatch(cmd: Command) -> Result<()> {
             run_and_write(&s, &out)
         }
         Command::Reproduce { figure: Figure::Fig5, out } => {
-            let (text, name) = config::Source::read(&Shipped, "../scenarios/fig5.toml")?;
-            let s = config::scenario_from_str(&text, &name, &Shipped)?;
-            run_and_write(&s, &out)
+            let s = shipped("fig5.toml")?;
+            let fused = shipped("fig5_fused.toml")?;
+            reproduce_fig5(&s, &fused, &out)
         }
-        Command::Reproduce { figure: Figure::Fig7, out } => {
-            let (text, name) = config::Source::read(&Shipped, "../scenarios/fig7.toml")?;
-            let s = config::scenario_from_str(&text, &name, &Shipped)?;
-            reproduce_fig7(&s, &out)
-        }
+        Command::Reproduce { figure: Figure::Fig7, out } => reproduce_fig7(&shipped("fig7.toml")?, &shipped("fig7_fused.toml")?, &out),
         Command::Study { what: Study::Integrators, scenario, out, reference_substeps, repeat } => {
             let s = config::load_scenario(&scenario)?;
             study::integrators(&s, &out, reference_substeps, repeat)
@@ -225,15 +228,46 @@ impl Progress {
     }
 }
 
+fn run_one(s: &Scenario, progress: &mut Progress) -> Result<omnitrack_sim::RunResult> {
+    let mut report = |f: f64| progress.fraction(f);
+    s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))
+}
+
+/// Fig. 5 with truth feedback into `out`, and with fused feedback into `out/fused`, the
+/// report comparing them.
+fn reproduce_fig5(s: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
+    let mut progress = Progress::new();
+    let result = run_one(s, &mut progress)?;
+    let fused_result = run_one(fused, &mut progress)?;
+    progress.stage("writing results");
+    let mut files = report::write_all(&out.join("fused"), fused, &fused_result, &mut |w| progress.stage(w))?;
+    let section = report::feedback_section(&[
+        ("true state", &result, None),
+        ("fused estimate (encoders, gyro, 30 Hz vision)", &fused_result, Some("fused/report.html")),
+    ]);
+    files.extend(report::write_all_with(out, s, &result, &section, &mut |w| progress.stage(w))?);
+    progress.stage("done");
+    print_run(s, &result, files.len(), out);
+    println!(
+        "{}: rms tracking error {:.3} mm, estimate off by {:.3} mm rms",
+        fused.name,
+        fused_result.summary.rms_position_error_m * 1e3,
+        fused_result.summary.rms_estimate_error_m * 1e3
+    );
+    Ok(())
+}
+
 fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
     let mut progress = Progress::new();
-    let result = {
-        let mut report = |f: f64| progress.fraction(f);
-        s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))?
-    };
+    let result = run_one(s, &mut progress)?;
     progress.stage("writing results");
     let files = report::write_all(out, s, &result, &mut |w| progress.stage(w))?;
     progress.stage("done");
+    print_run(s, &result, files.len(), out);
+    Ok(())
+}
+
+fn print_run(s: &Scenario, result: &omnitrack_sim::RunResult, files: usize, out: &Path) {
     for w in &result.warnings {
         eprintln!("warning: {w}");
     }
@@ -247,13 +281,12 @@ fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
         sm.peak_voltage_v,
         100.0 * sm.saturated_fraction
     );
-    println!("wrote {} files to {} (open report.html)", files.len(), out.display());
-    Ok(())
+    println!("wrote {files} files to {} (open report.html)", out.display());
 }
 
 /// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
 /// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`.
-fn reproduce_fig7(base: &Scenario, out: &Path) -> Result<()> {
+fn reproduce_fig7(base: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
     let mut progress = Progress::new();
     let mut runs = Vec::new();
     for variant in [ModelVariant::NoSlip, ModelVariant::Consistent] {
@@ -272,10 +305,14 @@ fn reproduce_fig7(base: &Scenario, out: &Path) -> Result<()> {
         }
         runs.push((variant.name().to_string(), s, result));
     }
+    progress.stage("running the controller on `consistent` with fused feedback");
+    let fused_result = run_one(fused, &mut progress)?;
+    runs.push(("consistent-fused".to_string(), fused.clone(), fused_result));
     let files = report::write_comparison(out, "Fig. 7: straight run over a 10 mm obstacle", &runs, &mut |w| progress.stage(w))?;
     progress.stage("done");
     let table: Vec<_> = runs
         .iter()
+        .filter(|(_, s, _)| s.feedback == omnitrack_sim::FeedbackSpec::Truth)
         .map(|(l, s, r)| {
             let resp =
                 omnitrack_sim::first_obstacle_contact(&r.log, r.wheel_count).and_then(|t| omnitrack_sim::disturbance_response(&r.log, t));

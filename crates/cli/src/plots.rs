@@ -210,6 +210,33 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         series,
         equal_aspect: false,
     });
+    if log.column("x_hat").is_some() {
+        plots.push(Plot {
+            stem: "estimate_error".into(),
+            title: format!("{scenario}: estimate minus truth, world frame"),
+            x_label: "time t (s)".into(),
+            y_label: "estimate error (m; rad for theta)".into(),
+            series: vec![
+                Series { name: "x_hat - x (m)".into(), points: against(&t, &diff("x_hat", "x")?), dashed: false, color: 0 },
+                Series { name: "y_hat - y (m)".into(), points: against(&t, &diff("y_hat", "y")?), dashed: false, color: 1 },
+                Series {
+                    name: "theta_hat - theta (rad)".into(),
+                    points: against(&t, &diff("theta_hat", "theta")?),
+                    dashed: false,
+                    color: 2,
+                },
+            ],
+            equal_aspect: false,
+        });
+        plots.push(Plot {
+            stem: "slip_signal".into(),
+            title: format!("{scenario}: odometry slip signal (least-squares residual)"),
+            x_label: "time t (s)".into(),
+            y_label: "residual |V_w - J J+ V_w| (m/s)".into(),
+            series: vec![Series { name: "slip signal".into(), points: against(&t, &col(log, "slip_signal")?), dashed: false, color: 0 }],
+            equal_aspect: false,
+        });
+    }
     if log.column("slip1").is_some() {
         let per_wheel = |prefix: &str| -> Result<Vec<Series>> {
             (1..=wheels)

@@ -102,7 +102,15 @@ pub fn write_comparison(
         );
     }
     h.push_str("</table>\n");
-    let _ = writeln!(h, "<p class=\"verdict\">{}</p>", esc(&verdict(&table)));
+    let truth_rows: Vec<Row> =
+        table.iter().zip(runs).filter(|(_, (_, s, _))| s.feedback == omnitrack_sim::FeedbackSpec::Truth).map(|(r, _)| r.clone()).collect();
+    let _ = writeln!(h, "<p class=\"verdict\">{}</p>", esc(&verdict(&truth_rows)));
+    if runs.iter().any(|(_, s, _)| s.feedback != omnitrack_sim::FeedbackSpec::Truth) {
+        let links: Vec<String> = runs.iter().map(|(l, _, _)| format!("{l}/report.html")).collect();
+        let rows: Vec<(&str, &RunResult, Option<&str>)> =
+            runs.iter().zip(&links).map(|((l, _, r), k)| (l.as_str(), r, Some(k.as_str()))).collect();
+        h.push_str(&feedback_section(&rows));
+    }
     for (t, svg) in &svgs {
         let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
         let _ = writeln!(h, "<figure>{body}<figcaption>{}</figcaption></figure>", esc(t));
@@ -112,6 +120,36 @@ pub fn write_comparison(
     fs::write(&html, h)?;
     files.push(html);
     Ok(files)
+}
+
+/// A report section comparing runs of one scenario under different feedback: tracking
+/// error of the true state, and how far the estimate the controller was shown was from it.
+pub fn feedback_section(runs: &[(&str, &RunResult, Option<&str>)]) -> String {
+    let mut h = String::from(
+        "<h2>Feedback like the real robot's</h2>\n<p>The same run with the controller shown the true state, and shown what the \
+         robot's own sensors and estimator make of it. Tracking errors are of the true state in both.</p>\n<table><tr><th>feedback</th>\
+         <th>max position error (mm)</th><th>rms (mm)</th><th>final (mm)</th><th>max estimate error (mm)</th><th>rms estimate error (mm)</th>\
+         <th>slip flagged</th></tr>\n",
+    );
+    for (label, r, link) in runs {
+        let s = &r.summary;
+        let name = match link {
+            Some(l) => format!("<a href=\"{}\">{}</a>", esc(l), esc(label)),
+            None => esc(label),
+        };
+        let _ = writeln!(
+            h,
+            "<tr><td>{name}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.1}%</td></tr>",
+            s.max_position_error_m * 1e3,
+            s.rms_position_error_m * 1e3,
+            s.final_position_error_m * 1e3,
+            s.max_estimate_error_m * 1e3,
+            s.rms_estimate_error_m * 1e3,
+            100.0 * s.slip_flagged_fraction
+        );
+    }
+    h.push_str("</table>\n");
+    h
 }
 
 type Row = (String, String, omnitrack_sim::Summary, Option<omnitrack_sim::DisturbanceResponse>);
@@ -140,6 +178,17 @@ pub fn verdict(table: &[Row]) -> String {
 /// Writes `log.csv`, `summary.json`, the plots (PNG + SVG) and `report.html` into `dir`.
 /// Returns the files written.
 pub fn write_all(dir: &Path, scenario: &Scenario, result: &RunResult, note: &mut dyn FnMut(&str)) -> Result<Vec<PathBuf>> {
+    write_all_with(dir, scenario, result, "", note)
+}
+
+/// [`write_all`] with an HTML section added to the report before the plots.
+pub fn write_all_with(
+    dir: &Path,
+    scenario: &Scenario,
+    result: &RunResult,
+    extra_html: &str,
+    note: &mut dyn FnMut(&str),
+) -> Result<Vec<PathBuf>> {
     fs::create_dir_all(dir).with_context(|| format!("creating the output folder {}", dir.display()))?;
     let mut files = Vec::new();
     let csv = dir.join("log.csv");
@@ -160,7 +209,7 @@ pub fn write_all(dir: &Path, scenario: &Scenario, result: &RunResult, note: &mut
         files.push(svg);
     }
     let html = dir.join("report.html");
-    fs::write(&html, report_html(scenario, result, &summary, &svgs)).with_context(|| format!("writing {}", html.display()))?;
+    fs::write(&html, report_html(scenario, result, &summary, &svgs, extra_html)).with_context(|| format!("writing {}", html.display()))?;
     files.push(html);
     Ok(files)
 }
@@ -170,7 +219,13 @@ fn esc(s: &str) -> String {
 }
 
 /// One self-contained HTML page: the plots inline as SVG, the summary, the warnings.
-fn report_html(scenario: &Scenario, result: &RunResult, summary: &serde_json::Value, svgs: &[(String, String)]) -> String {
+fn report_html(
+    scenario: &Scenario,
+    result: &RunResult,
+    summary: &serde_json::Value,
+    svgs: &[(String, String)],
+    extra_html: &str,
+) -> String {
     let mut h = String::new();
     let _ = write!(
         h,
@@ -207,8 +262,10 @@ fn report_html(scenario: &Scenario, result: &RunResult, summary: &serde_json::Va
     }
     h.push_str(
         "</table>\n<p>Data: <a href=\"log.csv\">log.csv</a> (one row per control period, SI units), \
-                <a href=\"summary.json\">summary.json</a>.</p>\n<h2>Plots</h2>\n",
+                <a href=\"summary.json\">summary.json</a>.</p>\n",
     );
+    h.push_str(extra_html);
+    h.push_str("<h2>Plots</h2>\n");
     for (title, svg) in svgs {
         // drop the XML prolog so the SVG can sit inline in HTML
         let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);

@@ -66,6 +66,19 @@ fn reproduce_fig5_writes_log_summary_plots_and_report() {
     assert_eq!(s["saturated_fraction"].as_f64().unwrap(), 0.0);
     let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 10_001, "header + one row per 1 ms period + the final sample");
+    // and with the feedback a real robot has: the tracking error of the true state, in the report
+    let f = check_outputs(&out.join("fused"), 4);
+    assert!(f["rms_position_error_m"].as_f64().unwrap() < 1.5 * s["rms_position_error_m"].as_f64().unwrap(), "{f}");
+    assert!(f["rms_estimate_error_m"].as_f64().unwrap() > 0.0);
+    for stem in ["estimate_error", "slip_signal"] {
+        assert!(out.join("fused").join(format!("{stem}.png")).exists(), "{stem}");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("Feedback like the real robot's") && html.contains("fused/report.html"));
+    let header = std::fs::read_to_string(out.join("fused/log.csv")).unwrap().lines().next().unwrap().to_string();
+    for c in ["x_hat", "y_hat", "theta_hat", "vx_hat", "vy_hat", "omega_hat", "slip_signal", "slip_flag"] {
+        assert!(header.split(',').any(|h| h == c), "fused log.csv has {c}");
+    }
 }
 
 #[test]
@@ -267,12 +280,49 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("As measured") && html.contains("no-slip/report.html"));
+    assert!(html.contains("Feedback like the real robot's") && html.contains("consistent-fused/report.html"));
+    let fused = check_outputs(&out.join("consistent-fused"), 4);
+    assert!(fused["after_obstacle"]["final_lateral_deviation_m"].as_f64().unwrap().abs() < 5e-3, "{fused}");
     // golden figures of both runs (Dormand-Prince at rtol 1e-3 is deterministic)
     let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
     let peak = |i: usize| c[i]["after_obstacle"]["peak_lateral_deviation_m"].as_f64().unwrap();
     assert_eq!(c[0]["run"], "no-slip");
     assert!((peak(0) - 0.00964040314115635).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
     assert!((peak(1) - 0.014817271998837969).abs() < 1e-9, "consistent peak |y| {}", peak(1));
+}
+
+#[test]
+fn bad_feedback_configs_are_clear_errors() {
+    bad_scenario_file(
+        "fig5_fused.toml",
+        "dropout",
+        "dropout = 0.05",
+        "dropout = 1.5",
+        "feedback.pose.dropout = 1.5: must be a finite number in [0, 1]",
+    );
+    bad_scenario_file("fig5_fused.toml", "no-pose", "[feedback.pose]", "[feedback.camera]", "unknown field `camera`");
+    bad_scenario_file("fig5_fused.toml", "odometry-pose", "kind = \"fused\"", "kind = \"odometry\"", "need kind = \"fused\"");
+    bad_scenario_file(
+        "fig5_fused.toml",
+        "cpr",
+        "counts_per_motor_rev = 512",
+        "counts_per_motor_rev = 0",
+        "feedback.encoder.counts_per_motor_rev = 0",
+    );
+    bad_scenario_file(
+        "fig5_fused.toml",
+        "continuous",
+        "period_s = 0.001",
+        "period_s = 0.001\ntiming = \"continuous\"",
+        "a continuous controller needs kind = \"truth\"",
+    );
+    bad_scenario_file(
+        "fig5_fused.toml",
+        "inflation",
+        "slip_inflation = 100.0",
+        "slip_inflation = 0.5",
+        "feedback.estimator.slip_inflation = 0.5",
+    );
 }
 
 #[test]
