@@ -111,7 +111,15 @@ fn fused_feedback() -> (omnitrack_sim::Sensed<4>, omnitrack_core::Ctlc<f64, 4>, 
         sensors: omnitrack_sim::SensorConfig {
             encoder: omnitrack_sim::EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
             gyro: Some(omnitrack_sim::GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0 }),
-            pose: Some(omnitrack_sim::PoseSensorConfig { rate_hz: 30.0, noise_m: 0.005, noise_rad: 0.005, latency_s: 0.05, dropout: 0.0, outlier_probability: 0.0, outlier_m: 0.0 }),
+            pose: Some(omnitrack_sim::PoseSensorConfig {
+                rate_hz: 30.0,
+                noise_m: 0.005,
+                noise_rad: 0.005,
+                latency_s: 0.05,
+                dropout: 0.0,
+                outlier_probability: 0.0,
+                outlier_m: 0.0,
+            }),
             seed: 1,
         },
         slip_threshold_m_s: 0.05,
@@ -125,7 +133,14 @@ fn fused_feedback() -> (omnitrack_sim::Sensed<4>, omnitrack_core::Ctlc<f64, 4>, 
             compensate_latency: true,
         },
     };
-    let sensed = omnitrack_sim::Sensed::<4>::new(&spec, WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap(), 0.08, 14.0, Vector3::new(0.0, -0.5, 0.0)).unwrap();
+    let sensed = omnitrack_sim::Sensed::<4>::new(
+        &spec,
+        WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap(),
+        0.08,
+        14.0,
+        Vector3::new(0.0, -0.5, 0.0),
+    )
+    .unwrap();
     (sensed, ctlc::<f64>(), spec)
 }
 
