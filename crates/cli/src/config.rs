@@ -1086,6 +1086,8 @@ mod tests {
             }
             assert_eq!(s, preset, "{file} and its preset in omnitrack-sim have drifted apart");
         }
+        // the fused scenario's sensors and tuning are the presets tests and benchmarks use
+        assert_eq!(shipped("fig5_fused.toml").feedback, omnitrack_sim::feedback::example_fused(1));
     }
 
     fn err(text: &str) -> String {

@@ -53,24 +53,10 @@ fn the_bridge_drives_the_model_plant_around_the_fig5_circle() {
     let mut stdin = child.stdin.take().unwrap();
     let robot = RobotSpec::paper();
     let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
-    let mut sensors = SensorSuite::<4>::new(
-        omnitrack_sim::SensorConfig {
-            encoder: omnitrack_sim::EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
-            gyro: Some(omnitrack_sim::GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0005 }),
-            pose: Some(omnitrack_sim::PoseSensorConfig {
-                rate_hz: 30.0,
-                noise_m: 0.005,
-                noise_rad: 0.005,
-                latency_s: 0.05,
-                dropout: 0.05,
-                outlier_probability: 0.0,
-                outlier_m: 0.0,
-            }),
-            seed: 11,
-        },
-        14.0,
-    )
-    .unwrap();
+    // the shipped scenario's sensors, with no outliers (the test checks the path, not the gate)
+    let mut cfg = omnitrack_sim::feedback::example_sensors(11);
+    cfg.pose = cfg.pose.map(|p| omnitrack_sim::PoseSensorConfig { outlier_probability: 0.0, ..p });
+    let mut sensors = SensorSuite::<4>::new(cfg, 14.0).unwrap();
     writeln!(stdin, "# t c1 c2 c3 c4 gyro pose_t x y theta").unwrap();
     let mut x = ModelPlant::<4>::state(Vector3::new(0.0, -0.5, 0.0), Vector3::zeros());
     let circle = omnitrack_core::Circle::<f64>::paper(omnitrack_core::HeadingMode::Fixed(0.0));

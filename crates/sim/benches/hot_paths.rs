@@ -106,42 +106,11 @@ fn fig7_closed_loop_10s_slipping(b: Bencher) {
     b.bench_local(|| black_box(s.time_runs(1).unwrap()));
 }
 
-fn fused_feedback() -> (omnitrack_sim::Sensed<4>, omnitrack_core::Ctlc<f64, 4>, omnitrack_sim::FeedbackSpec) {
-    let spec = omnitrack_sim::FeedbackSpec::Fused {
-        sensors: omnitrack_sim::SensorConfig {
-            encoder: omnitrack_sim::EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
-            gyro: Some(omnitrack_sim::GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0 }),
-            pose: Some(omnitrack_sim::PoseSensorConfig {
-                rate_hz: 30.0,
-                noise_m: 0.005,
-                noise_rad: 0.005,
-                latency_s: 0.05,
-                dropout: 0.0,
-                outlier_probability: 0.0,
-                outlier_m: 0.0,
-            }),
-            seed: 1,
-        },
-        slip_threshold_m_s: 0.05,
-        ekf: omnitrack_core::EkfConfig {
-            twist_sigma: Vector3::new(0.01, 0.01, 0.003),
-            twist_sigma_per_speed: Vector3::new(0.15, 0.15, 0.15),
-            max_consecutive_rejections: 10,
-            slip_inflation: 100.0,
-            pose_sigma: Vector3::new(0.005, 0.005, 0.005),
-            gate_chi2: 16.27,
-            compensate_latency: true,
-        },
-    };
-    let sensed = omnitrack_sim::Sensed::<4>::new(
-        &spec,
-        WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap(),
-        0.08,
-        14.0,
-        Vector3::new(0.0, -0.5, 0.0),
-    )
-    .unwrap();
-    (sensed, ctlc::<f64>(), spec)
+fn fused_feedback() -> (omnitrack_sim::Sensed<4>, omnitrack_core::Ctlc<f64, 4>) {
+    let spec = omnitrack_sim::feedback::example_fused(1);
+    let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+    let sensed = omnitrack_sim::Sensed::<4>::new(&spec, layout, 0.08, 14.0, Vector3::new(0.0, -0.5, 0.0)).unwrap();
+    (sensed, ctlc::<f64>())
 }
 
 fn measurement(k: usize, pose: bool) -> omnitrack_sim::Measurements<4> {
@@ -155,10 +124,9 @@ fn measurement(k: usize, pose: bool) -> omnitrack_sim::Measurements<4> {
     }
 }
 
-#[divan::bench(sample_count = 200, sample_size = 2000)]
-fn control_step_fused(b: Bencher) {
-    // the whole step on the robot: odometry + EKF prediction + CTLC + allocation + limit
-    let (mut f, c, _) = fused_feedback();
+/// Odometry + EKF + CTLC for one period; every period brings a 50 ms old pose if `pose`.
+fn control_step(b: Bencher, pose: bool) {
+    let (mut f, c) = fused_feedback();
     let r = Circle::<f64>::paper(HeadingMode::Fixed(0.0)).sample(1.0);
     for k in 0..200 {
         f.step(&measurement(k, false));
@@ -166,31 +134,27 @@ fn control_step_fused(b: Bencher) {
     let mut k = 200;
     b.bench_local(|| {
         k += 1;
-        let (est, _) = f.step(black_box(&measurement(k, false)));
+        let (est, _) = f.step(black_box(&measurement(k, pose)));
         black_box(c.update(&est, &r))
     });
+}
+
+#[divan::bench(sample_count = 200, sample_size = 2000)]
+fn control_step_fused(b: Bencher) {
+    // the whole step on the robot: odometry + EKF prediction + CTLC + allocation + limit
+    control_step(b, false);
 }
 
 #[divan::bench(sample_count = 200, sample_size = 200)]
 fn control_step_fused_with_delayed_pose(b: Bencher) {
     // the same with a pose measurement 50 ms old: the update and the re-run of 50 predictions
-    let (mut f, c, _) = fused_feedback();
-    let r = Circle::<f64>::paper(HeadingMode::Fixed(0.0)).sample(1.0);
-    for k in 0..200 {
-        f.step(&measurement(k, false));
-    }
-    let mut k = 200;
-    b.bench_local(|| {
-        k += 1;
-        let (est, _) = f.step(black_box(&measurement(k, true)));
-        black_box(c.update(&est, &r))
-    });
+    control_step(b, true);
 }
 
 #[divan::bench(sample_count = 200, sample_size = 2000)]
 fn bridge_round_trip(b: Bencher) {
     // one line in, one line out, without the pipes: parse, estimate, control, format
-    let (f, c, _) = fused_feedback();
+    let (f, c) = fused_feedback();
     let mut bridge = omnitrack_sim::bridge::Bridge::new(omnitrack_sim::bridge::Columns::default_for(4), f, c, 1e-4);
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
     let mut k = 0usize;

@@ -6,6 +6,45 @@ use omnitrack_core::{EkfConfig, Estimate, Odometry, ParamError, PoseEkf, WheelLa
 use crate::plant::Plant;
 use crate::sensors::{Measurements, SensorConfig, SensorSuite};
 
+/// The sensors of `configs/scenarios/fig5_fused.toml`: 512-line quadrature encoders, a gyro
+/// (2 mrad/s noise, 0.5 mrad/s bias) and an omni-vision pose sensor (30 Hz, 5 mm / 5 mrad,
+/// 50 ms latency, 5 % dropouts, 1 % outliers of 0.5 m).
+pub fn example_sensors(seed: u64) -> SensorConfig {
+    use crate::sensors::{EncoderConfig, GyroConfig, PoseSensorConfig};
+    SensorConfig {
+        encoder: EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
+        gyro: Some(GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0005 }),
+        pose: Some(PoseSensorConfig {
+            rate_hz: 30.0,
+            noise_m: 0.005,
+            noise_rad: 0.005,
+            latency_s: 0.05,
+            dropout: 0.05,
+            outlier_probability: 0.01,
+            outlier_m: 0.5,
+        }),
+        seed,
+    }
+}
+
+/// The estimator tuning of `configs/scenarios/fig5_fused.toml` (docs/ESTIMATION.md).
+pub fn example_ekf() -> EkfConfig<f64> {
+    EkfConfig {
+        twist_sigma: Vector3::new(0.01, 0.01, 0.003),
+        twist_sigma_per_speed: Vector3::new(0.15, 0.15, 0.15),
+        max_consecutive_rejections: 10,
+        slip_inflation: 100.0,
+        pose_sigma: Vector3::new(0.005, 0.005, 0.005),
+        gate_chi2: 16.27,
+        compensate_latency: true,
+    }
+}
+
+/// Fused feedback with [`example_sensors`] and [`example_ekf`], slip flagged at 0.05 m/s.
+pub fn example_fused(seed: u64) -> FeedbackSpec {
+    FeedbackSpec::Fused { sensors: example_sensors(seed), slip_threshold_m_s: 0.05, ekf: example_ekf() }
+}
+
 /// How many 1 ms steps of history the fused estimator keeps for latency compensation.
 pub const HISTORY: usize = 512;
 

@@ -4,37 +4,20 @@ use nalgebra::{SVector, Vector3};
 use omnitrack_core::{EkfConfig, ModelVariant, Odometry};
 use omnitrack_sim::scenario::{fig5, fig7};
 use omnitrack_sim::{
-    ControlLaw, ControllerSpec, EncoderConfig, FeedbackSpec, GyroConfig, Patch, PlantSpec, PoseSensorConfig, RunOptions, Scenario,
-    SegmentSpec, SensorConfig, Terrain, TrajectorySpec,
+    ControlLaw, ControllerSpec, FeedbackSpec, GyroConfig, Patch, PlantSpec, PoseSensorConfig, RunOptions, Scenario, SegmentSpec,
+    SensorConfig, Terrain, TrajectorySpec,
 };
 
+/// The shipped fused scenario's sensors without gyro bias and outliers (tests add them).
 fn sensors(seed: u64) -> SensorConfig {
-    SensorConfig {
-        encoder: EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
-        gyro: Some(GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0 }),
-        pose: Some(PoseSensorConfig {
-            rate_hz: 30.0,
-            noise_m: 0.005,
-            noise_rad: 0.005,
-            latency_s: 0.05,
-            dropout: 0.05,
-            outlier_probability: 0.0,
-            outlier_m: 0.0,
-        }),
-        seed,
-    }
+    let mut s = omnitrack_sim::feedback::example_sensors(seed);
+    s.gyro = s.gyro.map(|g| GyroConfig { bias_rad_s: 0.0, ..g });
+    s.pose = s.pose.map(|p| PoseSensorConfig { outlier_probability: 0.0, outlier_m: 0.0, ..p });
+    s
 }
 
 fn ekf() -> EkfConfig<f64> {
-    EkfConfig {
-        twist_sigma: Vector3::new(0.01, 0.01, 0.003),
-        twist_sigma_per_speed: Vector3::new(0.15, 0.15, 0.15),
-        max_consecutive_rejections: 10,
-        slip_inflation: 100.0,
-        pose_sigma: Vector3::new(0.005, 0.005, 0.005),
-        gate_chi2: 16.27,
-        compensate_latency: true,
-    }
+    omnitrack_sim::feedback::example_ekf()
 }
 
 fn fused(mut s: Scenario, sensors: SensorConfig, ekf: EkfConfig<f64>) -> Scenario {
