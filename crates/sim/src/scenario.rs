@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use nalgebra::{SVector, Vector3};
+use nalgebra::Vector3;
 use omnitrack_core::geometry::LayoutError;
 use omnitrack_core::model::ModelError;
 use omnitrack_core::{
@@ -616,7 +616,3 @@ pub fn fig7(variant: ModelVariant) -> Scenario {
     s
 }
 
-/// Voltages as a plain slice, for callers that do not know `N`.
-pub fn voltages_of<const N: usize>(u: &SVector<f64, N>) -> Vec<f64> {
-    u.iter().copied().collect()
-}
