@@ -168,3 +168,9 @@ fn bridge_round_trip(b: Bencher) {
         black_box(omnitrack_sim::bridge::format_voltages(&u))
     });
 }
+
+#[divan::bench(sample_count = 100, sample_size = 5000)]
+fn tanh_f64(b: Bencher) {
+    // the traction law's libm call, four per slipping-plant evaluation
+    b.bench_local(|| black_box(black_box(0.37_f64).tanh()));
+}

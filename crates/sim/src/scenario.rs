@@ -615,4 +615,3 @@ pub fn fig7(variant: ModelVariant) -> Scenario {
     s.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::DormandPrince45 { rtol: 1e-3 } };
     s
 }
-
