@@ -318,14 +318,7 @@ fn wheel_geometry(w: &WheelsFile, file: &str) -> Result<Geometry, ConfigError> {
             check("distance_m", l, "m", Domain::Positive).map_err(|e| range_err(file, "wheels", e, 1.0, "m"))?;
             let first = w.first_angle_deg.unwrap_or(0.0);
             check("first_angle_deg", first, "deg", Domain::Finite).map_err(|e| range_err(file, "wheels", e, 1.0, "deg"))?;
-            let mut pos = Vec::new();
-            let mut dir = Vec::new();
-            for i in 0..count {
-                let beta = (first + 360.0 * i as f64 / count as f64).to_radians();
-                pos.push([l * beta.cos(), l * beta.sin()]);
-                dir.push([-beta.sin(), beta.cos()]);
-            }
-            Ok((pos, dir))
+            Ok((0..count).map(|i| omnitrack_core::geometry::symmetric_wheel(i, count, l, first.to_radians())).unzip())
         }
         LayoutKind::Custom => {
             if w.count.is_some() || w.distance_m.is_some() || w.first_angle_deg.is_some() {

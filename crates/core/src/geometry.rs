@@ -130,10 +130,7 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
         let mut pos = [[T::zero(); 2]; N];
         let mut dir = [[T::zero(); 2]; N];
         for i in 0..N {
-            let beta = first_angle_rad + T::two_pi() * c::<T>(i as f64) / c::<T>(N as f64);
-            let (s, co) = beta.sin_cos();
-            pos[i] = [distance_m * co, distance_m * s];
-            dir[i] = [-s, co];
+            (pos[i], dir[i]) = symmetric_wheel(i, N, distance_m, first_angle_rad);
         }
         Self::new(pos, dir)
     }
@@ -185,6 +182,16 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
     pub fn hub_speed_residual(&self, speeds: &SVector<T, N>) -> SVector<T, N> {
         speeds - self.j * (self.j_pinv * speeds)
     }
+}
+
+/// Wheel `i` (0-based) of `count` evenly spaced on a circle of radius `distance_m`, the first
+/// at `first_angle_rad`, driving counter-clockwise: its position (m) and drive direction.
+/// [`WheelLayout::symmetric`] is made of these; front ends that know the count only at run
+/// time use it directly.
+pub fn symmetric_wheel<T: Real>(i: usize, count: usize, distance_m: T, first_angle_rad: T) -> ([T; 2], [T; 2]) {
+    let beta = first_angle_rad + T::two_pi() * c::<T>(i as f64) / c::<T>(count as f64);
+    let (s, co) = beta.sin_cos();
+    ([distance_m * co, distance_m * s], [-s, co])
 }
 
 /// Refuses J whose columns (rotation scaled by `scale`) are (nearly) dependent.

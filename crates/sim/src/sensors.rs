@@ -243,20 +243,10 @@ mod tests {
     use super::*;
 
     fn cfg() -> SensorConfig {
-        SensorConfig {
-            encoder: EncoderConfig { counts_per_motor_rev: 500.0, quadrature: true },
-            gyro: Some(GyroConfig { noise_rad_s: 0.01, bias_rad_s: 0.002 }),
-            pose: Some(PoseSensorConfig {
-                rate_hz: 50.0,
-                noise_m: 0.01,
-                noise_rad: 0.01,
-                latency_s: 0.04,
-                dropout: 0.0,
-                outlier_probability: 0.0,
-                outlier_m: 0.0,
-            }),
-            seed: 7,
-        }
+        // the shipped fused scenario's sensors, at 50 Hz with no losses, for exact counting
+        let mut c = crate::feedback::example_sensors(7);
+        c.pose = c.pose.map(|p| PoseSensorConfig { rate_hz: 50.0, latency_s: 0.04, dropout: 0.0, outlier_probability: 0.0, ..p });
+        c
     }
 
     #[test]
