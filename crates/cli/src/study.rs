@@ -34,15 +34,19 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
             format!("{} steps/period", r.setting)
         };
         let _ = writeln!(csv, "{},{},{},{},{}", r.method, r.setting, r.max_position_error_m, r.final_position_error_m, r.median_run_s);
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.3e} | {:.3e} | {:.2} |",
-            r.method,
-            setting,
-            r.max_position_error_m,
-            r.final_position_error_m,
-            r.median_run_s * 1e3
-        );
+        if r.median_run_s.is_nan() {
+            let _ = writeln!(md, "| {} | {} | refused: unstable on the wheels' slip time constant | | |", r.method, setting);
+        } else {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.3e} | {:.3e} | {:.2} |",
+                r.method,
+                setting,
+                r.max_position_error_m,
+                r.final_position_error_m,
+                r.median_run_s * 1e3
+            );
+        }
     }
     fs::write(out.join("integrators.csv"), csv)?;
     fs::write(out.join("integrators.md"), &md)?;
@@ -50,13 +54,13 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
     for (k, m) in ["rk4", "semi-implicit-euler", "rosenbrock-w2", "rosenbrock-w2-adaptive", "dormand-prince"].iter().enumerate() {
         let pts: Vec<(f64, f64)> = rows
             .iter()
-            .filter(|r| r.method == *m && r.max_position_error_m > 0.0)
+            .filter(|r| r.method == *m && r.max_position_error_m > 0.0 && r.median_run_s.is_finite())
             .map(|r| ((r.median_run_s * 1e3).log10(), r.max_position_error_m.max(1e-15).log10()))
             .collect();
         series.push(Series { name: (*m).to_string(), points: pts, dashed: false, color: k });
     }
-    let t0 = rows.iter().map(|r| (r.median_run_s * 1e3).log10()).fold(f64::INFINITY, f64::min);
-    let t1 = rows.iter().map(|r| (r.median_run_s * 1e3).log10()).fold(f64::NEG_INFINITY, f64::max);
+    let t0 = rows.iter().filter(|r| r.median_run_s.is_finite()).map(|r| (r.median_run_s * 1e3).log10()).fold(f64::INFINITY, f64::min);
+    let t1 = rows.iter().filter(|r| r.median_run_s.is_finite()).map(|r| (r.median_run_s * 1e3).log10()).fold(f64::NEG_INFINITY, f64::max);
     series.push(Series { name: "0.1 mm".into(), points: vec![(t0, -4.0), (t1, -4.0)], dashed: true, color: 7 });
     let plot = Plot {
         stem: "integrators".into(),

@@ -396,18 +396,19 @@ fn check_step(s: &Scenario, slip: &SlipParams, terrain: &Terrain) -> Result<(), 
     };
     let p = &s.robot.params;
     let mu = terrain.patches.iter().map(|q| q.mu).fold(slip.floor_mu, f64::max);
-    // a loaded wheel carries at most about twice its share of the weight
-    let n_max = 2.0 * p.mass * slip.gravity_m_s2 / s.robot.wheel_count() as f64;
+    // a wheel loaded a quarter above its share of the weight (load transfer)
+    let n_max = 1.25 * p.mass * slip.gravity_m_s2 / s.robot.wheel_count() as f64;
     let tau =
         p.gear_ratio * p.gear_ratio * p.rotor_inertia * slip.slip_speed_m_s / (p.wheel_radius * p.wheel_radius * mu.max(1e-9) * n_max);
     let h = period_s / substeps as f64;
-    // RK4's real stability limit is 2.78 / |λ|; keep a margin
-    if h > 2.0 * tau {
+    // RK4's stability limit on the negative real axis is h |λ| = 2.785; past it the wheels
+    // chatter between grip and spin instead of settling
+    if h > 2.785 * tau {
         return Err(ScenarioError::StepTooLong {
             integrator: name,
             step_s: h,
             tau_s: tau,
-            substeps: (period_s / (2.0 * tau)).ceil() as usize,
+            substeps: (period_s / (2.785 * tau)).ceil() as usize,
         });
     }
     Ok(())

@@ -59,7 +59,21 @@ pub fn integrators(scenario: &Scenario, reference_substeps: usize, repeat: usize
     }
     for (method, setting, integ, k) in candidates {
         let s = with(scenario, integ, k);
-        let (x, y) = path(&s)?;
+        let (x, y) = match path(&s) {
+            Ok(p) => p,
+            // a step the plant refuses (unstable): a row that says so
+            Err(ScenarioError::StepTooLong { .. }) => {
+                rows.push(StudyRow {
+                    method,
+                    setting,
+                    max_position_error_m: f64::NAN,
+                    final_position_error_m: f64::NAN,
+                    median_run_s: f64::NAN,
+                });
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         let errs: Vec<f64> = x.iter().zip(&y).zip(rx.iter().zip(&ry)).map(|((a, b), (c, d))| (a - c).hypot(b - d)).collect();
         let mut times = s.time_runs(repeat)?;
         times.sort_by(f64::total_cmp);
