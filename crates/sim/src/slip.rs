@@ -36,20 +36,18 @@ pub enum SlipLaw {
 }
 
 impl SlipLaw {
+    /// σ(x) and dσ/dx, sharing the work.
     #[inline]
-    fn sigma(self, x: f64) -> f64 {
+    fn sigma_and_slope(self, x: f64) -> (f64, f64) {
         match self {
-            SlipLaw::Tanh => x.tanh(),
-            SlipLaw::Algebraic => x / (1.0 + x * x).sqrt(),
-        }
-    }
-
-    /// dσ/dx.
-    #[inline]
-    fn slope(self, x: f64) -> f64 {
-        match self {
-            SlipLaw::Tanh => 1.0 - x.tanh().powi(2),
-            SlipLaw::Algebraic => (1.0 + x * x).powf(-1.5),
+            SlipLaw::Tanh => {
+                let th = x.tanh();
+                (th, 1.0 - th * th)
+            }
+            SlipLaw::Algebraic => {
+                let inv = 1.0 / (1.0 + x * x).sqrt();
+                (x * inv, inv * inv * inv)
+            }
         }
     }
 }
@@ -340,6 +338,12 @@ impl<const N: usize> SlipPlant<N> {
 
     /// Everything at one instant.
     pub fn evaluate(&self, t: f64, x: &SlipState<N>, u: &SVector<f64, N>) -> Evaluation<N> {
+        self.eval(t, x, u, true)
+    }
+
+    /// [`SlipPlant::evaluate`]; with `full` false only the derivative is computed (the
+    /// integrators' hot path): no powers, stiffness or traction use.
+    fn eval(&self, t: f64, x: &SlipState<N>, u: &SVector<f64, N>, full: bool) -> Evaluation<N> {
         let p = &self.p;
         let sp = &self.slip;
         let (r, n) = (p.wheel_radius, p.gear_ratio);
@@ -405,16 +409,18 @@ impl<const N: usize> SlipPlant<N> {
             let s = vd - r * w;
             let lim = mu[i] * loads[i];
             let (mut fd, mut fa) = (0.0, 0.0);
-            let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
-            let motor = if sp.armature_inductance_h > 0.0 || limited {
-                0.0
-            } else {
-                n * p.torque_constant * n * p.back_emf_constant / p.armature_resistance
-            };
-            stiff[i] = -(n * p.hub_friction * r + motor) / self.wheel_inertia;
+            if full {
+                let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
+                let motor = if sp.armature_inductance_h > 0.0 || limited {
+                    0.0
+                } else {
+                    n * p.torque_constant * n * p.back_emf_constant / p.armature_resistance
+                };
+                stiff[i] = -(n * p.hub_friction * r + motor) / self.wheel_inertia;
+            }
             if lim > 0.0 {
-                fd = -lim * sp.slip_law.sigma(s / sp.slip_speed_m_s);
-                stiff[i] -= r * r * lim * sp.slip_law.slope(s / sp.slip_speed_m_s) / (sp.slip_speed_m_s * self.wheel_inertia);
+                let (sigma, slope) = sp.slip_law.sigma_and_slope(s / sp.slip_speed_m_s);
+                fd = -lim * sigma;
                 fa = -(n / r) * p.roller_friction * va;
                 let q = (fd / lim).powi(2) + (fa / (sp.roller_grip_ratio * lim)).powi(2);
                 if q > 1.0 {
@@ -422,7 +428,10 @@ impl<const N: usize> SlipPlant<N> {
                     fd *= k;
                     fa *= k;
                 }
-                rep.traction_use[i] = q.sqrt().min(1.0);
+                if full {
+                    stiff[i] -= r * r * lim * slope / (sp.slip_speed_m_s * self.wheel_inertia);
+                    rep.traction_use[i] = q.sqrt().min(1.0);
+                }
             }
             force += Vector3::new(j[(i, 0)] * fd + hf[(i, 0)] * fa, j[(i, 1)] * fd + hf[(i, 1)] * fa, j[(i, 2)] * fd + hf[(i, 2)] * fa);
             // the ground pushes the rim back with −f_d
@@ -434,13 +443,15 @@ impl<const N: usize> SlipPlant<N> {
             hub_f[i] = fd;
             rol_f[i] = fa;
             term_u[i] = um;
-            pw.electrical += um * cur;
-            pw.joule += p.armature_resistance * cur * cur;
-            pw.shaft_damping += n * p.hub_friction * r * w * w;
-            pw.roller -= fa * va;
-            pw.slip -= fd * s;
-            pw.conversion += (p.back_emf_constant - p.torque_constant) * n * w * cur;
-            pw.magnetic_rate += sp.armature_inductance_h * cur * didt;
+            if full {
+                pw.electrical += um * cur;
+                pw.joule += p.armature_resistance * cur * cur;
+                pw.shaft_damping += n * p.hub_friction * r * w * w;
+                pw.roller -= fa * va;
+                pw.slip -= fd * s;
+                pw.conversion += (p.back_emf_constant - p.torque_constant) * n * w * cur;
+                pw.magnetic_rate += sp.armature_inductance_h * cur * didt;
+            }
         }
         // terrain: the normal force's horizontal part, −N ∇z, at each climbing wheel
         if !self.terrain.obstacles.is_empty() {
@@ -493,7 +504,7 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
 
     #[inline]
     fn derivatives(&self, t_s: f64, state: &SlipState<N>, u: &SVector<f64, N>) -> SlipState<N> {
-        self.evaluate(t_s, state, u).derivative
+        self.eval(t_s, state, u, false).derivative
     }
 
     fn wheel_speeds(&self, s: &SlipState<N>) -> SVector<f64, N> {
@@ -527,7 +538,7 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
             o
         };
         let k1 = w_inv(ev.derivative);
-        let f2 = self.evaluate(t_s + h, &(*x + k1 * h), u).derivative;
+        let f2 = self.eval(t_s + h, &(*x + k1 * h), u, false).derivative;
         let k2 = w_inv(f2 + k1 * (-2.0));
         (*x + k1 * (1.5 * h) + k2 * (0.5 * h), *x + k1 * h)
     }
