@@ -87,25 +87,26 @@ fn fig5_closed_loop_10s_1khz_c_baseline(b: Bencher) {
     b.bench_local(|| black_box(c.run()));
 }
 
-#[divan::bench(sample_count = 200, sample_size = 2000)]
-fn slipping_plant_evaluate(b: Bencher) {
-    // one evaluation of the slipping plant (4 wheels, an obstacle in the world, flat here)
+/// The Fig. 7 slipping plant at cruise, with voltages near the cruise's.
+fn fig7_plant() -> (omnitrack_sim::SlipPlant<4>, omnitrack_sim::SlipState<4>, SVector<f64, 4>) {
     let s = omnitrack_sim::scenario::fig7(ModelVariant::Consistent);
     let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
     let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
     let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
-    let u = SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5);
+    (p, x, SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5))
+}
+
+#[divan::bench(sample_count = 200, sample_size = 2000)]
+fn slipping_plant_evaluate(b: Bencher) {
+    // one evaluation of the slipping plant (4 wheels, an obstacle in the world, flat here)
+    let (p, x, u) = fig7_plant();
     b.bench_local(|| black_box(p.evaluate(0.0, black_box(&x), black_box(&u)).derivative));
 }
 
 #[divan::bench(sample_count = 200, sample_size = 2000)]
 fn slipping_plant_derivatives(b: Bencher) {
     // the integrators' path: the derivative only, no powers, stiffness or report
-    let s = omnitrack_sim::scenario::fig7(ModelVariant::Consistent);
-    let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
-    let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
-    let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
-    let u = SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5);
+    let (p, x, u) = fig7_plant();
     b.bench_local(|| black_box(p.derivatives(0.0, black_box(&x), black_box(&u))));
 }
 
