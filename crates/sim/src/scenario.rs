@@ -388,18 +388,13 @@ enum AnyController<const N: usize> {
 }
 
 /// Refuses fixed explicit steps the slipping plant's stiff wheels would make unstable.
-fn check_step(s: &Scenario, slip: &SlipParams, terrain: &Terrain) -> Result<(), ScenarioError> {
+fn check_step<const N: usize>(s: &Scenario, plant: &SlipPlant<N>) -> Result<(), ScenarioError> {
     let ControlTiming::Sampled { period_s, substeps, integrator } = s.timing else { return Ok(()) };
     let name = match integrator {
         crate::Integrator::Rk4 => "rk4",
         _ => return Ok(()),
     };
-    let p = &s.robot.params;
-    let mu = terrain.patches.iter().map(|q| q.mu).fold(slip.floor_mu, f64::max);
-    // a wheel loaded a quarter above its share of the weight (load transfer)
-    let n_max = 1.25 * p.mass * slip.gravity_m_s2 / s.robot.wheel_count() as f64;
-    let tau =
-        p.gear_ratio * p.gear_ratio * p.rotor_inertia * slip.slip_speed_m_s / (p.wheel_radius * p.wheel_radius * mu.max(1e-9) * n_max);
+    let tau = plant.wheel_slip_time_constant_s();
     let h = period_s / substeps as f64;
     // RK4's stability limit on the negative real axis is h |λ| = 2.785; past it the wheels
     // chatter between grip and spin instead of settling
@@ -418,8 +413,9 @@ fn build<const N: usize>(s: &Scenario) -> Result<(AnyPlant<N>, AnyController<N>)
     let plant = match &s.plant {
         PlantSpec::Model { variant } => AnyPlant::Model(Box::new(ModelPlant::new(s.robot.model::<N>(*variant)?))),
         PlantSpec::Slipping { slip, terrain } => {
-            check_step(s, slip, terrain)?;
-            AnyPlant::Slip(Box::new(SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?))
+            let plant = SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?;
+            check_step(s, &plant)?;
+            AnyPlant::Slip(Box::new(plant))
         }
     };
     let controller = match &s.controller.law {

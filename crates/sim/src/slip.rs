@@ -275,6 +275,16 @@ impl<const N: usize> SlipPlant<N> {
         SlipState { body, wheel_speed: self.layout.hub_speeds(&twist_body) / self.p.wheel_radius, current: SVector::zeros() }
     }
 
+    /// The shortest wheel-slip time constant to expect, s: `n² J0 v_s / (R² μ N)` with the
+    /// grippiest floor (patches included) and a wheel loaded a quarter above its share of the
+    /// weight. Explicit fixed steps much longer than this are unstable.
+    pub fn wheel_slip_time_constant_s(&self) -> f64 {
+        let mu = self.terrain.patches.iter().map(|q| q.mu).fold(self.slip.floor_mu, f64::max);
+        let n_max = 1.25 * self.corner_mass * self.slip.gravity_m_s2;
+        let r = self.p.wheel_radius;
+        self.wheel_inertia * self.slip.slip_speed_m_s / (r * r * mu.max(1e-9) * n_max)
+    }
+
     /// Kinetic energy, J: body `½ m |v|² + ½ I_z ω²` plus wheels `½ n² J0 Σ ω_w²`.
     pub fn kinetic_energy(&self, s: &SlipState<N>) -> f64 {
         let v = s.body.fixed_rows::<3>(3);

@@ -264,3 +264,20 @@ fn climbing_an_edge_costs_the_impulse_its_geometry_says() {
     eprintln!("horizontal impulse {impulse:.6} N s, m g h / (N v) = {want:.6} N s");
     assert!((impulse - want).abs() < 2e-3 * want.abs(), "{impulse} vs {want}");
 }
+
+#[test]
+fn wheel_slip_time_constant_is_the_hand_formula() {
+    // n² J0 v_s / (R² μ N) with N = 1.25 m g / 4: 196 · 7.07e-6 · 0.05 / (0.0064 · 1.5 · 61.3125)
+    let p = plant(SlipParams::default());
+    let want = 196.0 * 7.07e-6 * 0.05 / (0.08 * 0.08 * 1.5 * 1.25 * 20.0 * 9.81 / 4.0);
+    assert!((p.wheel_slip_time_constant_s() - want).abs() < 1e-12 * want, "{}", p.wheel_slip_time_constant_s());
+    // a grippier patch shortens it
+    let q = SlipPlant::new(
+        RobotParams::paper(),
+        layout(),
+        SlipParams::default(),
+        Terrain { patches: vec![omnitrack_sim::Patch { center_m: [5.0, 5.0], size_m: [1.0, 1.0], mu: 3.0 }], ..Default::default() },
+    )
+    .unwrap();
+    assert!((q.wheel_slip_time_constant_s() - want / 2.0).abs() < 1e-12 * want);
+}
