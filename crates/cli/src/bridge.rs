@@ -6,9 +6,8 @@ use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use omnitrack_core::Ctlc;
 use omnitrack_sim::bridge::{Bridge, Columns, format_voltages};
-use omnitrack_sim::{ControlLaw, FeedbackSpec, Scenario, Sensed};
+use omnitrack_sim::{ControlLaw, FeedbackSpec, Scenario};
 
 use crate::config::BridgeFile;
 
@@ -26,22 +25,19 @@ pub fn run(s: &Scenario, settings: BridgeFile) -> Result<()> {
 }
 
 fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile) -> Result<()> {
-    let ControlLaw::Ctlc { variant, gains, form, robot } = &s.controller.law else {
-        bail!("controller: the bridge runs the CTLC; an open-loop schedule needs no measurements");
-    };
+    if matches!(s.controller.law, ControlLaw::OpenLoop { .. }) {
+        bail!("controller: the bridge runs a control law (ctlc or slip-aware); an open-loop schedule needs no measurements");
+    }
     let sensors = match &s.feedback {
         FeedbackSpec::Truth => {
             bail!("feedback: the bridge estimates the state from measurements; set feedback.kind = \"odometry\" or \"fused\"")
         }
         FeedbackSpec::Odometry { sensors, .. } | FeedbackSpec::Fused { sensors, .. } => *sensors,
     };
-    let r = robot.as_deref().unwrap_or(&s.robot);
-    let ctlc = Ctlc::new(r.model::<N>(*variant)?, *gains, s.controller.limit)?.with_form(*form);
-    let p = &s.robot.params;
-    let sensed = Sensed::<N>::new(&s.feedback, s.robot.layout::<N>()?, p.wheel_radius, p.gear_ratio, s.initial_pose_world)?;
-    let per_line = if sensors.encoder.quadrature { 4.0 } else { 1.0 };
-    let rad_per_count = std::f64::consts::TAU / (sensors.encoder.counts_per_motor_rev * per_line) / p.gear_ratio;
-    let mut bridge = Bridge::new(Columns::default_for(N), sensed, ctlc, rad_per_count);
+    let controller = s.controller.build::<N>(&s.robot)?;
+    let sensed = s.sensed::<N>()?;
+    let rad_per_count = sensors.encoder.wheel_rad_per_count(s.robot.params.gear_ratio);
+    let mut bridge = Bridge::new(Columns::default_for(N), sensed, controller, rad_per_count);
 
     // stdin on its own thread, so that silence can be noticed
     let (tx, rx) = mpsc::channel::<String>();

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use omnitrack_core::error::{Domain, ParamError, check};
 use omnitrack_core::nalgebra::Vector3;
 use omnitrack_core::{
-    Circle, CtlcGains, EkfConfig, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, StraightLine, VoltageLimit,
+    Circle, CtlcGains, EkfConfig, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, SlipAwareGains, StraightLine,
+    VoltageLimit,
 };
 use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{
@@ -422,6 +423,10 @@ struct FeedbackFile {
     #[serde(default)]
     slip_threshold_m_s: Option<f64>,
     #[serde(default)]
+    compensate_slip: bool,
+    #[serde(default)]
+    estimate_odometry_scale: bool,
+    #[serde(default)]
     encoder: Option<EncoderFile>,
     #[serde(default)]
     gyro: Option<GyroFile>,
@@ -519,7 +524,7 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
                     "feedback: [feedback.pose] and [feedback.estimator] need kind = \"fused\"; odometry uses the encoders (and a gyro, if given) alone",
                 ));
             }
-            Ok(FeedbackSpec::Odometry { sensors, slip_threshold_m_s })
+            Ok(FeedbackSpec::Odometry { sensors, slip_threshold_m_s, compensate_slip: fb.compensate_slip })
         }
         _ => {
             let est = fb.estimator.as_ref();
@@ -534,7 +539,13 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
                 compensate_latency: est.and_then(|e| e.compensate_latency).unwrap_or(true),
             };
             ekf.validate().map_err(|e| range_err(f, "feedback.estimator", e, 1.0, ""))?;
-            Ok(FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf })
+            Ok(FeedbackSpec::Fused {
+                sensors,
+                slip_threshold_m_s,
+                ekf,
+                compensate_slip: fb.compensate_slip,
+                estimate_odometry_scale: fb.estimate_odometry_scale,
+            })
         }
     }
 }
@@ -665,6 +676,7 @@ enum SaturationName {
 enum ControllerKind {
     #[default]
     Ctlc,
+    SlipAware,
     OpenLoop,
 }
 
@@ -679,6 +691,18 @@ struct ControllerFile {
     kp: Option<[f64; 3]>,
     #[serde(default)]
     kv: Option<[f64; 3]>,
+    #[serde(default)]
+    ki: Option<[f64; 3]>,
+    #[serde(default)]
+    observer_bandwidth_rad_s: Option<f64>,
+    #[serde(default)]
+    damping_memory_s: Option<f64>,
+    #[serde(default)]
+    traction: Option<bool>,
+    #[serde(default)]
+    slip_threshold_m_s: Option<f64>,
+    #[serde(default)]
+    estimate_mu: Option<bool>,
     #[serde(default)]
     segment: Vec<SegmentFile>,
     #[serde(default)]
@@ -886,7 +910,20 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
     if steps > 1e8 {
         return Err(invalid(f, format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8")));
     }
+    let slip_aware_keys = c.ki.is_some()
+        || c.observer_bandwidth_rad_s.is_some()
+        || c.damping_memory_s.is_some()
+        || c.traction.is_some()
+        || c.slip_threshold_m_s.is_some()
+        || c.estimate_mu.is_some();
+    if slip_aware_keys && c.kind != ControllerKind::SlipAware {
+        return Err(invalid(
+            f,
+            "controller: ki, observer_bandwidth_rad_s, damping_memory_s, traction, slip_threshold_m_s and estimate_mu belong to kind = \"slip-aware\"",
+        ));
+    }
     let law = match c.kind {
+        ControllerKind::SlipAware => slip_aware_from(c, f, &robot, controller_robot, c.period_s)?,
         ControllerKind::Ctlc => {
             if !c.segment.is_empty() {
                 return Err(invalid(f, "controller.segment: voltage segments belong to kind = \"open-loop\""));
@@ -989,6 +1026,68 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
 }
 
 /// The scenario's obstacles, patches and pushes, each checked, errors naming its index.
+/// `[controller] kind = "slip-aware"`: the CTLC's gains and model plus the observer, the
+/// adaptation and (from the controller's robot's `[contact]` table) what it believes of the floor.
+fn slip_aware_from(
+    c: &ControllerFile,
+    f: &str,
+    robot: &RobotSpec,
+    own: Option<RobotSpec>,
+    period_s: f64,
+) -> Result<ControlLaw, ConfigError> {
+    if !c.segment.is_empty() {
+        return Err(invalid(f, "controller.segment: voltage segments belong to kind = \"open-loop\""));
+    }
+    if c.feedforward != FormName::Exact {
+        return Err(invalid(f, "controller.feedforward: the slip-aware controller always uses the exact feedforward"));
+    }
+    let d = SlipAwareGains::<f64>::default_gains();
+    let kp = c.kp.unwrap_or(d.kp.into());
+    let kv = c.kv.unwrap_or(d.kv.into());
+    let ki = c.ki.unwrap_or(d.ki.into());
+    for i in 0..3 {
+        check(["kp[0]", "kp[1]", "kp[2]"][i], kp[i], "1/s^2", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s^2"))?;
+        check(["kv[0]", "kv[1]", "kv[2]"][i], kv[i], "1/s", Domain::Positive).map_err(|e| range_err(f, "controller", e, 1.0, "1/s"))?;
+        check(["ki[0]", "ki[1]", "ki[2]"][i], ki[i], "1/s^3", Domain::NonNegative)
+            .map_err(|e| range_err(f, "controller", e, 1.0, "1/s^3"))?;
+    }
+    let beta = c.observer_bandwidth_rad_s.unwrap_or(d.observer_bandwidth_rad_s);
+    // the observer's Euler step is stable for β T < 2; keep it well inside, β T ≤ 0.5
+    check("observer_bandwidth_rad_s", beta, "rad/s", Domain::Closed { min: 0.0, max: 0.5 / period_s })
+        .map_err(|e| range_err(f, "controller", e, 1.0, "rad/s; at most 0.5 / period_s"))?;
+    let memory = c.damping_memory_s.unwrap_or(d.damping_memory_s);
+    check("damping_memory_s", memory, "s", Domain::Closed { min: 0.0, max: 1e6 })
+        .map_err(|e| range_err(f, "controller", e, 1.0, "s; 0 for no adaptation"))?;
+    let gains = SlipAwareGains { kp: kp.into(), kv: kv.into(), ki: ki.into(), observer_bandwidth_rad_s: beta, damping_memory_s: memory };
+    let threshold = c.slip_threshold_m_s.unwrap_or(0.05);
+    check("slip_threshold_m_s", threshold, "m/s", Domain::Closed { min: 1e-6, max: 10.0 })
+        .map_err(|e| range_err(f, "controller", e, 1.0, "m/s"))?;
+    let mine = own.as_ref().unwrap_or(robot);
+    let traction = if c.traction.unwrap_or(true) {
+        let contact = mine.contact.ok_or_else(|| {
+            invalid(
+                f,
+                format!(
+                    "controller: traction = true (the default) needs a [contact] table in the controller's robot file ({}); add one or set traction = false",
+                    mine.name
+                ),
+            )
+        })?;
+        Some(contact.traction_model(threshold, c.estimate_mu.unwrap_or(true)))
+    } else {
+        if c.estimate_mu == Some(true) {
+            return Err(invalid(f, "controller.estimate_mu needs traction = true"));
+        }
+        None
+    };
+    Ok(ControlLaw::SlipAware {
+        variant: c.model.map(Into::into).unwrap_or(ModelVariant::Consistent),
+        gains,
+        traction,
+        robot: own.map(Box::new),
+    })
+}
+
 fn terrain_from(sf: &ScenarioFile, f: &str, wheel_radius_m: f64) -> Result<Terrain, ConfigError> {
     let mut t = Terrain::default();
     let indexed = |kind: &str, i: usize, e: ParamError| {
@@ -1057,9 +1156,14 @@ mod tests {
 
     #[test]
     fn shipped_fig5_and_fig7_files_are_the_presets_the_benchmarks_run() {
-        for (file, preset) in
-            [("fig5.toml", omnitrack_sim::scenario::fig5()), ("fig7.toml", omnitrack_sim::scenario::fig7(ModelVariant::Consistent))]
-        {
+        use omnitrack_sim::scenario as sc;
+        for (file, preset) in [
+            ("fig5.toml", sc::fig5()),
+            ("fig7.toml", sc::fig7(ModelVariant::Consistent)),
+            ("fig5_slip_aware.toml", sc::fig5_slip_aware()),
+            ("fig7_slip_aware.toml", sc::fig7_slip_aware()),
+            ("fig7_slip_aware_fused.toml", sc::fig7_slip_aware_fused()),
+        ] {
             let mut s = shipped(file);
             assert_eq!(s.name, preset.name);
             s.description = preset.description.clone();

@@ -106,6 +106,9 @@ enum Figure {
 enum Study {
     /// Integrators on the slipping plant: error against a tight reference versus cost.
     Integrators,
+    /// Controllers (CTLC with the paper's gains and retuned, slip-aware) against plants unlike
+    /// their model: friction, mass, inertia, floor grip, CoG height, sensor noise.
+    Robustness,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -136,6 +139,9 @@ const SHIPPED: &[(&str, &str)] = &[
     ("scenarios/fig7.toml", include_str!("../../../configs/scenarios/fig7.toml")),
     ("scenarios/fig5_fused.toml", include_str!("../../../configs/scenarios/fig5_fused.toml")),
     ("scenarios/fig7_fused.toml", include_str!("../../../configs/scenarios/fig7_fused.toml")),
+    ("scenarios/fig5_slip_aware.toml", include_str!("../../../configs/scenarios/fig5_slip_aware.toml")),
+    ("scenarios/fig7_slip_aware.toml", include_str!("../../../configs/scenarios/fig7_slip_aware.toml")),
+    ("scenarios/fig7_slip_aware_fused.toml", include_str!("../../../configs/scenarios/fig7_slip_aware_fused.toml")),
     ("robots/paper.toml", include_str!("../../../configs/robots/paper.toml")),
 ];
 
@@ -181,11 +187,17 @@ fn dispatch(cmd: Command) -> Result<()> {
             let fused = shipped("fig5_fused.toml")?;
             reproduce_fig5(&s, &fused, &out)
         }
-        Command::Reproduce { figure: Figure::Fig7, out } => reproduce_fig7(&shipped("fig7.toml")?, &shipped("fig7_fused.toml")?, &out),
+        Command::Reproduce { figure: Figure::Fig7, out } => reproduce_fig7(
+            &shipped("fig7.toml")?,
+            &shipped("fig7_fused.toml")?,
+            &[("slip-aware", shipped("fig7_slip_aware.toml")?), ("slip-aware-fused", shipped("fig7_slip_aware_fused.toml")?)],
+            &out,
+        ),
         Command::Study { what: Study::Integrators, scenario, out, reference_substeps, repeat } => {
             let s = config::load_scenario(&scenario)?;
             study::integrators(&s, &out, reference_substeps, repeat)
         }
+        Command::Study { what: Study::Robustness, scenario, out, .. } => study::robustness(&config::load_scenario(&scenario)?, &out),
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Control { stdio, scenario } => {
             if !stdio {
@@ -285,8 +297,9 @@ fn print_run(s: &Scenario, result: &omnitrack_sim::RunResult, files: usize, out:
 }
 
 /// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
-/// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`.
-fn reproduce_fig7(base: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
+/// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`, then the
+/// CTLC fed the fused estimate and the `extra` runs (the slip-aware controller).
+fn reproduce_fig7(base: &Scenario, fused: &Scenario, extra: &[(&str, Scenario)], out: &Path) -> Result<()> {
     let mut progress = Progress::new();
     let mut runs = Vec::new();
     for variant in [ModelVariant::NoSlip, ModelVariant::Consistent] {
@@ -308,6 +321,11 @@ fn reproduce_fig7(base: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
     progress.stage("running the controller on `consistent` with fused feedback");
     let fused_result = run_one(fused, &mut progress)?;
     runs.push(("consistent-fused".to_string(), fused.clone(), fused_result));
+    for (label, s) in extra {
+        progress.stage(&format!("running `{label}`: {}", s.description));
+        let result = run_one(s, &mut progress)?;
+        runs.push((label.to_string(), s.clone(), result));
+    }
     let files = report::write_comparison(out, "Fig. 7: straight run over a 10 mm obstacle", &runs, &mut |w| progress.stage(w))?;
     progress.stage("done");
     let table: Vec<_> = runs

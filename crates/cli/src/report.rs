@@ -58,7 +58,7 @@ pub fn write_comparison(
     let cj = dir.join("comparison.json");
     fs::write(&cj, serde_json::to_string_pretty(&json)? + "\n")?;
     files.push(cj);
-    let logs: Vec<(String, &omnitrack_sim::Log)> = runs.iter().map(|(l, _, r)| (format!("controller on {l}"), &r.log)).collect();
+    let logs: Vec<(String, &omnitrack_sim::Log)> = runs.iter().map(|(l, _, r)| (l.clone(), &r.log)).collect();
     let mut svgs = Vec::new();
     for p in plots::comparison(&logs, title)? {
         let (png, svg) = plots::write(&p, dir)?;
@@ -79,7 +79,7 @@ pub fn write_comparison(
     if let Some((_, s0, _)) = runs.first() {
         let _ = writeln!(
             h,
-            "<p>{}</p><p>Plant: <b>{}</b>. The same plant, the same floor and obstacle, for every run; only the controller's model differs.</p>",
+            "<p>{}</p><p>Plant: <b>{}</b>. The same plant, the same floor and obstacle, for every run; only the controller (its model, its law, what it is fed) differs.</p>",
             esc(&s0.description),
             esc(&s0.plant.label())
         );
@@ -164,7 +164,7 @@ pub fn verdict(table: &[Row]) -> String {
     measured.sort_by(|a, b| a.1.total_cmp(&b.1));
     let (best, worst) = (measured[0], measured[measured.len() - 1]);
     format!(
-        "As measured: the controller on the `{}` model deviated least sideways after the obstacle, peak {:.2} mm against {:.2} mm for `{}` ({:.0}% less), settling in {:.3} s against {:.3} s.",
+        "As measured, fed the true state: `{}` deviated least sideways after the obstacle, peak {:.2} mm against {:.2} mm for `{}` ({:.0}% less), settling in {:.3} s against {:.3} s.",
         best.0,
         best.1 * 1e3,
         worst.1 * 1e3,

@@ -75,3 +75,91 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
     println!("\nwrote integrators.csv, integrators.md, integrators.png, integrators.svg to {}", out.display());
     Ok(())
 }
+
+/// `omnitrack study robustness`: runs [`omnitrack_sim::robustness::robustness`] and writes
+/// `robustness.csv`, `robustness.md`, the plot (PNG + SVG) and `report.html`; prints the table.
+pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
+    use omnitrack_sim::robustness::{Candidate, robustness};
+    fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let rows = robustness(s, &mut |k, n, what| eprintln!("[{k}/{n}] {what}")).with_context(|| format!("scenario `{}`", s.name))?;
+    let mm = |e: f64| if e.is_finite() { format!("{:.2}", e * 1e3) } else { "diverged".into() };
+    let mut csv =
+        String::from("variation,controller,max_error_after_settling_m,max_heading_error_rad,saturated_fraction,plant_needs_v,supply_v\n");
+    let mut md = format!(
+        "Scenario `{}`: {} on {}; every controller keeps the scenario's robot as its model, the plant's robot \
+         varies. Error: the largest distance from the reference after the first {:.1} s. \"needs\": the voltage \
+         the varied robot needs to follow the reference exactly (its own `consistent` model); above the supply no \
+         controller can track.\n\n| variation | needs (V) |",
+        s.name,
+        s.controller.label(),
+        s.plant.label(),
+        (0.2 * s.duration_s).min(2.0)
+    );
+    for c in Candidate::ALL {
+        let _ = write!(md, " {} error (mm) | {} heading (rad) |", c.name(), c.name());
+    }
+    md.push_str("\n| --- | ---: |");
+    for _ in Candidate::ALL {
+        md.push_str(" ---: | ---: |");
+    }
+    md.push('\n');
+    for chunk in rows.chunks(Candidate::ALL.len()) {
+        let v = &chunk[0];
+        let flag = if v.plant_needs_v > v.supply_v { " (over the supply)" } else { "" };
+        let _ = write!(md, "| {} | {:.1}{flag} |", v.variation.label(), v.plant_needs_v);
+        for r in chunk {
+            let _ = write!(md, " {} | {:.4} |", mm(r.max_error_after_settling_m), r.max_heading_error_rad);
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{}",
+                r.variation.label(),
+                r.candidate.name(),
+                r.max_error_after_settling_m,
+                r.max_heading_error_rad,
+                r.saturated_fraction,
+                r.plant_needs_v,
+                r.supply_v
+            );
+        }
+        md.push('\n');
+    }
+    fs::write(out.join("robustness.csv"), &csv)?;
+    fs::write(out.join("robustness.md"), &md)?;
+    // one line per controller over the variations: log10 of the error in mm
+    let series: Vec<Series> = Candidate::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, c)| Series {
+            name: c.name().to_string(),
+            points: rows
+                .iter()
+                .filter(|r| r.candidate == *c)
+                .enumerate()
+                .map(|(i, r)| (i as f64, (r.max_error_after_settling_m.min(10.0) * 1e3).max(1e-3).log10()))
+                .collect(),
+            dashed: false,
+            color: k,
+        })
+        .collect();
+    let plot = Plot {
+        stem: "robustness".into(),
+        title: format!("{}: error after settling, per plant variation (see robustness.md for the order)", s.name),
+        x_label: "variation (index into the table)".into(),
+        y_label: "log10(max position error / mm)".into(),
+        series,
+        equal_aspect: false,
+    };
+    let (_, svg) = plots::write(&plot, out)?;
+    let html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>omnitrack: robustness of {name}</title>\
+         <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}}pre{{white-space:pre-wrap}}\
+         figure svg{{max-width:100%;height:auto}}</style></head><body><h1>Robustness: {name}</h1>\n<pre>{md}</pre>\n<figure>{svg}</figure>\n</body></html>\n",
+        name = s.name,
+        md = md.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;"),
+        svg = fs::read_to_string(&svg)?
+    );
+    fs::write(out.join("report.html"), html)?;
+    print!("{md}");
+    println!("\nwrote robustness.csv, robustness.md, robustness.png, robustness.svg, report.html to {}", out.display());
+    Ok(())
+}

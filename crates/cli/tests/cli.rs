@@ -258,7 +258,7 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
     let o = bin().args(["reproduce", "fig7", "--out"]).arg(&out).output().unwrap();
     let (so, se) = text(&o);
     assert!(o.status.success(), "{so}\n{se}");
-    assert!(so.contains("As measured: the controller on the"), "{so}");
+    assert!(so.contains("As measured, fed the true state: `slip-aware` deviated least"), "{so}");
     for run in ["no-slip", "consistent"] {
         let s = check_outputs(&out.join(run), 4);
         let csv = std::fs::read_to_string(out.join(run).join("log.csv")).unwrap();
@@ -289,6 +289,18 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
     assert_eq!(c[0]["run"], "no-slip");
     assert!((peak(0) - 0.00964040314115635).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
     assert!((peak(1) - 0.014817271998837969).abs() < 1e-9, "consistent peak |y| {}", peak(1));
+    // the slip-aware controller beside them, with the true state and with the fused sensors
+    let run =
+        |name: &str| c.as_array().unwrap().iter().find(|r| r["run"] == name).unwrap_or_else(|| panic!("{name} in comparison.json")).clone();
+    let (sa, saf) = (run("slip-aware"), run("slip-aware-fused"));
+    let after = |r: &serde_json::Value, k: &str| r["after_obstacle"][k].as_f64().unwrap();
+    assert!(after(&sa, "peak_lateral_deviation_m") <= 1.5e-3 && after(&sa, "peak_heading_error_rad") <= 0.02, "{sa}");
+    assert!(sa["summary"]["final_position_error_m"].as_f64().unwrap() <= 2e-3, "{sa}");
+    assert!(after(&saf, "peak_heading_error_rad") <= 0.03 && saf["summary"]["final_position_error_m"].as_f64().unwrap() <= 5e-3, "{saf}");
+    assert!(after(&saf, "peak_lateral_deviation_m") < peak(1), "{saf}");
+    for run in ["slip-aware", "slip-aware-fused"] {
+        check_outputs(&out.join(run), 4);
+    }
 }
 
 #[test]

@@ -14,7 +14,13 @@
 //! - [`model`]: the dynamic model `G V̇ + E V + m ω (−V_y, V_x, 0)ᵀ = H' U` in its three
 //!   variants (`no-slip`, `paper`, `consistent`).
 //! - [`allocation`]: minimum-norm voltage allocation and the voltage limit.
+//! - [`drive`]: one wheel's motor, gear and friction referred to its contact point; the
+//!   model sums it, the slipping plant and the slip-aware controller use it per wheel.
+//! - [`contact`]: normal loads with load transfer and lift-off; the traction law and its
+//!   inverse (slip-compensated odometry).
 //! - [`ctlc`]: the computed-torque-like controller (CTLC) of eq. (18)–(20), exact form.
+//! - [`slip_aware`]: the slip-aware controller: reference-twist feedforward, a disturbance
+//!   observer, traction-aware allocation, slip detection, online damping and μ estimates.
 //! - [`trajectory`]: desired motions (circle of eq. (21), straight line with a ramp).
 //!
 //! Units are SI everywhere: m, s, rad, kg, N, V, A. Poses and their derivatives are in the
@@ -32,7 +38,9 @@ extern crate std;
 pub struct ReadmeDoctests;
 
 pub mod allocation;
+pub mod contact;
 pub mod ctlc;
+pub mod drive;
 pub mod error;
 pub mod estimator;
 pub mod geometry;
@@ -40,10 +48,13 @@ pub mod model;
 pub mod odometry;
 pub mod params;
 pub mod real;
+pub mod slip_aware;
 pub mod trajectory;
 
 pub use allocation::{SaturationPolicy, VoltageLimit};
+pub use contact::{LoadSplit, SlipCompensation, SlipLaw};
 pub use ctlc::{Command, Ctlc, CtlcGains, Estimate, FeedforwardForm};
+pub use drive::Drive;
 pub use error::{Domain, ParamError};
 pub use estimator::{EkfConfig, PoseEkf, UpdateOutcome};
 pub use geometry::{LayoutError, WheelLayout};
@@ -51,6 +62,7 @@ pub use model::{DynamicModel, ModelVariant};
 pub use odometry::{Odometry, OdometryReading, integrate_twist};
 pub use params::RobotParams;
 pub use real::Real;
+pub use slip_aware::{SlipAware, SlipAwareGains, TractionModel};
 pub use trajectory::{Circle, HeadingMode, Reference, StraightLine, Trajectory};
 
 /// Re-export of the linear-algebra crate, so users build vectors of the same version.
@@ -72,9 +84,10 @@ pub fn world_to_body<T: Real>(theta: T, v_world: &nalgebra::Vector3<T>) -> nalge
     rotate(c, -s, v_world)
 }
 
-/// Rotates the planar part of `v` by the angle whose cosine and sine are `c`, `s`.
+/// Rotates the planar part of `v` by the angle whose cosine and sine are `c`, `s`: the one
+/// rotation every frame change here goes through.
 #[inline]
-pub(crate) fn rotate<T: Real>(c: T, s: T, v: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
+pub fn rotate<T: Real>(c: T, s: T, v: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
     nalgebra::Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
 }
 

@@ -10,6 +10,7 @@ use core::str::FromStr;
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+use crate::drive::Drive;
 use crate::error::ParamError;
 use crate::geometry::WheelLayout;
 use crate::params::RobotParams;
@@ -102,9 +103,11 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
         let hj: Matrix3<T> = h * j;
         let r = p.wheel_radius;
         let n = p.gear_ratio;
+        // the per-wheel drive (motor, gear, hub and roller friction) summed over the wheels
+        let drive = Drive::new(p);
         let a = Matrix3::from_diagonal(&Vector3::new(p.mass, p.mass, p.inertia_z));
-        let g = hj * (n * n * p.rotor_inertia / (r * r)) + a;
-        let back_emf = hj * (n * n * p.torque_constant * p.back_emf_constant / (r * r * p.armature_resistance));
+        let g = hj * drive.reflected_inertia + a;
+        let back_emf = hj * drive.back_emf_damping;
         let e_slip = match variant {
             ModelVariant::NoSlip => Matrix3::zeros(),
             ModelVariant::Paper => {
@@ -117,10 +120,10 @@ impl<T: Real, const N: usize> DynamicModel<T, N> {
                 let inner: SMatrix<T, N, 3> = h_t * p.hub_friction + h_f * p.roller_friction;
                 (h * inner) * (n / r)
             }
-            ModelVariant::Consistent => (hj * p.hub_friction + h_f.transpose() * h_f * p.roller_friction) * (n / r),
+            ModelVariant::Consistent => hj * drive.hub_damping + h_f.transpose() * h_f * drive.roller_damping,
         };
         let e = back_emf + e_slip;
-        let h_prime = h * (p.torque_constant * n / (p.armature_resistance * r));
+        let h_prime = h * drive.force_per_volt;
         let g_inv = g.cholesky().ok_or(ModelError::Singular("G"))?.inverse();
         let hht: Matrix3<T> = h_prime * h_prime.transpose();
         let hht_inv = hht.cholesky().ok_or(ModelError::Singular("H' H'^T"))?.inverse();

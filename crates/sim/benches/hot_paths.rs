@@ -167,7 +167,7 @@ fn control_step_fused_with_delayed_pose(b: Bencher) {
 fn bridge_round_trip(b: Bencher) {
     // one line in, one line out, without the pipes: parse, estimate, control, format
     let (f, c) = fused_feedback();
-    let mut bridge = omnitrack_sim::bridge::Bridge::new(omnitrack_sim::bridge::Columns::default_for(4), f, c, 1e-4);
+    let mut bridge = omnitrack_sim::bridge::Bridge::new(omnitrack_sim::bridge::Columns::default_for(4), f, Box::new(c), 1e-4);
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
     let mut k = 0usize;
     let mut line = String::new();

@@ -21,7 +21,9 @@
 //! on stderr and answered with 0 V. The program never panics on input.
 
 use nalgebra::{SVector, Vector3};
-use omnitrack_core::{Ctlc, Trajectory};
+use omnitrack_core::Trajectory;
+
+use crate::controller::Controller;
 
 use crate::feedback::{FeedbackInfo, Sensed};
 use crate::sensors::Measurements;
@@ -161,17 +163,17 @@ impl Columns {
 pub struct Bridge<const N: usize> {
     columns: Columns,
     feedback: Sensed<N>,
-    ctlc: Ctlc<f64, N>,
+    controller: Box<dyn Controller<N> + Send>,
     rad_per_count: f64,
     t_prev: Option<f64>,
     counts_prev: Option<[f64; N]>,
 }
 
 impl<const N: usize> Bridge<N> {
-    /// A bridge with `feedback` (odometry or fused) and `ctlc`; `rad_per_count` converts
-    /// encoder counts to wheel radians.
-    pub fn new(columns: Columns, feedback: Sensed<N>, ctlc: Ctlc<f64, N>, rad_per_count: f64) -> Self {
-        Self { columns, feedback, ctlc, rad_per_count, t_prev: None, counts_prev: None }
+    /// A bridge with `feedback` (odometry or fused) and `controller`; `rad_per_count`
+    /// converts encoder counts to wheel radians.
+    pub fn new(columns: Columns, feedback: Sensed<N>, controller: Box<dyn Controller<N> + Send>, rad_per_count: f64) -> Self {
+        Self { columns, feedback, controller, rad_per_count, t_prev: None, counts_prev: None }
     }
 
     /// The column layout.
@@ -250,7 +252,9 @@ impl<const N: usize> Bridge<N> {
         let m = Measurements { t_s: t, counts, wheel_speeds_rad_s: speeds, gyro_rad_s: c.gyro.map(|i| v[i]), poses };
         self.t_prev = Some(t);
         let (est, info) = self.feedback.step(&m);
-        let cmd = self.ctlc.update(&est, &trajectory.sample(t));
+        self.controller.measure_wheels(&m.wheel_speeds_rad_s);
+        let cmd = self.controller.command(t, &est, &trajectory.sample(t));
+        self.feedback.applied(&cmd.u);
         Ok((cmd.u, info))
     }
 }

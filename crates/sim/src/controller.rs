@@ -1,17 +1,42 @@
-//! What drives the plant: the CTLC, or a voltage schedule for experiments on the robot itself.
+//! What drives the plant: a control law (the paper's CTLC, the slip-aware controller) or a
+//! voltage schedule for experiments on the robot itself. The loop, the supply check and the
+//! bridge see only the [`Controller`] trait; a new controller is one file that implements it
+//! plus its line in [`crate::scenario::ControlLaw::build`].
 
 use nalgebra::SVector;
 use omnitrack_core::ctlc::tracking_error;
-use omnitrack_core::{Command, Ctlc, Estimate, ParamError, Reference, VoltageLimit};
+use omnitrack_core::{Command, Ctlc, Estimate, ParamError, Reference, SlipAware, VoltageLimit};
 
 /// A controller as the loop sees it: time, the state it is shown and the reference in, a
 /// command out.
 pub trait Controller<const N: usize> {
-    /// The command at `t_s`.
+    /// The command at `t_s` (called once per control period, in time order; the continuous
+    /// loop also calls it at the integrator's stages).
     fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N>;
 
     /// The voltage limit it applies, V (infinite for none).
     fn voltage_limit_v(&self) -> f64;
+
+    /// The measured wheel spins, rad/s, given before each [`Controller::command`] (the
+    /// slip-aware controller detects slipping wheels with them). Ignored by default.
+    fn measure_wheels(&mut self, _wheel_speeds_rad_s: &SVector<f64, N>) {}
+
+    /// The voltages following `reference` exactly needs, before the limit, under the
+    /// controller's model; `None` for a controller without a model (an open loop).
+    fn required_voltages(&self, _reference: &Reference<f64>) -> Option<SVector<f64, N>> {
+        None
+    }
+
+    /// The name of the model variant it is built on, for messages (`""` if none).
+    fn model_name(&self) -> &'static str {
+        ""
+    }
+
+    /// Whether it keeps state between periods and so must be sampled (not evaluated at the
+    /// continuous loop's integrator stages).
+    fn is_stateful(&self) -> bool {
+        false
+    }
 }
 
 impl<const N: usize> Controller<N> for Ctlc<f64, N> {
@@ -22,6 +47,67 @@ impl<const N: usize> Controller<N> for Ctlc<f64, N> {
 
     fn voltage_limit_v(&self) -> f64 {
         self.limit().max_abs_v()
+    }
+
+    fn required_voltages(&self, reference: &Reference<f64>) -> Option<SVector<f64, N>> {
+        Some(Ctlc::required_voltages(self, reference))
+    }
+
+    fn model_name(&self) -> &'static str {
+        self.model().variant().name()
+    }
+}
+
+/// The slip-aware controller with the loop's clock: it measures its own period.
+#[derive(Debug, Clone)]
+pub struct SlipAwareLoop<const N: usize> {
+    /// The controller.
+    pub inner: SlipAware<f64, N>,
+    t_last: Option<f64>,
+    wheels: Option<SVector<f64, N>>,
+}
+
+impl<const N: usize> SlipAwareLoop<N> {
+    /// Wraps `inner`.
+    pub fn new(inner: SlipAware<f64, N>) -> Self {
+        Self { inner, t_last: None, wheels: None }
+    }
+}
+
+impl<const N: usize> Controller<N> for SlipAwareLoop<N> {
+    #[inline]
+    fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N> {
+        let dt = match self.t_last {
+            Some(t0) if t_s > t0 => t_s - t0,
+            _ => 0.0,
+        };
+        if self.t_last.is_some_and(|t0| t_s < t0) {
+            // time went back (a resynchronised bridge): start afresh
+            self.inner.reset();
+        }
+        self.t_last = Some(t_s);
+        let w = self.wheels.take();
+        self.inner.update(dt, estimate, reference, w.as_ref())
+    }
+
+    fn voltage_limit_v(&self) -> f64 {
+        self.inner.limit().max_abs_v()
+    }
+
+    fn measure_wheels(&mut self, wheel_speeds_rad_s: &SVector<f64, N>) {
+        self.wheels = Some(*wheel_speeds_rad_s);
+    }
+
+    fn required_voltages(&self, reference: &Reference<f64>) -> Option<SVector<f64, N>> {
+        Some(self.inner.required_voltages(reference))
+    }
+
+    fn model_name(&self) -> &'static str {
+        self.inner.model().variant().name()
+    }
+
+    fn is_stateful(&self) -> bool {
+        true
     }
 }
 

@@ -1,7 +1,7 @@
 //! What the controller is shown: the true state, odometry alone, or the fused estimate.
 
 use nalgebra::{Matrix3, SVector, Vector3};
-use omnitrack_core::{EkfConfig, Estimate, Odometry, ParamError, PoseEkf, WheelLayout};
+use omnitrack_core::{EkfConfig, Estimate, Odometry, ParamError, PoseEkf, SlipCompensation, WheelLayout};
 
 use crate::plant::Plant;
 use crate::sensors::{Measurements, SensorConfig, SensorSuite};
@@ -42,7 +42,13 @@ pub fn example_ekf() -> EkfConfig<f64> {
 
 /// Fused feedback with [`example_sensors`] and [`example_ekf`], slip flagged at 0.05 m/s.
 pub fn example_fused(seed: u64) -> FeedbackSpec {
-    FeedbackSpec::Fused { sensors: example_sensors(seed), slip_threshold_m_s: 0.05, ekf: example_ekf() }
+    FeedbackSpec::Fused {
+        sensors: example_sensors(seed),
+        slip_threshold_m_s: 0.05,
+        ekf: example_ekf(),
+        compensate_slip: false,
+        estimate_odometry_scale: false,
+    }
 }
 
 /// How many 1 ms steps of history the fused estimator keeps for latency compensation.
@@ -59,6 +65,9 @@ pub enum FeedbackSpec {
         sensors: SensorConfig,
         /// Slip flag threshold on the odometry residual, m/s.
         slip_threshold_m_s: f64,
+        /// Take the traction slip predicted from the applied voltages out of the wheel speeds
+        /// ([`omnitrack_core::SlipCompensation`]; needs the robot's `[contact]` table).
+        compensate_slip: bool,
     },
     /// Odometry, gyro and delayed pose measurements fused by [`PoseEkf`].
     Fused {
@@ -68,6 +77,11 @@ pub enum FeedbackSpec {
         slip_threshold_m_s: f64,
         /// The filter's tuning.
         ekf: EkfConfig<f64>,
+        /// As for [`FeedbackSpec::Odometry`].
+        compensate_slip: bool,
+        /// Estimate the odometry's translational scale from the pose sensor's corrections
+        /// (wheels that run ahead of the floor by the traction slip read too fast).
+        estimate_odometry_scale: bool,
     },
 }
 
@@ -95,6 +109,15 @@ pub trait Feedback<const N: usize> {
     fn is_truth(&self) -> bool {
         false
     }
+
+    /// The wheel spins the sensors measured at the last sample, rad/s (`None`: the loop
+    /// shows the controller the plant's own).
+    fn measured_wheel_speeds(&self) -> Option<SVector<f64, N>> {
+        None
+    }
+
+    /// The voltages the controller answered with, applied until the next sample.
+    fn applied(&mut self, _u_v: &SVector<f64, N>) {}
 }
 
 /// The true state.
@@ -120,6 +143,13 @@ pub struct Sensed<const N: usize> {
     ekf: Option<Box<PoseEkf<f64, HISTORY>>>,
     t_last: Option<f64>,
     info: FeedbackInfo,
+    wheels: Option<SVector<f64, N>>,
+    compensation: Option<SlipCompensation<f64, N>>,
+    applied: SVector<f64, N>,
+    /// Odometry scale estimate (1: the wheels read the floor's speed) and whether to estimate it.
+    scale: f64,
+    estimate_scale: bool,
+    t_last_pose: Option<f64>,
 }
 
 impl<const N: usize> Sensed<N> {
@@ -134,8 +164,8 @@ impl<const N: usize> Sensed<N> {
     ) -> Result<Self, ParamError> {
         let (sensors, thr, ekf) = match spec {
             FeedbackSpec::Truth => unreachable!("truth feedback needs no sensors"),
-            FeedbackSpec::Odometry { sensors, slip_threshold_m_s } => (sensors, *slip_threshold_m_s, None),
-            FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf } => {
+            FeedbackSpec::Odometry { sensors, slip_threshold_m_s, .. } => (sensors, *slip_threshold_m_s, None),
+            FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf, .. } => {
                 let p0 = Matrix3::from_diagonal(&Vector3::new(1e-6, 1e-6, 1e-6));
                 (sensors, *slip_threshold_m_s, Some(Box::new(PoseEkf::new(*ekf, pose_world, p0, 0.0)?)))
             }
@@ -146,17 +176,41 @@ impl<const N: usize> Sensed<N> {
             ekf,
             t_last: None,
             info: FeedbackInfo::default(),
+            wheels: None,
+            compensation: None,
+            applied: SVector::zeros(),
+            scale: 1.0,
+            estimate_scale: matches!(spec, FeedbackSpec::Fused { estimate_odometry_scale: true, .. }),
+            t_last_pose: None,
         })
+    }
+
+    /// The same feedback with the wheel speeds corrected for the traction slip `c` predicts.
+    pub fn with_slip_compensation(mut self, c: SlipCompensation<f64, N>) -> Self {
+        self.compensation = Some(c);
+        self
+    }
+
+    /// The voltages applied from now on (slip compensation predicts the traction from them).
+    pub fn applied(&mut self, u_v: &SVector<f64, N>) {
+        self.applied = *u_v;
     }
 
     /// One sample from measurements already taken (the bridge's path, too).
     pub fn step(&mut self, m: &Measurements<N>) -> (Estimate<f64>, FeedbackInfo) {
         let dt = self.t_last.map_or(0.0, |t0| m.t_s - t0);
         self.t_last = Some(m.t_s);
-        let reading = if dt > 0.0 { self.odometry.update(dt, &m.wheel_speeds_rad_s) } else { self.odometry.measure(&m.wheel_speeds_rad_s) };
+        self.wheels = Some(m.wheel_speeds_rad_s);
+        let speeds = match &self.compensation {
+            Some(c) => c.floor_speeds(&m.wheel_speeds_rad_s, &self.applied),
+            None => m.wheel_speeds_rad_s,
+        };
+        let reading = if dt > 0.0 { self.odometry.update(dt, &speeds) } else { self.odometry.measure(&speeds) };
         self.info.slip_signal_m_s = reading.slip_signal_m_s;
         self.info.slip = reading.slip;
         let mut twist = reading.twist_body;
+        twist.x *= self.scale;
+        twist.y *= self.scale;
         if let Some(g) = m.gyro_rad_s {
             twist.z = g;
         }
@@ -167,8 +221,26 @@ impl<const N: usize> Sensed<N> {
                     f.predict(dt, &twist, reading.slip);
                 }
                 for (taken, z) in &m.poses {
+                    let before = f.estimate().pose_world;
                     match f.update_pose(*taken, z) {
-                        omnitrack_core::UpdateOutcome::Applied(_) => self.info.poses_applied += 1,
+                        omnitrack_core::UpdateOutcome::Applied(_) => {
+                            self.info.poses_applied += 1;
+                            if self.estimate_scale {
+                                // the correction along the motion, per second since the last
+                                // one, against the speed: ≈ K (true / odometry speed − 1)
+                                let d = f.estimate().pose_world - before;
+                                let v = omnitrack_core::body_to_world(before.z, &twist);
+                                let v2 = v.x * v.x + v.y * v.y;
+                                if let Some(t0) = self.t_last_pose
+                                    && v2 > 0.01
+                                    && m.t_s > t0
+                                {
+                                    let ratio = (d.x * v.x + d.y * v.y) / (v2 * (m.t_s - t0));
+                                    self.scale = (self.scale * (1.0 + 0.035 * ratio.clamp(-1.0, 1.0))).clamp(0.5, 1.5);
+                                }
+                                self.t_last_pose = Some(m.t_s);
+                            }
+                        }
                         omnitrack_core::UpdateOutcome::Rejected(_) => self.info.poses_rejected += 1,
                         omnitrack_core::UpdateOutcome::OutOfWindow => {}
                     }
@@ -193,5 +265,13 @@ impl<const N: usize> Feedback<N> for Sensed<N> {
         let w: SVector<f64, N> = plant.wheel_speeds(s);
         let m = self.sensors.sample(t_s, &plant.pose_world(s), &plant.twist_body(s), &w);
         self.step(&m)
+    }
+
+    fn measured_wheel_speeds(&self) -> Option<SVector<f64, N>> {
+        self.wheels
+    }
+
+    fn applied(&mut self, u_v: &SVector<f64, N>) {
+        Sensed::applied(self, u_v);
     }
 }

@@ -10,6 +10,9 @@
 //! - [`log`]: the run's data as named columns, and its CSV form.
 //! - [`summary`]: tracking figures of a run.
 //! - [`preflight`]: whether a commanded motion is within the supply voltage, before a run.
+//! - [`controller`]: the [`Controller`] trait every consumer takes; the CTLC, the slip-aware
+//!   controller and open-loop schedules behind it.
+//! - [`robustness`]: the robustness study (controllers against plants unlike their model).
 //!
 //! Everything here is `f64` and SI.
 #![warn(missing_docs)]
@@ -22,6 +25,7 @@ pub mod integrate;
 pub mod log;
 pub mod plant;
 pub mod preflight;
+pub mod robustness;
 pub mod scenario;
 pub mod sensors;
 pub mod sim;
@@ -30,7 +34,7 @@ pub mod study;
 pub mod summary;
 pub mod terrain;
 
-pub use controller::{Controller, OpenLoop, VoltageSegment};
+pub use controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
 pub use feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 pub use integrate::{Integrator, OdeState, rk4_step};
 pub use log::{Log, LogRecorder};

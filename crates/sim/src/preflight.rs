@@ -1,11 +1,13 @@
 //! Before a run: can the supply give the voltages the commanded motion needs?
 //!
 //! The controller's own model says which voltages follow the reference exactly (zero error,
-//! [`omnitrack_core::Ctlc::required_voltages`]). If those exceed the limit anywhere, the
+//! [`Controller::required_voltages`]). If those exceed the limit anywhere, the
 //! robot cannot follow the motion, whatever the gains (MODEL.md §6).
 
 use nalgebra::Vector3;
-use omnitrack_core::{Ctlc, Reference, Trajectory};
+use omnitrack_core::{Reference, Trajectory};
+
+use crate::controller::Controller;
 
 /// The largest voltage a motion needs, and where.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,21 +46,22 @@ pub struct Infeasible {
 }
 
 /// Samples `trajectory` every `period_s` over `[0, duration_s]` and compares the voltages it
-/// needs with the controller's limit.
-pub fn check_supply<const N: usize, Tr: Trajectory<f64> + ?Sized>(
-    controller: &Ctlc<f64, N>,
+/// needs with the controller's limit (a controller without a model passes).
+pub fn check_supply<const N: usize, C: Controller<N> + ?Sized, Tr: Trajectory<f64> + ?Sized>(
+    controller: &C,
     trajectory: &Tr,
     duration_s: f64,
     period_s: f64,
 ) -> Result<PreflightReport, Infeasible> {
-    let limit = controller.limit().max_abs_v();
+    let limit = controller.voltage_limit_v();
+    let need = |r: &Reference<f64>| controller.required_voltages(r).unwrap_or_else(nalgebra::SVector::zeros);
     let steps = (duration_s / period_s).round().max(1.0) as usize;
     let mut worst = PreflightReport { peak_required_v: 0.0, at_t_s: 0.0, wheel: 1, limit_v: limit };
     let mut worst_ref = trajectory.sample(0.0);
     for k in 0..=steps {
         let t = k as f64 * period_s;
         let r = trajectory.sample(t);
-        let u = controller.required_voltages(&r);
+        let u = need(&r);
         let (i, v) = u.iter().enumerate().fold((0, 0.0_f64), |b, (i, v)| if v.abs() > b.1 { (i, v.abs()) } else { b });
         if v > worst.peak_required_v {
             worst = PreflightReport { peak_required_v: v, at_t_s: t, wheel: i + 1, limit_v: limit };
@@ -77,7 +80,7 @@ pub fn check_supply<const N: usize, Tr: Trajectory<f64> + ?Sized>(
             velocity_world: Vector3::new(vel.x / speed, vel.y / speed, 0.0),
             accel_world: Vector3::zeros(),
         };
-        limit / controller.required_voltages(&unit).amax()
+        limit / need(&unit).amax()
     } else {
         0.0
     };
@@ -86,6 +89,6 @@ pub fn check_supply<const N: usize, Tr: Trajectory<f64> + ?Sized>(
         speed_m_s: speed,
         accel_m_s2: (acc.x * acc.x + acc.y * acc.y).sqrt(),
         top_speed_m_s: top_speed,
-        variant: controller.model().variant().name(),
+        variant: controller.model_name(),
     })
 }

@@ -9,12 +9,13 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use omnitrack_core::geometry::LayoutError;
 use omnitrack_core::model::ModelError;
+use omnitrack_core::slip_aware::SlipAwareError;
 use omnitrack_core::{
-    Circle, Ctlc, CtlcGains, DynamicModel, Estimate, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, StraightLine,
-    Trajectory, VoltageLimit, WheelLayout,
+    Circle, Ctlc, CtlcGains, DynamicModel, Estimate, FeedforwardForm, ModelVariant, ParamError, Reference, RobotParams, SlipAware,
+    SlipAwareGains, StraightLine, TractionModel, Trajectory, VoltageLimit, WheelLayout,
 };
 
-use crate::controller::{Controller, OpenLoop, VoltageSegment};
+use crate::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
 use crate::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 use crate::log::{Log, LogRecorder};
 use crate::plant::ModelPlant;
@@ -108,6 +109,17 @@ pub enum ControlLaw {
         /// The controller's own robot, if it differs from the plant's.
         robot: Option<Box<RobotSpec>>,
     },
+    /// The slip-aware controller (`omnitrack_core::slip_aware`) on its own model of the robot.
+    SlipAware {
+        /// The model variant its feedforward is built on.
+        variant: ModelVariant,
+        /// Gains, observer bandwidth, adaptation memory.
+        gains: SlipAwareGains<f64>,
+        /// What it believes of the floor; `None`: minimum-norm allocation, no slip handling.
+        traction: Option<TractionModel<f64>>,
+        /// The controller's own robot, if it differs from the plant's.
+        robot: Option<Box<RobotSpec>>,
+    },
     /// Voltages as a function of time: steps and ramps, for experiments on the robot itself.
     OpenLoop {
         /// The schedule (one voltage per wheel in each segment).
@@ -144,8 +156,45 @@ impl ControllerSpec {
                 FeedforwardForm::Exact => format!("CTLC on the {variant} model"),
                 FeedforwardForm::AsPrinted => format!("CTLC on the {variant} model, eq. (18) as printed"),
             },
+            ControlLaw::SlipAware { variant, .. } => format!("slip-aware controller on the {variant} model"),
             ControlLaw::OpenLoop { .. } => "open-loop voltage schedule".into(),
         }
+    }
+
+    /// The controller's own robot, if it has one apart from the plant's.
+    pub fn own_robot(&self) -> Option<&RobotSpec> {
+        match &self.law {
+            ControlLaw::Ctlc { robot, .. } | ControlLaw::SlipAware { robot, .. } => robot.as_deref(),
+            ControlLaw::OpenLoop { .. } => None,
+        }
+    }
+
+    /// The controller for a robot with `N` wheels: `plant_robot` unless it has its own. Every
+    /// consumer (the scenario's loop, the supply check, the bridges) goes through this; a new
+    /// control law is one arm here.
+    pub fn build<const N: usize>(&self, plant_robot: &RobotSpec) -> Result<Box<dyn Controller<N> + Send>, ScenarioError> {
+        let r = self.own_robot().unwrap_or(plant_robot);
+        Ok(match &self.law {
+            ControlLaw::Ctlc { variant, gains, form, .. } => {
+                Box::new(Ctlc::new(r.model::<N>(*variant)?, *gains, self.limit)?.with_form(*form))
+            }
+            ControlLaw::SlipAware { variant, gains, traction, .. } => Box::new(SlipAwareLoop::new(
+                SlipAware::new(&r.params, &r.layout::<N>()?, *variant, *gains, self.limit, *traction).map_err(|e| match e {
+                    SlipAwareError::Param(p) => ScenarioError::Param(p),
+                    SlipAwareError::Model(m) => ScenarioError::Model(m),
+                    SlipAwareError::CannotStand => ScenarioError::Slip(crate::slip::SlipPlantError::CannotStand),
+                })?,
+            )),
+            ControlLaw::OpenLoop { segments } => {
+                let mut segs = Vec::with_capacity(segments.len());
+                for (index, g) in segments.iter().enumerate() {
+                    let u_v: [f64; N] =
+                        g.u_v.as_slice().try_into().map_err(|_| ScenarioError::SegmentLength { index, given: g.u_v.len(), wheels: N })?;
+                    segs.push(VoltageSegment { at_s: g.at_s, u_v, ramp_s: g.ramp_s });
+                }
+                Box::new(OpenLoop::new(segs, self.limit)?)
+            }
+        })
     }
 }
 
@@ -269,6 +318,12 @@ pub enum ScenarioError {
         /// Wheels.
         wheels: usize,
     },
+    /// Sensors were asked of truth feedback.
+    #[error("feedback: kind = \"truth\" has no sensors; set kind = \"odometry\" or \"fused\"")]
+    TruthHasNoSensors,
+    /// Slip compensation without a contact model.
+    #[error("feedback.compensate_slip needs a [contact] table (floor_mu, slip_speed_m_s) in the robot file")]
+    NoContactForCompensation,
     /// The controller's robot has another number of wheels than the plant's.
     #[error("the controller's robot has {controller} wheels but the plant's has {plant}")]
     WheelCountMismatch {
@@ -323,7 +378,7 @@ macro_rules! dispatch {
 impl Scenario {
     fn check_wheels(&self) -> Result<usize, ScenarioError> {
         let n = self.robot.wheel_count();
-        if let ControlLaw::Ctlc { robot: Some(r), .. } = &self.controller.law
+        if let Some(r) = self.controller.own_robot()
             && r.wheel_count() != n
         {
             return Err(ScenarioError::WheelCountMismatch { plant: n, controller: r.wheel_count() });
@@ -335,6 +390,13 @@ impl Scenario {
     pub fn run(&self, options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
         let n = self.check_wheels()?;
         dispatch!(n, run_n(self, options))
+    }
+
+    /// The largest voltage following the reference exactly needs under the controller's
+    /// model, V (`None` for a controller without a model, an open loop).
+    pub fn required_peak_voltage(&self) -> Result<Option<f64>, ScenarioError> {
+        let n = self.check_wheels()?;
+        dispatch!(n, peak_n(self))
     }
 
     /// Runs the closed loop `repeat` times (built once, no log, no preflight) and returns the
@@ -367,24 +429,51 @@ impl<const N: usize> Feedback<N> for AnyFeedback<N> {
     fn is_truth(&self) -> bool {
         matches!(self, AnyFeedback::Truth)
     }
+
+    fn measured_wheel_speeds(&self) -> Option<nalgebra::SVector<f64, N>> {
+        match self {
+            AnyFeedback::Truth => None,
+            AnyFeedback::Sensed(f) => f.measured_wheel_speeds(),
+        }
+    }
+
+    fn applied(&mut self, u_v: &nalgebra::SVector<f64, N>) {
+        if let AnyFeedback::Sensed(f) = self {
+            f.applied(u_v);
+        }
+    }
 }
 
 fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback<N>, ScenarioError> {
     Ok(match &s.feedback {
         FeedbackSpec::Truth => AnyFeedback::Truth,
-        spec => AnyFeedback::Sensed(Box::new(Sensed::new(
-            spec,
-            s.robot.layout::<N>()?,
-            s.robot.params.wheel_radius,
-            s.robot.params.gear_ratio,
-            s.initial_pose_world,
-        )?)),
+        _ => AnyFeedback::Sensed(Box::new(s.sensed::<N>()?)),
     })
 }
 
-enum AnyController<const N: usize> {
-    Ctlc(Box<Ctlc<f64, N>>),
-    Open(OpenLoop<N>),
+impl Scenario {
+    /// The sensed feedback (odometry or fused) of this scenario, for the loop and the bridge.
+    pub fn sensed<const N: usize>(&self) -> Result<Sensed<N>, ScenarioError> {
+        let (compensate, threshold) = match &self.feedback {
+            FeedbackSpec::Truth => return Err(ScenarioError::TruthHasNoSensors),
+            FeedbackSpec::Odometry { compensate_slip, slip_threshold_m_s, .. }
+            | FeedbackSpec::Fused { compensate_slip, slip_threshold_m_s, .. } => (*compensate_slip, *slip_threshold_m_s),
+        };
+        let _ = threshold;
+        let p = &self.robot.params;
+        let layout = self.robot.layout::<N>()?;
+        let sensed = Sensed::new(&self.feedback, layout, p.wheel_radius, p.gear_ratio, self.initial_pose_world)?;
+        if !compensate {
+            return Ok(sensed);
+        }
+        // the estimator's belief about the floor: the controller's robot, else the plant's
+        let r = self.controller.own_robot().unwrap_or(&self.robot);
+        let c = r.contact.ok_or(ScenarioError::NoContactForCompensation)?;
+        let comp =
+            omnitrack_core::SlipCompensation::new(&r.params, &r.layout::<N>()?, c.floor_mu, c.slip_speed_m_s, c.slip_law, c.gravity_m_s2)
+                .ok_or(ScenarioError::Slip(crate::slip::SlipPlantError::CannotStand))?;
+        Ok(sensed.with_slip_compensation(comp))
+    }
 }
 
 /// Refuses fixed explicit steps the slipping plant's stiff wheels would make unstable.
@@ -409,7 +498,9 @@ fn check_step<const N: usize>(s: &Scenario, plant: &SlipPlant<N>) -> Result<(), 
     Ok(())
 }
 
-fn build<const N: usize>(s: &Scenario) -> Result<(AnyPlant<N>, AnyController<N>), ScenarioError> {
+type Parts<const N: usize> = (AnyPlant<N>, Box<dyn Controller<N> + Send>);
+
+fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
     let plant = match &s.plant {
         PlantSpec::Model { variant } => AnyPlant::Model(Box::new(ModelPlant::new(s.robot.model::<N>(*variant)?))),
         PlantSpec::Slipping { slip, terrain } => {
@@ -418,21 +509,14 @@ fn build<const N: usize>(s: &Scenario) -> Result<(AnyPlant<N>, AnyController<N>)
             AnyPlant::Slip(Box::new(plant))
         }
     };
-    let controller = match &s.controller.law {
-        ControlLaw::Ctlc { variant, gains, form, robot } => {
-            let r = robot.as_deref().unwrap_or(&s.robot);
-            AnyController::Ctlc(Box::new(Ctlc::new(r.model::<N>(*variant)?, *gains, s.controller.limit)?.with_form(*form)))
-        }
-        ControlLaw::OpenLoop { segments } => {
-            let mut segs = Vec::with_capacity(segments.len());
-            for (index, g) in segments.iter().enumerate() {
-                let u_v: [f64; N] =
-                    g.u_v.as_slice().try_into().map_err(|_| ScenarioError::SegmentLength { index, given: g.u_v.len(), wheels: N })?;
-                segs.push(VoltageSegment { at_s: g.at_s, u_v, ramp_s: g.ramp_s });
-            }
-            AnyController::Open(OpenLoop::new(segs, s.controller.limit)?)
-        }
-    };
+    let controller = s.controller.build::<N>(&s.robot)?;
+    if controller.is_stateful() && matches!(s.timing, ControlTiming::Continuous { .. }) {
+        return Err(ScenarioError::Sim(SimError::BadTiming {
+            field: "controller.timing",
+            value: 0.0,
+            why: "the slip-aware controller keeps state between periods: it runs sampled, not continuous",
+        }));
+    }
     Ok((plant, controller))
 }
 
@@ -455,23 +539,15 @@ impl<const N: usize> Observer<N> for Progress<'_, '_> {
     }
 }
 
-/// Runs `f` with the concrete plant and controller of a scenario.
-macro_rules! with_parts {
-    ($plant:expr, $ctrl:expr, |$p:ident, $c:ident| $body:expr) => {
-        match ($plant, $ctrl) {
-            (AnyPlant::Model($p), AnyController::Ctlc($c)) => {
-                let ($p, $c) = (&**$p, &mut **$c);
-                $body
-            }
-            (AnyPlant::Model($p), AnyController::Open($c)) => {
+/// Runs `$body` with the concrete plant of a scenario bound to `$p`.
+macro_rules! with_plant {
+    ($plant:expr, |$p:ident| $body:expr) => {
+        match $plant {
+            AnyPlant::Model($p) => {
                 let $p = &**$p;
                 $body
             }
-            (AnyPlant::Slip($p), AnyController::Ctlc($c)) => {
-                let ($p, $c) = (&**$p, &mut **$c);
-                $body
-            }
-            (AnyPlant::Slip($p), AnyController::Open($c)) => {
+            AnyPlant::Slip($p) => {
                 let $p = &**$p;
                 $body
             }
@@ -502,11 +578,12 @@ impl<const N: usize> InitialState<N> for SlipPlant<N> {
 }
 
 fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
-    let (mut plant, mut controller) = build::<N>(s)?;
+    let (plant, mut controller) = build::<N>(s)?;
     let mut warnings = Vec::new();
-    let preflight = match (&controller, s.supply_check) {
-        (_, SupplyCheck::Off) | (AnyController::Open(_), _) => None,
-        (AnyController::Ctlc(c), mode) => match check_supply(&**c, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
+    let preflight = match s.supply_check {
+        SupplyCheck::Off => None,
+        _ if controller.required_voltages(&s.trajectory.sample(0.0)).is_none() => None,
+        mode => match check_supply(&*controller, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
             Ok(r) => Some(r),
             Err(e) if mode == SupplyCheck::Warn => {
                 warnings.push(e.to_string());
@@ -515,15 +592,13 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
             Err(e) => return Err(e.into()),
         },
     };
-    let limit = match &controller {
-        AnyController::Ctlc(c) => c.limit().max_abs_v(),
-        AnyController::Open(o) => o.voltage_limit_v(),
-    };
+    let limit = controller.voltage_limit_v();
     let progress = Progress { report: &mut options.progress, every: 1000, count: 0, duration_s: s.duration_s };
     let wheels = matches!(plant, AnyPlant::Slip(_));
     let mut feedback = build_feedback::<N>(s)?;
     let estimates = !feedback.is_truth();
-    let (summary, log) = with_parts!(&mut plant, &mut controller, |p, c| {
+    let c = &mut *controller;
+    let (summary, log) = with_plant!(&plant, |p| {
         let x0 = initial(p, s);
         if options.record_log {
             let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(wheels, estimates), progress);
@@ -544,16 +619,28 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
     Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit })
 }
 
+fn peak_n<const N: usize>(s: &Scenario) -> Result<Option<f64>, ScenarioError> {
+    let c = s.controller.build::<N>(&s.robot)?;
+    if c.required_voltages(&s.trajectory.sample(0.0)).is_none() {
+        return Ok(None);
+    }
+    Ok(Some(match check_supply(&*c, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
+        Ok(r) => r.peak_required_v,
+        Err(e) => e.report.peak_required_v,
+    }))
+}
+
 fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
-    let (mut plant, mut controller) = build::<N>(s)?;
+    let (plant, _) = build::<N>(s)?;
     let mut times = Vec::with_capacity(repeat);
-    with_parts!(&mut plant, &mut controller, |p, c| {
+    with_plant!(&plant, |p| {
         let x0 = initial(p, s);
         for _ in 0..repeat {
+            let mut controller = s.controller.build::<N>(&s.robot)?;
             let mut summary = SummaryAccumulator::new();
             let mut feedback = build_feedback::<N>(s)?;
             let t0 = Instant::now();
-            let out = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
+            let out = simulate_with(p, &mut *controller, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
             times.push(t0.elapsed().as_secs_f64());
             std::hint::black_box((out.samples, summary.summary()));
         }
@@ -610,5 +697,65 @@ pub fn fig7(variant: ModelVariant) -> Scenario {
     s.initial_pose_world = Vector3::zeros();
     s.duration_s = 4.0;
     s.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::DormandPrince45 { rtol: 1e-3 } };
+    s
+}
+
+/// The slip-aware controller of the shipped scenarios on the paper's robot: the default gains
+/// with observer bandwidth `beta_rad_s`, traction from the robot's `[contact]` table with slip
+/// flagged at 0.05 m/s, and μ estimated if `estimate_mu` (it needs a twist that does not come
+/// from the wheels themselves: the true state, not odometry).
+pub fn slip_aware_law(beta_rad_s: f64, estimate_mu: bool) -> ControlLaw {
+    let mut gains = SlipAwareGains::default_gains();
+    gains.observer_bandwidth_rad_s = beta_rad_s;
+    ControlLaw::SlipAware {
+        variant: ModelVariant::Consistent,
+        gains,
+        traction: Some(SlipParams::default().traction_model(0.05, estimate_mu)),
+        robot: None,
+    }
+}
+
+/// The fused feedback of the slip-aware scenarios: [`crate::feedback::example_fused`] with the
+/// odometry's scale estimated and the odometry trusted a little more for it.
+pub fn slip_aware_fused_feedback(seed: u64) -> FeedbackSpec {
+    let mut f = crate::feedback::example_fused(seed);
+    if let FeedbackSpec::Fused { ekf, estimate_odometry_scale, .. } = &mut f {
+        *estimate_odometry_scale = true;
+        ekf.twist_sigma = Vector3::new(0.007, 0.007, 0.003);
+        ekf.twist_sigma_per_speed = Vector3::new(0.12, 0.12, 0.12);
+    }
+    f
+}
+
+/// `configs/scenarios/fig5_slip_aware.toml`: Fig. 5 with the slip-aware controller (observer
+/// at 60 rad/s) fed [`slip_aware_fused_feedback`].
+pub fn fig5_slip_aware() -> Scenario {
+    let mut s = fig5();
+    s.name = "fig5-slip-aware".into();
+    s.description = "Fig. 5 circle, slip-aware controller fed the fused estimate".into();
+    s.controller.law = slip_aware_law(60.0, false);
+    s.feedback = slip_aware_fused_feedback(1);
+    s
+}
+
+/// `configs/scenarios/fig7_slip_aware.toml`: Fig. 7 (the same plant, obstacle, 36 V and
+/// reference) with the slip-aware controller (observer at 200 rad/s) fed the true state.
+pub fn fig7_slip_aware() -> Scenario {
+    let mut s = fig7(ModelVariant::Consistent);
+    s.name = "fig7-slip-aware".into();
+    s.description = "Fig. 7 on the slipping plant, slip-aware controller on consistent, true state".into();
+    s.controller.law = slip_aware_law(200.0, true);
+    s.controller.limit = VoltageLimit::new(36.0, omnitrack_core::SaturationPolicy::Scale).expect("36 V is a valid limit");
+    s
+}
+
+/// `configs/scenarios/fig7_slip_aware_fused.toml`: [`fig7_slip_aware`] with the observer at
+/// 60 rad/s, fed [`slip_aware_fused_feedback`].
+pub fn fig7_slip_aware_fused() -> Scenario {
+    let mut s = fig7_slip_aware();
+    s.name = "fig7-slip-aware-fused".into();
+    s.description = "Fig. 7 on the slipping plant, slip-aware controller fed the fused estimate".into();
+    s.controller.law = slip_aware_law(60.0, false);
+    s.feedback = slip_aware_fused_feedback(1);
     s
 }

@@ -69,6 +69,15 @@ pub struct EncoderConfig {
     pub quadrature: bool,
 }
 
+impl EncoderConfig {
+    /// Wheel radians per count behind a gear of `gear_ratio` (motor turns per wheel turn): the
+    /// one conversion the simulated encoders and the bridge's count columns share.
+    pub fn wheel_rad_per_count(&self, gear_ratio: f64) -> f64 {
+        let per_line = if self.quadrature { 4.0 } else { 1.0 };
+        std::f64::consts::TAU / (self.counts_per_motor_rev * per_line) / gear_ratio
+    }
+}
+
 /// A rate gyro about the vertical axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GyroConfig {
@@ -179,8 +188,7 @@ impl<const N: usize> SensorSuite<N> {
 
     /// Radians of wheel per encoder count.
     pub fn wheel_rad_per_count(&self) -> f64 {
-        let per_line = if self.cfg.encoder.quadrature { 4.0 } else { 1.0 };
-        std::f64::consts::TAU / (self.cfg.encoder.counts_per_motor_rev * per_line) / self.gear_ratio
+        self.cfg.encoder.wheel_rad_per_count(self.gear_ratio)
     }
 
     /// Samples every sensor at `t_s` for the true pose, twist and wheel spins. The encoder

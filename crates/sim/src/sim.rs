@@ -241,7 +241,9 @@ where
         }
         let reference = trajectory.sample(t);
         let (estimate, info) = feedback.estimate(t, plant, &x);
+        controller.measure_wheels(&feedback.measured_wheel_speeds().unwrap_or_else(|| plant.wheel_speeds(&x)));
         let command = controller.command(t, &estimate, &reference);
+        feedback.applied(&command.u);
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         observer.observe(&Sample {
             wheels: wheels.as_ref(),

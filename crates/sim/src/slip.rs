@@ -17,40 +17,14 @@
 
 use core::ops::{Add, Mul};
 
-use nalgebra::{Matrix2, SMatrix, SVector, Vector2, Vector3};
+use nalgebra::{Matrix2, SVector, Vector2, Vector3};
+pub use omnitrack_core::contact::SlipLaw;
 use omnitrack_core::error::{Domain, check};
-use omnitrack_core::{ParamError, RobotParams, WheelLayout};
+use omnitrack_core::{Drive, LoadSplit, ParamError, RobotParams, WheelLayout};
 
 use crate::integrate::OdeState;
 use crate::plant::{Plant, WheelReport};
 use crate::terrain::{RideHeight, Terrain};
-
-/// The shape of the traction law `f = −μ N σ(s / v_s)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum SlipLaw {
-    /// σ(x) = tanh x.
-    #[default]
-    Tanh,
-    /// σ(x) = x / √(1 + x²): the same slope at 0, a slower approach to the limit, cheaper.
-    Algebraic,
-}
-
-impl SlipLaw {
-    /// σ(x) and dσ/dx, sharing the work.
-    #[inline]
-    fn sigma_and_slope(self, x: f64) -> (f64, f64) {
-        match self {
-            SlipLaw::Tanh => {
-                let th = x.tanh();
-                (th, 1.0 - th * th)
-            }
-            SlipLaw::Algebraic => {
-                let inv = 1.0 / (1.0 + x * x).sqrt();
-                (x * inv, inv * inv * inv)
-            }
-        }
-    }
-}
 
 /// The floor and the contact, beyond the robot's own parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,6 +71,22 @@ impl Default for SlipParams {
 }
 
 impl SlipParams {
+    /// What a slip-aware controller believes of this floor and contact: its μ to start from,
+    /// the load transfer, the friction ellipse and the traction law; slip flagged past
+    /// `slip_threshold_m_s`, μ estimated online if `estimate_mu`.
+    pub fn traction_model(&self, slip_threshold_m_s: f64, estimate_mu: bool) -> omnitrack_core::TractionModel<f64> {
+        omnitrack_core::TractionModel {
+            floor_mu: self.floor_mu.max(1e-3),
+            cog_height_m: self.cog_height_m,
+            gravity_m_s2: self.gravity_m_s2,
+            roller_grip_ratio: self.roller_grip_ratio,
+            slip_threshold_m_s,
+            slip_speed_m_s: self.slip_speed_m_s,
+            slip_law: self.slip_law,
+            estimate_mu,
+        }
+    }
+
     /// Checks every field against its domain.
     pub fn validate(&self) -> Result<(), ParamError> {
         check("floor_mu", self.floor_mu, "", Domain::Closed { min: 0.0, max: 10.0 })?;
@@ -203,10 +193,11 @@ pub struct SlipPlant<const N: usize> {
     slip: SlipParams,
     layout: WheelLayout<f64, N>,
     terrain: Terrain,
-    /// Minimum-norm split of (m g, −m h a_x, −m h a_y) over the wheels.
-    load_split: SMatrix<f64, N, 3>,
+    /// Minimum-norm split of (m g, −m h a_x, −m h a_y) over the wheels, with lift-off.
+    load_split: LoadSplit<f64, N>,
     wheel_inertia: f64,
     corner_mass: f64,
+    drive: Drive<f64>,
 }
 
 /// Why a slipping plant could not be built.
@@ -228,22 +219,13 @@ impl<const N: usize> SlipPlant<N> {
         check("rotor_inertia", params.rotor_inertia, "kg*m^2", Domain::Positive)?;
         slip.validate()?;
         terrain.validate(params.wheel_radius)?;
-        let mut a = SMatrix::<f64, 3, N>::zeros();
-        for (i, r) in layout.positions().iter().enumerate() {
-            a[(0, i)] = 1.0;
-            a[(1, i)] = r.x;
-            a[(2, i)] = r.y;
-        }
-        let aat = a * a.transpose();
-        let inv = aat.try_inverse().ok_or(SlipPlantError::CannotStand)?;
-        if aat.determinant().abs() < 1e-12 {
-            return Err(SlipPlantError::CannotStand);
-        }
+        let load_split = LoadSplit::new(&layout).ok_or(SlipPlantError::CannotStand)?;
         let n = params.gear_ratio;
         Ok(Self {
-            load_split: a.transpose() * inv,
+            load_split,
             wheel_inertia: n * n * params.rotor_inertia,
             corner_mass: params.mass / N as f64,
+            drive: Drive::new(&params),
             p: params,
             slip,
             layout,
@@ -303,47 +285,7 @@ impl<const N: usize> SlipPlant<N> {
     /// `−m h a`; wheels that would pull are lifted off and the rest re-split (with fewer than
     /// three wheels left standing the robot is tipping, and the weight is shared equally).
     pub fn static_loads(&self, a: &Vector2<f64>) -> [f64; N] {
-        let m = self.p.mass;
-        let h = self.slip.cog_height_m;
-        let b = Vector3::new(m * self.slip.gravity_m_s2, -m * h * a.x, -m * h * a.y);
-        let all = self.load_split * b;
-        let mut loads = [0.0; N];
-        if all.iter().all(|&v| v >= 0.0) {
-            loads.copy_from_slice(all.as_slice());
-            return loads;
-        }
-        let mut active = [true; N];
-        loop {
-            let count = active.iter().filter(|&&a| a).count();
-            let mut s = nalgebra::Matrix3::<f64>::zeros();
-            let rows: [Vector3<f64>; N] = core::array::from_fn(|i| {
-                let r = self.layout.positions()[i];
-                Vector3::new(1.0, r.x, r.y)
-            });
-            for i in 0..N {
-                if active[i] {
-                    s += rows[i] * rows[i].transpose();
-                }
-            }
-            let lam = if count >= 3 { s.try_inverse().map(|inv| inv * b) } else { None };
-            let Some(lam) = lam else {
-                for i in 0..N {
-                    loads[i] = if active[i] { b.x / count.max(1) as f64 } else { 0.0 };
-                }
-                return loads;
-            };
-            let mut worst = None;
-            for i in 0..N {
-                loads[i] = if active[i] { rows[i].dot(&lam) } else { 0.0 };
-                if active[i] && loads[i] < 0.0 && worst.is_none_or(|w: usize| loads[i] < loads[w]) {
-                    worst = Some(i);
-                }
-            }
-            match worst {
-                None => return loads,
-                Some(w) => active[w] = false,
-            }
-        }
+        self.load_split.loads(self.p.mass, self.slip.gravity_m_s2, self.slip.cog_height_m, a)
     }
 
     /// Everything at one instant.
@@ -421,11 +363,8 @@ impl<const N: usize> SlipPlant<N> {
             let (mut fd, mut fa) = (0.0, 0.0);
             if full {
                 let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
-                let motor = if sp.armature_inductance_h > 0.0 || limited {
-                    0.0
-                } else {
-                    n * p.torque_constant * n * p.back_emf_constant / p.armature_resistance
-                };
+                // the motor's back-EMF damping at the shaft: the drive's, referred back by R²
+                let motor = if sp.armature_inductance_h > 0.0 || limited { 0.0 } else { self.drive.back_emf_damping * r * r };
                 stiff[i] = -(n * p.hub_friction * r + motor) / self.wheel_inertia;
             }
             if lim > 0.0 {

@@ -21,7 +21,7 @@ fn ekf() -> EkfConfig<f64> {
 }
 
 fn fused(mut s: Scenario, sensors: SensorConfig, ekf: EkfConfig<f64>) -> Scenario {
-    s.feedback = FeedbackSpec::Fused { sensors, slip_threshold_m_s: 0.05, ekf };
+    s.feedback = FeedbackSpec::Fused { sensors, slip_threshold_m_s: 0.05, ekf, compensate_slip: false, estimate_odometry_scale: false };
     s
 }
 
@@ -64,7 +64,7 @@ fn odometry_from_gripping_wheels_is_exact_and_drifts_when_they_slip() {
         sens.encoder.counts_per_motor_rev = cpr;
         sens.gyro = None;
         sens.pose = None;
-        s.feedback = FeedbackSpec::Odometry { sensors: sens, slip_threshold_m_s: 0.05 };
+        s.feedback = FeedbackSpec::Odometry { sensors: sens, slip_threshold_m_s: 0.05, compensate_slip: false };
         run(&s).summary
     };
     let fine = odometry_fig5(1e6);

@@ -1,0 +1,219 @@
+//! The wheel–floor contact, written once: normal loads (the weight, load transfer through the
+//! centre of gravity's height, lift-off; MODEL.md §7) and the traction law with its inverse.
+//! The slipping plant uses them to simulate, the slip-aware controller to predict each wheel's
+//! grip, and slip-compensated odometry to take the traction slip out of the wheel speeds.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
+
+use crate::drive::Drive;
+use crate::geometry::WheelLayout;
+use crate::params::RobotParams;
+use crate::real::Real;
+
+/// The shape of the traction law `f = −μ N σ(s / v_s)`, with `s = v_d − R ω_w` the slip.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SlipLaw {
+    /// σ(x) = tanh x.
+    #[default]
+    Tanh,
+    /// σ(x) = x / √(1 + x²): the same slope at 0, a slower approach to the limit, cheaper.
+    Algebraic,
+}
+
+impl SlipLaw {
+    /// σ(x) and dσ/dx, sharing the work.
+    #[inline]
+    pub fn sigma_and_slope<T: Real>(self, x: T) -> (T, T) {
+        match self {
+            SlipLaw::Tanh => {
+                let th = x.tanh();
+                (th, T::one() - th * th)
+            }
+            SlipLaw::Algebraic => {
+                let inv = T::one() / (T::one() + x * x).sqrt();
+                (x * inv, inv * inv * inv)
+            }
+        }
+    }
+
+    /// σ⁻¹(y) for |y| < 1: the normalised slip that transmits the traction fraction `y`.
+    /// `y` is held inside ±0.99 (past it the slip is unbounded).
+    #[inline]
+    pub fn inverse<T: Real>(self, y: T) -> T {
+        let lim = T::lit(0.99);
+        let y = y.clamp(-lim, lim);
+        match self {
+            SlipLaw::Tanh => y.atanh(),
+            SlipLaw::Algebraic => y / (T::one() - y * y).sqrt(),
+        }
+    }
+}
+
+/// The traction slip of each wheel predicted from the voltages applied and taken out of the
+/// measured wheel speeds: `v_d = R ω_w + v_s σ⁻¹(f / (μ N))` with `f` the drive's floor force.
+/// Wheel odometry then measures the floor's speed, not the rims' (which run ahead of the floor
+/// by the slip that transmits the traction).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlipCompensation<T: Real, const N: usize> {
+    drive: Drive<T>,
+    loads: [T; N],
+    floor_mu: T,
+    slip_speed_m_s: T,
+    law: SlipLaw,
+    wheel_radius_m: T,
+}
+
+impl<T: Real, const N: usize> SlipCompensation<T, N> {
+    /// For a robot with `params` and `layout` standing on a floor of friction `floor_mu` with
+    /// slip speed `slip_speed_m_s` and traction `law`; `None` if it cannot stand.
+    pub fn new(
+        params: &RobotParams<T>,
+        layout: &WheelLayout<T, N>,
+        floor_mu: T,
+        slip_speed_m_s: T,
+        law: SlipLaw,
+        gravity_m_s2: T,
+    ) -> Option<Self> {
+        let loads = LoadSplit::new(layout)?.loads(params.mass, gravity_m_s2, T::zero(), &Vector2::zeros());
+        Some(Self { drive: Drive::new(params), loads, floor_mu, slip_speed_m_s, law, wheel_radius_m: params.wheel_radius })
+    }
+
+    /// The wheels' speeds over the floor, rad/s (as if they rolled without slip), from the
+    /// measured spins `wheel_speeds_rad_s` under voltages `u_v`.
+    pub fn floor_speeds(&self, wheel_speeds_rad_s: &SVector<T, N>, u_v: &SVector<T, N>) -> SVector<T, N> {
+        let r = self.wheel_radius_m;
+        SVector::from_fn(|i, _| {
+            let rim = wheel_speeds_rad_s[i] * r;
+            let cap = self.floor_mu * self.loads[i];
+            if cap <= T::zero() {
+                return wheel_speeds_rad_s[i];
+            }
+            let f = self.drive.hub_force(u_v[i], rim, T::zero());
+            // f = −μ N σ(s / v_s) ⇒ s = −v_s σ⁻¹(f / μN), and v_d = R ω + s
+            let s = -self.slip_speed_m_s * self.law.inverse(f / cap);
+            (rim + s) / r
+        })
+    }
+}
+
+/// The minimum-norm split of weight and tipping moment over the wheels, with an active set
+/// for wheels that would have to pull.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadSplit<T: Real, const N: usize> {
+    /// `Aᵀ (A Aᵀ)⁻¹` with `A` the rows `(1, x_i, y_i)`: (m g, −m h a_x, −m h a_y) to loads.
+    split: SMatrix<T, N, 3>,
+    rows: [Vector3<T>; N],
+}
+
+impl<T: Real, const N: usize> LoadSplit<T, N> {
+    /// The split for `layout`; `None` if the contact points lie on a line (the robot cannot
+    /// stand).
+    pub fn new(layout: &WheelLayout<T, N>) -> Option<Self> {
+        let rows: [Vector3<T>; N] = core::array::from_fn(|i| {
+            let r = layout.positions()[i];
+            Vector3::new(T::one(), r.x, r.y)
+        });
+        let mut a = SMatrix::<T, 3, N>::zeros();
+        for (i, row) in rows.iter().enumerate() {
+            a.set_column(i, row);
+        }
+        let aat = a * a.transpose();
+        if aat.determinant().abs() < T::lit(1e-12) {
+            return None;
+        }
+        let inv = aat.try_inverse()?;
+        Some(Self { split: a.transpose() * inv, rows })
+    }
+
+    /// Normal loads, N, of a robot of `mass_kg` whose centre of gravity sits `cog_height_m`
+    /// above the floor and accelerates at `accel_body` (m/s², body frame), under gravity
+    /// `gravity_m_s2`: the minimum-norm split that carries m g and balances the moment
+    /// `−m h a`; wheels that would pull are lifted off and the rest re-split (with fewer than
+    /// three standing the robot is tipping, and the weight is shared equally among them).
+    pub fn loads(&self, mass_kg: T, gravity_m_s2: T, cog_height_m: T, accel_body: &Vector2<T>) -> [T; N] {
+        let m = mass_kg;
+        let b = Vector3::new(m * gravity_m_s2, -m * cog_height_m * accel_body.x, -m * cog_height_m * accel_body.y);
+        let all = self.split * b;
+        let mut loads = [T::zero(); N];
+        if all.iter().all(|&v| v >= T::zero()) {
+            loads.copy_from_slice(all.as_slice());
+            return loads;
+        }
+        let mut active = [true; N];
+        loop {
+            let count = active.iter().filter(|&&a| a).count();
+            let mut s = Matrix3::<T>::zeros();
+            for (row, _) in self.rows.iter().zip(&active).filter(|(_, a)| **a) {
+                s += row * row.transpose();
+            }
+            let lam = if count >= 3 { s.try_inverse().map(|inv| inv * b) } else { None };
+            let Some(lam) = lam else {
+                let share = b.x / T::lit(count.max(1) as f64);
+                for i in 0..N {
+                    loads[i] = if active[i] { share } else { T::zero() };
+                }
+                return loads;
+            };
+            let mut worst: Option<usize> = None;
+            for i in 0..N {
+                loads[i] = if active[i] { self.rows[i].dot(&lam) } else { T::zero() };
+                if active[i] && loads[i] < T::zero() && worst.is_none_or(|w| loads[i] < loads[w]) {
+                    worst = Some(i);
+                }
+            }
+            match worst {
+                None => return loads,
+                Some(w) => active[w] = false,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn split() -> LoadSplit<f64, 4> {
+        LoadSplit::new(&WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn loads_carry_the_weight_and_balance_the_moment() {
+        let (m, g, h) = (20.0, 9.81, 0.12);
+        let a = Vector2::new(1.5, -0.7);
+        let l = split().loads(m, g, h, &a);
+        let lay = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+        let sum: f64 = l.iter().sum();
+        assert!((sum - m * g).abs() < 1e-9);
+        let mut moment = Vector2::zeros();
+        for (i, li) in l.iter().enumerate() {
+            moment += lay.positions()[i] * *li;
+        }
+        assert!((moment + a * (m * h)).norm() < 1e-9, "{moment}");
+    }
+
+    #[test]
+    fn a_wheel_lifts_off_rather_than_pulls() {
+        let l = split().loads(20.0, 9.81, 0.12, &Vector2::new(30.0, 0.0));
+        assert!(l.iter().all(|&v| v >= 0.0), "{l:?}");
+        assert!((l.iter().sum::<f64>() - 196.2).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_inverse_law_undoes_the_law() {
+        for law in [SlipLaw::Tanh, SlipLaw::Algebraic] {
+            for x in [-2.0_f64, -0.3, 0.0, 0.7, 1.9] {
+                let (y, _) = law.sigma_and_slope(x);
+                assert!((law.inverse(y) - x).abs() < 1e-9, "{law:?} {x}");
+            }
+        }
+    }
+
+    #[test]
+    fn collinear_wheels_cannot_stand() {
+        let lay = WheelLayout::<f64, 3>::new([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0]], [[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]]);
+        if let Ok(lay) = lay {
+            assert!(LoadSplit::new(&lay).is_none());
+        }
+    }
+}

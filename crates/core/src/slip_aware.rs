@@ -1,0 +1,832 @@
+//! The slip-aware controller: the CTLC's model-based feedforward, made robust to the friction
+//! the robot's owner knows least, and aware of each wheel's grip.
+//!
+//! Four parts, each answering one way the paper's CTLC fails (MODEL.md §8):
+//!
+//! 1. **Damping as feedforward, never as feedback.** The model's damping is evaluated at the
+//!    *reference* twist `V_ref = T(θ)⁻¹ Ẋ_d`, not the measured one, so a model with more friction
+//!    than the robot no longer feeds the measured speed back positively.
+//! 2. **A disturbance observer** (a generalised-momentum observer, bandwidth β) estimates the
+//!    lumped force the model misses, `w = G V̇ + m ω (−V_y, V_x, 0)ᵀ + E_ff V_ref − H' U`
+//!    (friction mismatch, a push, a slope, an obstacle's impulse) from the *applied* voltages —
+//!    so it stays right while the voltage limit acts (its anti-windup) — and cancels it.
+//!    Per axis, with plant damping `e_p ≥ 0` and inertia `g`, the error dynamics are
+//!    `(λ² + K_v λ + K_p)(λ + β) + (e_p / g) λ² = 0`, Hurwitz for every `e_p ≥ 0` whatever the
+//!    model's damping: the model's friction only forces the error, `(e_m − e_p) a_d`, and the
+//!    observer removes that at rate β. The test `slip_aware` in the simulator checks the
+//!    sampled loop's eigenvalues for plant friction from 0 to 3× the model's.
+//! 3. **Traction-aware allocation.** The wheels' normal loads are predicted from the commanded
+//!    acceleration (load transfer through the centre of gravity's height, [`LoadSplit`]), each
+//!    wheel's floor force follows from the [`Drive`] law, and the redundant voltage direction
+//!    (the null space of H', one direction for four wheels) is chosen to minimise the largest
+//!    traction use `|f_i| / (μ N_i)` inside the voltage limit: the exact minimum of a 1-D
+//!    piecewise-linear convex function. When no choice keeps every wheel within its grip, the
+//!    commanded acceleration is scaled down as a whole; when no choice keeps the voltages
+//!    within the limit, the one with the smallest peak is scaled down as a whole (never
+//!    clipped wheel by wheel, which turns the body force): the direction of motion is kept.
+//! 4. **Slip detection and adaptation.** A wheel whose rim speed departs from the hub speed
+//!    of the estimated twist by more than a threshold is slipping: its share of the traction
+//!    budget drops at once and recovers over 0.1 s; the floor's μ is estimated from the force
+//!    slipping wheels transmit; the plant's damping per body axis is estimated by recursive
+//!    least squares on the observer's output and fed forward (at the reference twist).
+//!
+//! No heap, `no_std`, generic over the float and the wheel count.
+
+use nalgebra::{SMatrix, SVector, Vector2, Vector3};
+
+use crate::allocation::VoltageLimit;
+use crate::contact::{LoadSplit, SlipLaw};
+use crate::ctlc::{Command, Estimate, tracking_error};
+use crate::drive::Drive;
+use crate::error::{Domain, ParamError, check};
+use crate::geometry::WheelLayout;
+use crate::model::{DynamicModel, ModelError, ModelVariant};
+use crate::params::RobotParams;
+use crate::real::Real;
+use crate::rotate;
+use crate::trajectory::Reference;
+
+/// The slip-aware controller's gains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlipAwareGains<T: Real> {
+    /// Proportional gain per world axis (x, y, θ), 1/s², each (0, +∞).
+    pub kp: Vector3<T>,
+    /// Derivative gain per world axis, 1/s, each (0, +∞).
+    pub kv: Vector3<T>,
+    /// Integral gain per world axis, 1/s³, each [0, +∞) (0: none; the observer already removes
+    /// constant disturbances).
+    pub ki: Vector3<T>,
+    /// Disturbance-observer bandwidth β, rad/s, [0, 0.5 / period] (0: no observer).
+    pub observer_bandwidth_rad_s: T,
+    /// Memory of the online damping estimate, s, [0, +∞) (0: no adaptation).
+    pub damping_memory_s: T,
+}
+
+impl<T: Real> SlipAwareGains<T> {
+    /// The defaults: the paper's stiffness `K_p` (the same bandwidth as the CTLC it is compared
+    /// with) and more damping `K_v = (15, 15, 25)` (ζ ≈ 1.2 in x and y, 2.3 in yaw, where the
+    /// paper's 2.7 gives ζ = 0.25: velocity feedback damps a kick — an obstacle's edge — while
+    /// the stiffness that amplifies a camera's noise stays the paper's; a gyro measures the yaw
+    /// rate well), no integral, a 60 rad/s observer, 2 s of damping memory (README, "Tuning
+    /// the slip-aware controller").
+    pub fn default_gains() -> Self {
+        Self {
+            kp: Vector3::new(T::lit(42.5), T::lit(36.3), T::lit(28.7)),
+            kv: Vector3::new(T::lit(15.0), T::lit(15.0), T::lit(25.0)),
+            ki: Vector3::zeros(),
+            observer_bandwidth_rad_s: T::lit(60.0),
+            damping_memory_s: T::lit(2.0),
+        }
+    }
+
+    /// Every gain in its range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        const KP: [&str; 3] = ["kp[x]", "kp[y]", "kp[theta]"];
+        const KV: [&str; 3] = ["kv[x]", "kv[y]", "kv[theta]"];
+        const KI: [&str; 3] = ["ki[x]", "ki[y]", "ki[theta]"];
+        for i in 0..3 {
+            check(KP[i], self.kp[i].as_f64(), "1/s^2", Domain::Positive)?;
+            check(KV[i], self.kv[i].as_f64(), "1/s", Domain::Positive)?;
+            check(KI[i], self.ki[i].as_f64(), "1/s^3", Domain::NonNegative)?;
+        }
+        check("observer_bandwidth_rad_s", self.observer_bandwidth_rad_s.as_f64(), "rad/s", Domain::Closed { min: 0.0, max: 1e5 })?;
+        check("damping_memory_s", self.damping_memory_s.as_f64(), "s", Domain::Closed { min: 0.0, max: 1e6 })?;
+        Ok(())
+    }
+}
+
+/// What the controller believes about the floor and the contact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TractionModel<T: Real> {
+    /// The floor's friction coefficient μ to start from, (0, 10]; estimated online after.
+    pub floor_mu: T,
+    /// Height of the centre of gravity, m, [0, 10].
+    pub cog_height_m: T,
+    /// Gravity, m/s², (0, 100].
+    pub gravity_m_s2: T,
+    /// Ratio of the friction ellipse's roller axis to its hub axis, (0, 10].
+    pub roller_grip_ratio: T,
+    /// Rim speed minus hub speed beyond which a wheel counts as slipping, m/s, (0, 10].
+    pub slip_threshold_m_s: T,
+    /// The traction law's slip speed v_s, m/s, (0, 10] (the robot's `[contact]` table).
+    pub slip_speed_m_s: T,
+    /// The traction law's shape.
+    pub slip_law: SlipLaw,
+    /// Whether μ is estimated online.
+    pub estimate_mu: bool,
+}
+
+impl<T: Real> TractionModel<T> {
+    /// Every field in its range.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("floor_mu", self.floor_mu.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
+        check("cog_height_m", self.cog_height_m.as_f64(), "m", Domain::Closed { min: 0.0, max: 10.0 })?;
+        check("gravity_m_s2", self.gravity_m_s2.as_f64(), "m/s^2", Domain::Closed { min: 1e-3, max: 100.0 })?;
+        check("roller_grip_ratio", self.roller_grip_ratio.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
+        check("slip_threshold_m_s", self.slip_threshold_m_s.as_f64(), "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
+        check("slip_speed_m_s", self.slip_speed_m_s.as_f64(), "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
+        Ok(())
+    }
+}
+
+/// The controller's internal state: everything an update changes. `Copy`, so a caller can
+/// save and restore it (the stability test linearises the loop through it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlipAwareState<T: Real, const N: usize> {
+    /// Whether the first update has happened.
+    pub started: bool,
+    /// The observer's integral of the known forces (generalised momentum), N·s.
+    pub momentum: Vector3<T>,
+    /// The disturbance estimate ŵ, body frame, N, N, N·m.
+    pub disturbance: Vector3<T>,
+    /// The known forces of the last update, held over the period since: `H' U − m ω (…) − E_ff V_ref`.
+    pub known_force: Vector3<T>,
+    /// `∫ e dt`, world frame, m·s, m·s, rad·s.
+    pub integral: Vector3<T>,
+    /// Estimated damping beyond the model's, per body axis (diagonal), N·s/m, N·s/m, N·m·s.
+    pub damping_delta: Vector3<T>,
+    /// Its RLS variance per axis.
+    pub damping_p: Vector3<T>,
+    /// The floor's μ estimate.
+    pub mu: T,
+    /// Each wheel's share of its traction budget, (0, 1].
+    pub share: [T; N],
+    /// Whether the last command was limited (the integral is then frozen).
+    pub saturated: bool,
+    /// The voltages applied since the last update, V.
+    pub u: SVector<T, N>,
+    /// The hub accelerations commanded at the last update, m/s².
+    pub hub_accel: SVector<T, N>,
+    /// The body twist at the last update, and the centre of gravity's acceleration measured
+    /// from it, low-passed over 20 ms (the loads follow it), body frame, m/s².
+    pub twist_prev: Option<Vector3<T>>,
+    /// See [`SlipAwareState::twist_prev`].
+    pub accel_measured: Vector2<T>,
+    /// The wheels' predicted normal loads at the last update, N.
+    pub loads: [T; N],
+    /// The largest traction use the last allocation planned, [0, +∞).
+    pub traction_use: T,
+    /// The acceleration scale the last update needed to stay within grip and voltage, [0, 1].
+    pub accel_scale: T,
+    /// Traction control's factor on the acceleration demand, (0, 1]: it drops while the wheels
+    /// slip together (the floor gives less than asked) and recovers when they grip.
+    pub traction_control: T,
+    /// Whether the wheels have slipped together for more than 20 ms (the median slip past the
+    /// threshold: the floor gives less than asked; briefer events, an obstacle's edge, are the
+    /// observer's); the observer and the damping estimate hold still meanwhile.
+    pub floor_slipping: bool,
+    /// How long the median slip has been past the threshold, s.
+    pub slipping_for_s: T,
+}
+
+/// The slip-aware controller (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlipAware<T: Real, const N: usize> {
+    model: DynamicModel<T, N>,
+    drive: Drive<T>,
+    j: SMatrix<T, N, 3>,
+    h_f: SMatrix<T, N, 3>,
+    /// `J (Jᵀ J)⁻¹`: a body force to the least hub forces that give it.
+    hub_split: SMatrix<T, N, 3>,
+    /// `(m, m, I_z)`: the body's own inertia, without the rotors.
+    body_inertia: Vector3<T>,
+    wheel_radius: T,
+    split: LoadSplit<T, N>,
+    gains: SlipAwareGains<T>,
+    limit: VoltageLimit<T>,
+    traction: Option<TractionModel<T>>,
+    null: [SVector<T, N>; N],
+    null_count: usize,
+    state: SlipAwareState<T, N>,
+}
+
+/// Why a slip-aware controller could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SlipAwareError {
+    /// A gain or traction parameter outside its range.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The model could not be built.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The wheel contacts lie on a line.
+    #[error("the wheel contact points lie on a line: the loads are undetermined")]
+    CannotStand,
+}
+
+/// The median of `|x_i|`.
+fn median_abs<T: Real, const N: usize>(x: &SVector<T, N>) -> T {
+    let mut m: [T; N] = core::array::from_fn(|i| x[i].abs());
+    m.sort_unstable_by(|a, b| a.partial_cmp(b).unwrap_or(core::cmp::Ordering::Equal));
+    if N % 2 == 1 { m[N / 2] } else { (m[N / 2 - 1] + m[N / 2]) * T::lit(0.5) }
+}
+
+/// The largest value of `max_i |a_i + b_i λ| / w_i` and its minimiser over `[lo, hi]`: the
+/// exact minimum of a convex piecewise-linear function, found among the interval's ends and
+/// the crossings of a rising with a falling piece.
+fn minimax<T: Real, const N: usize>(a: &[T; N], b: &[T; N], w: &[T; N], lo: T, hi: T) -> (T, T) {
+    let eval = |l: T| {
+        let mut m = T::zero();
+        for i in 0..N {
+            let v = ((a[i] + b[i] * l) / w[i]).abs();
+            if v > m {
+                m = v;
+            }
+        }
+        m
+    };
+    let mut best = (eval(lo), lo);
+    let consider = |l: T, best: &mut (T, T)| {
+        if l > lo && l < hi {
+            let v = eval(l);
+            if v < best.0 {
+                *best = (v, l);
+            }
+        }
+    };
+    consider(hi, &mut best);
+    let v_hi = eval(hi);
+    if v_hi < best.0 {
+        best = (v_hi, hi);
+    }
+    // pieces: s (a_i + b_i λ) / w_i for s = ±1
+    for i in 0..N {
+        for j in 0..N {
+            for (si, sj) in [(T::one(), T::one()), (T::one(), -T::one())] {
+                let (ai, bi) = (si * a[i] / w[i], si * b[i] / w[i]);
+                let (aj, bj) = (sj * a[j] / w[j], sj * b[j] / w[j]);
+                let db = bi - bj;
+                if (i < j || si != sj) && db != T::zero() && (bi > T::zero()) != (bj > T::zero()) {
+                    consider((aj - ai) / db, &mut best);
+                }
+            }
+        }
+    }
+    best
+}
+
+impl<T: Real, const N: usize> SlipAware<T, N> {
+    /// A controller on the model `variant` of a robot with `params` and `layout`, with
+    /// `gains`, the voltage `limit`, and (for traction-aware allocation and slip handling)
+    /// what it believes of the floor.
+    pub fn new(
+        params: &RobotParams<T>,
+        layout: &WheelLayout<T, N>,
+        variant: ModelVariant,
+        gains: SlipAwareGains<T>,
+        limit: VoltageLimit<T>,
+        traction: Option<TractionModel<T>>,
+    ) -> Result<Self, SlipAwareError> {
+        gains.validate()?;
+        if let Some(t) = &traction {
+            t.validate()?;
+        }
+        let model = DynamicModel::new(params, layout, variant)?;
+        let split = LoadSplit::new(layout).ok_or(SlipAwareError::CannotStand)?;
+        // an orthonormal basis of the null space of H' (Gram–Schmidt on I − P H')
+        let proj = SMatrix::<T, N, N>::identity() - model.allocation_matrix() * model.h_prime();
+        let mut null = [SVector::<T, N>::zeros(); N];
+        let mut null_count = 0;
+        for c in 0..N {
+            let mut v: SVector<T, N> = proj.column(c).into_owned();
+            for q in null.iter().take(null_count) {
+                v -= q * q.dot(&v);
+            }
+            let norm = v.norm();
+            if norm > T::lit(1e-6) && null_count < N.saturating_sub(3) {
+                null[null_count] = v / norm;
+                null_count += 1;
+            }
+        }
+        let j = *layout.j();
+        let hub_split = j * (j.transpose() * j).try_inverse().ok_or(SlipAwareError::CannotStand)?;
+        let mu = traction.map_or(T::one(), |t| t.floor_mu);
+        let state = SlipAwareState {
+            started: false,
+            momentum: Vector3::zeros(),
+            disturbance: Vector3::zeros(),
+            known_force: Vector3::zeros(),
+            integral: Vector3::zeros(),
+            damping_delta: Vector3::zeros(),
+            damping_p: Vector3::repeat(T::lit(1e4)),
+            mu,
+            share: [T::one(); N],
+            saturated: false,
+            u: SVector::zeros(),
+            hub_accel: SVector::zeros(),
+            twist_prev: None,
+            accel_measured: Vector2::zeros(),
+            loads: [T::zero(); N],
+            traction_use: T::zero(),
+            accel_scale: T::one(),
+            traction_control: T::one(),
+            floor_slipping: false,
+            slipping_for_s: T::zero(),
+        };
+        Ok(Self {
+            model,
+            drive: Drive::new(params),
+            j,
+            h_f: *layout.h_f(),
+            hub_split,
+            body_inertia: Vector3::new(params.mass, params.mass, params.inertia_z),
+            wheel_radius: params.wheel_radius,
+            split,
+            gains,
+            limit,
+            traction,
+            null,
+            null_count,
+            state,
+        })
+    }
+
+    /// The controller's model.
+    pub fn model(&self) -> &DynamicModel<T, N> {
+        &self.model
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &SlipAwareGains<T> {
+        &self.gains
+    }
+
+    /// The voltage limit.
+    pub fn limit(&self) -> &VoltageLimit<T> {
+        &self.limit
+    }
+
+    /// The internal state (observer, integral, estimates).
+    pub fn state(&self) -> &SlipAwareState<T, N> {
+        &self.state
+    }
+
+    /// Replaces the internal state (with one saved by [`SlipAware::state`]).
+    pub fn restore(&mut self, state: SlipAwareState<T, N>) {
+        self.state = state;
+    }
+
+    /// Forgets everything learned: the observer restarts at the next update.
+    pub fn reset(&mut self) {
+        let mu = self.traction.map_or(T::one(), |t| t.floor_mu);
+        self.state.started = false;
+        self.state.disturbance = Vector3::zeros();
+        self.state.integral = Vector3::zeros();
+        self.state.damping_delta = Vector3::zeros();
+        self.state.damping_p = Vector3::repeat(T::lit(1e4));
+        self.state.mu = mu;
+        self.state.share = [T::one(); N];
+        self.state.saturated = false;
+        self.state.twist_prev = None;
+        self.state.slipping_for_s = T::zero();
+        self.state.traction_control = T::one();
+    }
+
+    /// The damping the controller currently believes in, per body axis (the model's diagonal
+    /// plus the online estimate), N·s/m, N·s/m, N·m·s.
+    pub fn damping_estimate(&self) -> Vector3<T> {
+        let e = self.model.e();
+        Vector3::new(e[(0, 0)], e[(1, 1)], e[(2, 2)]) + self.state.damping_delta
+    }
+
+    /// The floor's μ the controller currently believes in.
+    pub fn mu_estimate(&self) -> T {
+        self.state.mu
+    }
+
+    /// The feedforward damping force at body twist `v_ref`: `E V_ref` plus the online estimate.
+    #[inline]
+    fn damping_force(&self, v_ref: &Vector3<T>) -> Vector3<T> {
+        self.model.e() * v_ref + self.state.damping_delta.component_mul(v_ref)
+    }
+
+    /// The voltages needed to follow `reference` exactly with no disturbance, before the
+    /// limit (what the supply check compares with the supply).
+    pub fn required_voltages(&self, reference: &Reference<T>) -> SVector<T, N> {
+        let (s, c) = reference.pose_world.z.sin_cos();
+        let v = rotate(c, -s, &reference.velocity_world);
+        let mut acc = rotate(c, -s, &reference.accel_world);
+        acc.x += v.z * v.y;
+        acc.y -= v.z * v.x;
+        self.model.allocate(&(self.model.g() * acc + self.model.coriolis(&v) + self.damping_force(&v)))
+    }
+
+    /// One update, `dt_s` after the previous one (0 for the first), for `estimate` to follow
+    /// `reference`; `wheel_speeds_rad_s` are the measured wheel spins, if there are any (slip
+    /// detection and the μ estimate need them).
+    pub fn update(
+        &mut self,
+        dt_s: T,
+        estimate: &Estimate<T>,
+        reference: &Reference<T>,
+        wheel_speeds_rad_s: Option<&SVector<T, N>>,
+    ) -> Command<T, N> {
+        let zero = T::zero();
+        let one = T::one();
+        let (s, c) = estimate.pose_world.z.sin_cos();
+        let (e, edot) = tracking_error(c, s, estimate, reference);
+        let v = estimate.twist_body;
+        let g = *self.model.g();
+        let beta = self.gains.observer_bandwidth_rad_s;
+        let dt = if dt_s.is_finite() && dt_s > zero { dt_s } else { zero };
+
+        // 0. do the wheels slip together? (the median |rim − hub| past the threshold: the
+        // floor gives less than the wheels ask, whatever the model says)
+        let slip = match (wheel_speeds_rad_s, self.traction) {
+            (Some(w), Some(_)) => Some(w * self.wheel_radius - self.j * v),
+            _ => None,
+        };
+        let median_slip = slip.as_ref().map_or(zero, median_abs);
+        let slipping_now = self.traction.is_some_and(|tr| median_slip > tr.slip_threshold_m_s);
+        self.state.slipping_for_s = if slipping_now { self.state.slipping_for_s + dt } else { zero };
+        let floor_slipping = self.state.slipping_for_s > T::lit(0.02);
+        self.state.floor_slipping = floor_slipping;
+        // traction control: while the floor slips, ask for less acceleration (a tenth less each
+        // period); recover over 0.2 s once it grips
+        self.state.traction_control = if floor_slipping {
+            (self.state.traction_control * T::lit(0.9)).max(T::lit(0.05))
+        } else {
+            (self.state.traction_control + dt / T::lit(0.2)).min(one)
+        };
+
+        // 1. the disturbance observer: ŵ = β (G V − ∫ (known + ŵ) dt); while the floor slips
+        // the voltages do not reach the floor as the model says, so ŵ is held (anti-windup
+        // against the traction limit)
+        let gv = g * v;
+        if !self.state.started {
+            self.state.momentum = gv;
+            self.state.disturbance = Vector3::zeros();
+            self.state.started = true;
+        } else if dt > zero {
+            let st = &mut self.state;
+            if floor_slipping && beta > zero {
+                st.momentum = gv - st.disturbance / beta;
+            } else {
+                st.momentum += (st.known_force + st.disturbance) * dt;
+                st.disturbance = (gv - st.momentum) * beta;
+            }
+            if !st.disturbance.iter().all(|x| x.is_finite()) {
+                st.momentum = gv;
+                st.disturbance = Vector3::zeros();
+            }
+        }
+
+        // 4a. the plant's damping per axis: y = E_ff V_ref − E V − ŵ ≈ δ ∘ V (RLS, forgetting)
+        let v_ref = rotate(c, -s, &reference.velocity_world);
+        if dt > zero && self.gains.damping_memory_s > zero && beta > zero && !floor_slipping {
+            let lam = one - (dt / self.gains.damping_memory_s).min(T::lit(0.5));
+            let y = self.damping_force(&v_ref) - self.model.e() * v - self.state.disturbance;
+            let e_diag = self.model.e().diagonal();
+            let vmin = [T::lit(0.05), T::lit(0.05), T::lit(0.1)];
+            for k in 0..3 {
+                let phi = v[k];
+                if phi.abs() < vmin[k] {
+                    continue;
+                }
+                let p = self.state.damping_p[k];
+                let gain = p * phi / (lam + phi * p * phi);
+                let d = self.state.damping_delta[k] + gain * (y[k] - phi * self.state.damping_delta[k]);
+                self.state.damping_delta[k] = d.clamp(-e_diag[k], T::lit(10.0) * e_diag[k]);
+                self.state.damping_p[k] = ((p - gain * phi * p) / lam).min(T::lit(1e4));
+            }
+        }
+
+        // 4b. slip: each wheel's rim speed against the hub speed of the estimated twist
+        if let (Some(slip), Some(tr)) = (slip, self.traction) {
+            let thr = tr.slip_threshold_m_s;
+            // the centre of gravity's acceleration, measured, low-passed as the loads follow it
+            if let (Some(vp), true) = (self.state.twist_prev, dt > zero) {
+                let a = (v - vp) / dt;
+                let a_cog = Vector2::new(a.x - v.z * v.y, a.y + v.z * v.x);
+                let k = (dt / T::lit(0.02)).min(one);
+                self.state.accel_measured += (a_cog - self.state.accel_measured) * k;
+            }
+            self.state.twist_prev = Some(v);
+            let least = slip.iter().fold(T::max_value().unwrap_or(one), |a, x| a.min(x.abs()));
+            for i in 0..N {
+                // a wheel slipping more than the best-gripping one (by more than the threshold)
+                // gets a smaller share of the traction: (thr / excess)²; a floor that makes
+                // every wheel slip alike is the μ estimate's business
+                let r = (slip[i].abs() - least) / thr;
+                let target = if r <= one { one } else { one / (r * r) };
+                let sh = &mut self.state.share[i];
+                *sh = if target < *sh { target } else { (*sh + dt / T::lit(0.1)).min(target) };
+                *sh = sh.max(T::lit(0.05));
+            }
+            // μ from what the floor gives while the wheels slip together: the body's
+            // acceleration then is the friction's, |m a| = μ m g σ(s / v_s) with s the median
+            // slip (each wheel on its friction ellipse as far as the traction law puts it; the
+            // rollers' drag, small while launching, is neglected: a lower bound otherwise);
+            // without such evidence the estimate relaxes to the prior (60 s)
+            if tr.estimate_mu && dt > zero {
+                let (sigma, _) = tr.slip_law.sigma_and_slope(median_slip / tr.slip_speed_m_s);
+                let mu = self.state.mu;
+                let a = self.state.accel_measured.norm();
+                // only while the robot accelerates (> 0.05 g): at a steady speed the hub
+                // traction and the rollers' drag cancel in the body's acceleration
+                self.state.mu = if slipping_now && sigma > T::lit(0.5) && a > T::lit(0.05) * tr.gravity_m_s2 {
+                    let sample = a / (tr.gravity_m_s2 * sigma);
+                    mu + (dt / T::lit(0.05)).min(one) * (sample - mu)
+                } else {
+                    mu + (dt / T::lit(60.0)).min(one) * (tr.floor_mu - mu)
+                }
+                .clamp(T::lit(0.02), T::lit(10.0));
+            }
+        }
+
+        // 2. the law: PD(+I) on the world-frame error, damping at the reference twist, −ŵ
+        if dt > zero && !self.state.saturated && !floor_slipping {
+            self.state.integral += e * dt;
+            let cap = T::lit(0.05);
+            self.state.integral.apply(|x| *x = x.clamp(-cap, cap));
+        }
+        let fb_world =
+            -(self.gains.kv.component_mul(&edot) + self.gains.kp.component_mul(&e) + self.gains.ki.component_mul(&self.state.integral));
+        // V̇_R = T⁻¹ Ẍ + ω (V_y, −V_x, 0)ᵀ (E5)
+        let e5 = Vector3::new(v.z * v.y, -v.z * v.x, zero);
+        let acc_ff = rotate(c, -s, &reference.accel_world) + e5;
+        let acc = acc_ff + rotate(c, -s, &fb_world);
+        let a_cog = Vector2::new(acc.x - e5.x, acc.y - e5.y);
+        let rest = (self.model.coriolis(&v) + self.damping_force(&v_ref) - self.state.disturbance) * self.state.traction_control;
+        // traction control scales the whole command: the damping feedforward at the reference
+        // twist alone spins the wheels up to the reference's speed when the robot lags it
+        let tcs = self.state.traction_control;
+        let inertial = g * acc * tcs;
+        let u_ff = self.model.allocate(&(g * acc_ff + self.model.coriolis(&v) + self.damping_force(&v_ref)));
+
+        // 3. allocation inside grip and voltage
+        let (u_alloc, scale) = self.allocate(&inertial, &rest, &acc, &a_cog, &v);
+        let u_unlimited = u_alloc;
+        let mut u = u_unlimited;
+        // past the limit the whole vector is scaled, whatever the limit's policy: clipping
+        // single wheels turns the body force (a yaw correction can even change sign)
+        let peak = u.amax();
+        let saturated = peak > self.limit.max_abs_v();
+        if saturated {
+            u *= self.limit.max_abs_v() / peak;
+        }
+        let known = self.model.h_prime() * u - self.model.coriolis(&v) - self.damping_force(&v_ref);
+        let st = &mut self.state;
+        st.saturated = saturated || scale < one;
+        st.accel_scale = scale;
+        st.u = u;
+        st.hub_accel = self.j * (acc * scale);
+        st.known_force = known;
+        Command {
+            u,
+            u_unlimited,
+            u_feedforward: u_ff,
+            u_feedback: u_unlimited - u_ff,
+            saturated: st.saturated,
+            error_world: e,
+            error_rate_world: edot,
+        }
+    }
+
+    /// Voltages for the generalised force `k · inertial + rest`, with the largest `k ∈ [0, 1]`
+    /// whose best null-space choice keeps every wheel within its predicted grip. The null-space
+    /// choice minimises the largest traction use inside the voltage limit, or, when no choice
+    /// is inside it, the largest voltage. Returns the voltages and `k`.
+    fn allocate(
+        &mut self,
+        inertial: &Vector3<T>,
+        rest: &Vector3<T>,
+        acc: &Vector3<T>,
+        a_cog: &Vector2<T>,
+        v: &Vector3<T>,
+    ) -> (SVector<T, N>, T) {
+        let zero = T::zero();
+        let one = T::one();
+        let Some(tr) = self.traction else {
+            return (self.model.allocate(&(inertial + rest)), one);
+        };
+        let roller = self.h_f * v;
+        let mu = self.state.mu;
+        let floor = T::lit(1e-3) * self.model.mass() * tr.gravity_m_s2;
+        // each wheel's load (with the transfer of the acceleration scaled by k) and the grip
+        // its hub direction has left beside the rollers' share of the friction ellipse
+        // (loads, the grip each wheel has left, that grip weighted by the wheel's share)
+        let grip = |k: T| -> ([T; N], [T; N], [T; N]) {
+            let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &(a_cog * k));
+            let left: [T; N] = core::array::from_fn(|i| {
+                let cap = mu * loads[i];
+                let fa = self.drive.roller_force(roller[i]) / tr.roller_grip_ratio;
+                if cap > zero { ((one - (fa / cap) * (fa / cap)).max(zero).sqrt() * cap).max(floor) } else { floor }
+            });
+            let shared = core::array::from_fn(|i| (self.state.share[i] * left[i]).max(floor));
+            (loads, left, shared)
+        };
+        let u_of = |k: T| self.model.allocate(&(inertial * k + rest));
+        // the hub forces the floor must give: the body's own inertia and velocity products
+        // less the rollers' drag, split least-squares (a friction mismatch in the motors does
+        // not change them; the observer's estimate, of unknown origin, is left out)
+        let coriolis = self.model.coriolis(v);
+        let roller_body = self.h_f.transpose() * SVector::<T, N>::from_fn(|i, _| self.drive.roller_force(roller[i]));
+        let floor_force = |k: T| self.hub_split * (self.body_inertia.component_mul(acc) * k + coriolis - roller_body);
+        // the best null-space voltages for scale k: (voltages, largest traction use, within the limit)
+        let solve = |k: T| -> (SVector<T, N>, T, [T; N]) {
+            // the null space spreads the force by the shared grip (a slipping wheel gets less);
+            // whether the acceleration must be scaled is judged on the floor's grip alone
+            let (loads, left, budget) = grip(k);
+            let mut u = u_of(k);
+            let umax = self.limit.max_abs_v();
+            let mut f = floor_force(k);
+            for q in self.null.iter().take(self.null_count) {
+                let f0: [T; N] = core::array::from_fn(|i| f[i]);
+                let b: [T; N] = core::array::from_fn(|i| self.drive.force_per_volt * q[i]);
+                let (mut lo, mut hi) = (-T::lit(1e9), T::lit(1e9));
+                for i in 0..N {
+                    if q[i].abs() > T::lit(1e-12) {
+                        let (l1, l2) = ((-umax - u[i]) / q[i], (umax - u[i]) / q[i]);
+                        let (l1, l2) = if l1 < l2 { (l1, l2) } else { (l2, l1) };
+                        lo = lo.max(l1);
+                        hi = hi.min(l2);
+                    }
+                }
+                let lam = if lo <= hi {
+                    minimax(&f0, &b, &budget, lo, hi).1
+                } else {
+                    // no choice within the limit: the smallest peak voltage (scaled afterwards)
+                    let uu: [T; N] = core::array::from_fn(|i| u[i]);
+                    let qq: [T; N] = core::array::from_fn(|i| q[i]);
+                    minimax(&uu, &qq, &[one; N], -T::lit(1e9), T::lit(1e9)).1
+                };
+                u += q * lam;
+                f += q * (self.drive.force_per_volt * lam);
+            }
+            let mut use_ = zero;
+            for i in 0..N {
+                use_ = use_.max((f[i] / left[i]).abs());
+            }
+            (u, use_, loads)
+        };
+        let (u, k, use_, loads) = 'found: {
+            let (u1, use1, l1) = solve(one);
+            if use1 <= one {
+                break 'found (u1, one, use1, l1);
+            }
+            // scale the acceleration demand down (direction kept) until the predicted grip
+            // suffices; if even no acceleration is within it, the prediction is off (an
+            // obstacle, a wrong μ) and the command stands
+            let (u0, use0, l0) = solve(zero);
+            if use0 > one {
+                break 'found (u1, one, use1, l1);
+            }
+            let (mut lo, mut hi) = (zero, one);
+            let mut best = (u0, use0, l0);
+            for _ in 0..12 {
+                let mid = (lo + hi) * T::lit(0.5);
+                let (u, use_, l) = solve(mid);
+                if use_ <= one {
+                    lo = mid;
+                    best = (u, use_, l);
+                } else {
+                    hi = mid;
+                }
+            }
+            (best.0, lo, best.1, best.2)
+        };
+        self.state.loads = loads;
+        self.state.traction_use = use_;
+        (u, k)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::allocation::SaturationPolicy;
+    use std::vec::Vec;
+
+    fn layout() -> WheelLayout<f64, 4> {
+        WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap()
+    }
+
+    fn traction() -> TractionModel<f64> {
+        TractionModel {
+            floor_mu: 1.5,
+            cog_height_m: 0.12,
+            gravity_m_s2: 9.81,
+            roller_grip_ratio: 1.0,
+            slip_threshold_m_s: 0.05,
+            slip_speed_m_s: 0.05,
+            slip_law: SlipLaw::Tanh,
+            estimate_mu: true,
+        }
+    }
+
+    fn controller(traction: Option<TractionModel<f64>>) -> SlipAware<f64, 4> {
+        SlipAware::new(
+            &RobotParams::paper(),
+            &layout(),
+            ModelVariant::Consistent,
+            SlipAwareGains::default_gains(),
+            VoltageLimit::new(24.0, SaturationPolicy::Clip).unwrap(),
+            traction,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn minimax_is_the_exact_minimum() {
+        let a = [3.0, -1.0, 2.0, 0.5];
+        let b = [1.0, 1.0, -2.0, 0.3];
+        let w = [1.0, 2.0, 1.0, 0.5];
+        let (best, arg) = minimax(&a, &b, &w, -10.0, 10.0);
+        // dense search for the same minimum
+        let f = |l: f64| (0..4).map(|i| ((a[i] + b[i] * l) / w[i]).abs()).fold(0.0, f64::max);
+        let dense = (0..200_001).map(|k| -10.0 + k as f64 * 1e-4).map(f).fold(f64::INFINITY, f64::min);
+        // the grid's 1e-4 steps on slopes up to 4 miss the kink by at most 4e-4
+        assert!(best <= dense + 1e-12 && dense - best < 4e-4, "{best} vs {dense}");
+        assert!((f(arg) - best).abs() < 1e-12);
+        // the end of the interval when the minimum lies beyond it
+        let (_, arg) = minimax(&a, &b, &w, 5.0, 10.0);
+        assert_eq!(arg, 5.0);
+    }
+
+    #[test]
+    fn without_traction_and_disturbance_it_is_the_ctlc_at_the_reference() {
+        // at the reference state (zero error), first update: the voltages are the
+        // feedforward the supply check uses
+        let mut c = controller(None);
+        let r = Reference::<f64> {
+            pose_world: Vector3::new(0.1, 0.2, 0.3),
+            velocity_world: Vector3::new(0.4, -0.1, 0.2),
+            accel_world: Vector3::new(0.3, 0.1, 0.0),
+        };
+        let (s, co) = r.pose_world.z.sin_cos();
+        let est = Estimate { pose_world: r.pose_world, twist_body: rotate(co, -s, &r.velocity_world) };
+        let cmd = c.update(0.0, &est, &r, None);
+        assert!((cmd.u - c.required_voltages(&r)).norm() < 1e-12);
+        assert!(cmd.u_feedback.norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_allocation_gives_the_asked_force_and_balances_grip() {
+        // a robot accelerating hard forward: load moves to the rear wheels (2, 3 at 135°, 225°);
+        // the null space shifts force to them, the body force stays what the law asks
+        let mut with = controller(Some(traction()));
+        let mut without = controller(None);
+        let r = Reference {
+            pose_world: Vector3::zeros(),
+            velocity_world: Vector3::new(0.5, 0.0, 0.0),
+            accel_world: Vector3::new(4.0, 0.0, 0.0),
+        };
+        let est = Estimate { pose_world: Vector3::zeros(), twist_body: Vector3::new(0.5, 0.0, 0.0) };
+        let a = with.update(0.0, &est, &r, None);
+        let b = without.update(0.0, &est, &r, None);
+        let hp = *with.model().h_prime();
+        assert!((hp * a.u - hp * b.u).norm() < 1e-9, "body force changed");
+        let loads = with.state().loads;
+        assert!(loads[1] > loads[0] && loads[2] > loads[3], "{loads:?}");
+        // traction use evened out: the worst wheel uses less grip than min-norm gives it
+        let d = Drive::new(&RobotParams::paper());
+        let hub = layout().j() * est.twist_body;
+        let acc = Vector3::new(4.0, 0.0, 0.0);
+        let hub_acc = layout().j() * acc;
+        let use_of =
+            |u: &SVector<f64, 4>| (0..4).map(|i| (d.hub_force(u[i], hub[i], hub_acc[i]) / (1.5 * loads[i])).abs()).fold(0.0, f64::max);
+        assert!(use_of(&a.u) < use_of(&b.u) - 1e-3, "{} vs {}", use_of(&a.u), use_of(&b.u));
+        assert!(a.u.amax() <= 24.0);
+    }
+
+    #[test]
+    fn beyond_grip_the_acceleration_is_scaled_and_its_direction_kept() {
+        let mut t = traction();
+        t.floor_mu = 0.2; // 1.96 m/s² of grip at most
+        let mut c = controller(Some(t));
+        let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::zeros(), accel_world: Vector3::new(3.0, 3.0, 0.0) };
+        let est = Estimate { pose_world: Vector3::zeros(), twist_body: Vector3::zeros() };
+        let cmd = c.update(0.0, &est, &r, None);
+        let k = c.state().accel_scale;
+        assert!(k > 0.2 && k < 0.9, "{k}");
+        assert!(c.state().traction_use <= 1.0 + 1e-9);
+        let f = c.model().h_prime() * cmd.u;
+        assert!((f.x / f.y - 1.0).abs() < 1e-6, "direction {f}");
+    }
+
+    #[test]
+    fn the_observer_finds_a_constant_force() {
+        // a model plant pushed by a constant 30 N along x: the observer's ŵ, the force the
+        // plant has beyond the model, goes to +30 N and the robot back to its place
+        let mut c = controller(None);
+        let m = c.model().clone();
+        let mut v = Vector3::zeros();
+        let mut pose = Vector3::zeros();
+        let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::zeros(), accel_world: Vector3::zeros() };
+        let push = Vector3::new(30.0, 0.0, 0.0);
+        let dt = 1e-3;
+        let mut errs = Vec::new();
+        for k in 0..3000 {
+            let cmd = c.update(if k == 0 { 0.0 } else { dt }, &Estimate { pose_world: pose, twist_body: v }, &r, None);
+            for _ in 0..10 {
+                let a = m.body_acceleration(&v, &cmd.u) + m.g_inv() * push;
+                v += a * (dt / 10.0);
+                pose += v * (dt / 10.0);
+            }
+            errs.push(pose.x.abs());
+        }
+        assert!((c.state().disturbance.x - 30.0).abs() < 0.5, "{}", c.state().disturbance);
+        assert!(errs[2999] < 1e-5, "{}", errs[2999]);
+    }
+}
