@@ -1073,7 +1073,7 @@ fn slip_aware_from(
                 ),
             )
         })?;
-        Some(contact.traction_model(threshold, c.estimate_mu.unwrap_or(true)))
+        Some(contact.traction_model(threshold, c.estimate_mu.unwrap_or(false)))
     } else {
         if c.estimate_mu == Some(true) {
             return Err(invalid(f, "controller.estimate_mu needs traction = true"));

@@ -24,11 +24,15 @@
 //!    commanded acceleration is scaled down as a whole; when no choice keeps the voltages
 //!    within the limit, the one with the smallest peak is scaled down as a whole (never
 //!    clipped wheel by wheel, which turns the body force): the direction of motion is kept.
-//! 4. **Slip detection and adaptation.** A wheel whose rim speed departs from the hub speed
-//!    of the estimated twist by more than a threshold is slipping: its share of the traction
-//!    budget drops at once and recovers over 0.1 s; the floor's μ is estimated from the force
-//!    slipping wheels transmit; the plant's damping per body axis is estimated by recursive
-//!    least squares on the observer's output and fed forward (at the reference twist).
+//! 4. **Slip detection and adaptation.** Each wheel's rim speed is compared with the hub
+//!    speed of the estimated twist. A wheel slipping more than the best-gripping one (by more
+//!    than a threshold) gets a smaller share of the traction budget at once, recovering over
+//!    0.1 s. Once the wheels have spun together for 50 ms (median slip past 2 v_s, where the
+//!    traction law is saturated), traction control caps a spinning wheel's voltage at what
+//!    gives the floor's whole grip at that slip: more would only spin it. The plant's damping
+//!    per body axis is estimated by recursive least squares on the observer's output and fed
+//!    forward (at the reference twist). Optionally (`estimate_mu`, off by default) the floor's
+//!    μ is bounded from below by the body's acceleration while the wheels slip together.
 //!
 //! No heap, `no_std`, generic over the float and the wheel count.
 
@@ -168,15 +172,13 @@ pub struct SlipAwareState<T: Real, const N: usize> {
     pub traction_use: T,
     /// The acceleration scale the last update needed to stay within grip and voltage, [0, 1].
     pub accel_scale: T,
-    /// Traction control's factor on the acceleration demand, (0, 1]: it drops while the wheels
-    /// slip together (the floor gives less than asked) and recovers when they grip.
-    pub traction_control: T,
-    /// Whether the wheels have slipped together for more than 20 ms (the median slip past the
-    /// threshold: the floor gives less than asked; briefer events, an obstacle's edge, are the
-    /// observer's); the observer and the damping estimate hold still meanwhile.
+    /// Whether the wheels slipped together at the last update (the median slip past the
+    /// threshold); the damping estimate and the integral hold still meanwhile, the μ estimate
+    /// learns.
     pub floor_slipping: bool,
-    /// How long the median slip has been past the threshold, s.
-    pub slipping_for_s: T,
+    /// How long the wheels have spun together (median slip past 2 v_s), s; past 50 ms (longer
+    /// than an obstacle's edge takes) traction control caps the spinning wheels' voltages.
+    pub spinning_for_s: T,
 }
 
 /// The slip-aware controller (module docs).
@@ -319,9 +321,8 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             loads: [T::zero(); N],
             traction_use: T::zero(),
             accel_scale: T::one(),
-            traction_control: T::one(),
             floor_slipping: false,
-            slipping_for_s: T::zero(),
+            spinning_for_s: T::zero(),
         };
         Ok(Self {
             model,
@@ -378,8 +379,6 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         self.state.share = [T::one(); N];
         self.state.saturated = false;
         self.state.twist_prev = None;
-        self.state.slipping_for_s = T::zero();
-        self.state.traction_control = T::one();
     }
 
     /// The damping the controller currently believes in, per body axis (the model's diagonal
@@ -430,28 +429,19 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let beta = self.gains.observer_bandwidth_rad_s;
         let dt = if dt_s.is_finite() && dt_s > zero { dt_s } else { zero };
 
-        // 0. do the wheels slip together? (the median |rim − hub| past the threshold: the
-        // floor gives less than the wheels ask, whatever the model says)
+        // 0. do the wheels slip together? (the median |rim − hub| past the threshold)
         let slip = match (wheel_speeds_rad_s, self.traction) {
             (Some(w), Some(_)) => Some(w * self.wheel_radius - self.j * v),
             _ => None,
         };
         let median_slip = slip.as_ref().map_or(zero, median_abs);
         let slipping_now = self.traction.is_some_and(|tr| median_slip > tr.slip_threshold_m_s);
-        self.state.slipping_for_s = if slipping_now { self.state.slipping_for_s + dt } else { zero };
-        let floor_slipping = self.state.slipping_for_s > T::lit(0.02);
-        self.state.floor_slipping = floor_slipping;
-        // traction control: while the floor slips, ask for less acceleration (a tenth less each
-        // period); recover over 0.2 s once it grips
-        self.state.traction_control = if floor_slipping {
-            (self.state.traction_control * T::lit(0.9)).max(T::lit(0.05))
-        } else {
-            (self.state.traction_control + dt / T::lit(0.2)).min(one)
-        };
+        self.state.floor_slipping = slipping_now;
+        // spinning together: the median slip past 2 v_s, where the traction law is saturated
+        let spinning = self.traction.is_some_and(|tr| median_slip > T::lit(2.0) * tr.slip_speed_m_s);
+        self.state.spinning_for_s = if spinning { self.state.spinning_for_s + dt } else { zero };
 
-        // 1. the disturbance observer: ŵ = β (G V − ∫ (known + ŵ) dt); while the floor slips
-        // the voltages do not reach the floor as the model says, so ŵ is held (anti-windup
-        // against the traction limit)
+        // 1. the disturbance observer: ŵ = β (G V − ∫ (known + ŵ) dt)
         let gv = g * v;
         if !self.state.started {
             self.state.momentum = gv;
@@ -459,12 +449,8 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             self.state.started = true;
         } else if dt > zero {
             let st = &mut self.state;
-            if floor_slipping && beta > zero {
-                st.momentum = gv - st.disturbance / beta;
-            } else {
-                st.momentum += (st.known_force + st.disturbance) * dt;
-                st.disturbance = (gv - st.momentum) * beta;
-            }
+            st.momentum += (st.known_force + st.disturbance) * dt;
+            st.disturbance = (gv - st.momentum) * beta;
             if !st.disturbance.iter().all(|x| x.is_finite()) {
                 st.momentum = gv;
                 st.disturbance = Vector3::zeros();
@@ -473,7 +459,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
 
         // 4a. the plant's damping per axis: y = E_ff V_ref − E V − ŵ ≈ δ ∘ V (RLS, forgetting)
         let v_ref = rotate(c, -s, &reference.velocity_world);
-        if dt > zero && self.gains.damping_memory_s > zero && beta > zero && !floor_slipping {
+        if dt > zero && self.gains.damping_memory_s > zero && beta > zero && !slipping_now {
             let lam = one - (dt / self.gains.damping_memory_s).min(T::lit(0.5));
             let y = self.damping_force(&v_ref) - self.model.e() * v - self.state.disturbance;
             let e_diag = self.model.e().diagonal();
@@ -535,7 +521,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         }
 
         // 2. the law: PD(+I) on the world-frame error, damping at the reference twist, −ŵ
-        if dt > zero && !self.state.saturated && !floor_slipping {
+        if dt > zero && !self.state.saturated && !slipping_now {
             self.state.integral += e * dt;
             let cap = T::lit(0.05);
             self.state.integral.apply(|x| *x = x.clamp(-cap, cap));
@@ -547,17 +533,39 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let acc_ff = rotate(c, -s, &reference.accel_world) + e5;
         let acc = acc_ff + rotate(c, -s, &fb_world);
         let a_cog = Vector2::new(acc.x - e5.x, acc.y - e5.y);
-        let rest = (self.model.coriolis(&v) + self.damping_force(&v_ref) - self.state.disturbance) * self.state.traction_control;
-        // traction control scales the whole command: the damping feedforward at the reference
-        // twist alone spins the wheels up to the reference's speed when the robot lags it
-        let tcs = self.state.traction_control;
-        let inertial = g * acc * tcs;
+        let rest = self.model.coriolis(&v) + self.damping_force(&v_ref) - self.state.disturbance;
+        let inertial = g * acc;
         let u_ff = self.model.allocate(&(g * acc_ff + self.model.coriolis(&v) + self.damping_force(&v_ref)));
 
         // 3. allocation inside grip and voltage
         let (u_alloc, scale) = self.allocate(&inertial, &rest, &acc, &a_cog, &v);
         let u_unlimited = u_alloc;
         let mut u = u_unlimited;
+        // traction control, wheel by wheel: past the voltage at which a wheel, slipping by
+        // 2 v_s (96 % of the traction law's limit), gives the floor's whole grip μ N, more
+        // voltage only spins it faster; so no wheel gets more (the floor's force, and with it
+        // the body's, is the same either way)
+        // (only once the wheels have spun together for 50 ms, and only for a wheel measured
+        // spinning past that slip: an edge that blocks a wheel for a moment, or more friction in
+        // the motor than the model has, need more voltage for the same force)
+        if let (Some(tr), Some(slip), true) = (self.traction, slip, self.state.spinning_for_s > T::lit(0.05)) {
+            let hub = self.j * v;
+            let s_max = T::lit(2.0) * tr.slip_speed_m_s;
+            let c = self.drive.force_per_volt;
+            let damp = self.drive.hub_total_damping();
+            let least = T::lit(0.1) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
+            for i in 0..N {
+                if slip[i].abs() <= s_max {
+                    continue;
+                }
+                let grip = self.state.mu * self.state.loads[i].max(least);
+                if slip[i] > zero {
+                    u[i] = u[i].min((grip + damp * (hub[i] + s_max)) / c);
+                } else {
+                    u[i] = u[i].max((-grip + damp * (hub[i] - s_max)) / c);
+                }
+            }
+        }
         // past the limit the whole vector is scaled, whatever the limit's policy: clipping
         // single wheels turns the body force (a yaw correction can even change sign)
         let peak = u.amax();

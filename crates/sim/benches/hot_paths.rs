@@ -36,6 +36,46 @@ fn controller_update<T: omnitrack_core::Real>(b: Bencher) {
     b.bench_local(|| black_box(c.update(black_box(&est), black_box(&r))));
 }
 
+fn slip_aware<T: omnitrack_core::Real>() -> omnitrack_core::SlipAware<T, 4> {
+    let lay = WheelLayout::symmetric(T::lit(0.2125), T::lit(core::f64::consts::FRAC_PI_4)).unwrap();
+    let traction = omnitrack_core::TractionModel {
+        floor_mu: T::lit(1.5),
+        cog_height_m: T::lit(0.12),
+        gravity_m_s2: T::lit(9.81),
+        roller_grip_ratio: T::one(),
+        slip_threshold_m_s: T::lit(0.05),
+        slip_speed_m_s: T::lit(0.05),
+        slip_law: omnitrack_core::SlipLaw::Tanh,
+        estimate_mu: false,
+    };
+    omnitrack_core::SlipAware::new(
+        &RobotParams::paper(),
+        &lay,
+        ModelVariant::Consistent,
+        omnitrack_core::SlipAwareGains::default_gains(),
+        VoltageLimit::new(T::lit(24.0), omnitrack_core::SaturationPolicy::Scale).unwrap(),
+        Some(traction),
+    )
+    .unwrap()
+}
+
+/// The slip-aware controller's update beside the CTLC's (`controller_update`), in the same
+/// run: observer, damping estimate, slip shares, PD, traction-aware allocation, limit.
+#[divan::bench(types = [f64, f32], sample_count = 200, sample_size = 5000)]
+fn controller_update_slip_aware<T: omnitrack_core::Real>(b: Bencher) {
+    let mut c = slip_aware::<T>();
+    let traj = Circle::<T>::paper(HeadingMode::Fixed(T::zero()));
+    let r = traj.sample(T::lit(1.3));
+    let est = Estimate {
+        pose_world: Vector3::new(T::lit(0.45), T::lit(-0.2), T::lit(0.01)),
+        twist_body: Vector3::new(T::lit(0.2), T::lit(0.33), T::lit(-0.02)),
+    };
+    let w = SVector::<T, 4>::new(T::lit(-3.5), T::lit(-3.6), T::lit(3.5), T::lit(3.6));
+    c.update(T::zero(), &est, &r, Some(&w));
+    let dt = T::lit(1e-3);
+    b.bench_local(|| black_box(c.update(dt, black_box(&est), black_box(&r), black_box(Some(&w)))));
+}
+
 #[divan::bench(sample_count = 200, sample_size = 5000)]
 fn reference_sample_circle(b: Bencher) {
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
@@ -155,6 +195,26 @@ fn control_step(b: Bencher, pose: bool) {
 fn control_step_fused(b: Bencher) {
     // the whole step on the robot: odometry + EKF prediction + CTLC + allocation + limit
     control_step(b, false);
+}
+
+#[divan::bench(sample_count = 200, sample_size = 2000)]
+fn control_step_fused_slip_aware(b: Bencher) {
+    // the same step with the slip-aware controller (estimation + control + allocation)
+    let (mut f, _) = fused_feedback();
+    let mut c = slip_aware::<f64>();
+    let r = Circle::<f64>::paper(HeadingMode::Fixed(0.0)).sample(1.0);
+    for k in 0..200 {
+        let m = measurement(k, false);
+        let (est, _) = f.step(&m);
+        c.update(1e-3, &est, &r, Some(&m.wheel_speeds_rad_s));
+    }
+    let mut k = 200;
+    b.bench_local(|| {
+        k += 1;
+        let m = measurement(k, false);
+        let (est, _) = f.step(black_box(&m));
+        black_box(c.update(1e-3, &est, &r, Some(&m.wheel_speeds_rad_s)))
+    });
 }
 
 #[divan::bench(sample_count = 200, sample_size = 200)]

@@ -142,7 +142,7 @@ impl Candidate {
                     if s.feedback == FeedbackSpec::Truth {
                         gains.observer_bandwidth_rad_s = 200.0_f64.min(0.5 / s.timing.sample_period_s());
                     }
-                    let traction = own.as_ref().and_then(|r| r.contact).map(|c| c.traction_model(0.05, true));
+                    let traction = own.as_ref().and_then(|r| r.contact).map(|c| c.traction_model(0.05, false));
                     ControlLaw::SlipAware { variant: ModelVariant::Consistent, gains, traction, robot: own }
                 }
             },

@@ -744,7 +744,7 @@ pub fn fig7_slip_aware() -> Scenario {
     let mut s = fig7(ModelVariant::Consistent);
     s.name = "fig7-slip-aware".into();
     s.description = "Fig. 7 on the slipping plant, slip-aware controller on consistent, true state".into();
-    s.controller.law = slip_aware_law(200.0, true);
+    s.controller.law = slip_aware_law(200.0, false);
     s.controller.limit = VoltageLimit::new(36.0, omnitrack_core::SaturationPolicy::Scale).expect("36 V is a valid limit");
     s
 }
