@@ -680,18 +680,21 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             if use0 > one {
                 break 'found (u1, one, use1, l1);
             }
-            let (mut lo, mut hi) = (zero, one);
+            // the largest use grows with k, nearly linearly (the floor's forces are affine in
+            // k): false position on [feasible, infeasible], two steps, the feasible end kept
+            let (mut lo, mut hi) = ((zero, use0), (one, use1));
             let mut best = (u0, use0, l0);
-            for _ in 0..12 {
-                let mid = (lo + hi) * T::lit(0.5);
-                let (u, use_, l) = solve(mid);
+            for _ in 0..2 {
+                let k = lo.0 + (hi.0 - lo.0) * (one - lo.1) / (hi.1 - lo.1).max(T::lit(1e-12));
+                let (u, use_, l) = solve(k);
                 if use_ <= one {
-                    lo = mid;
+                    lo = (k, use_);
                     best = (u, use_, l);
                 } else {
-                    hi = mid;
+                    hi = (k, use_);
                 }
             }
+            let lo = lo.0;
             (best.0, lo, best.1, best.2)
         };
         self.state.loads = loads;
