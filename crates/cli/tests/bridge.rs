@@ -44,14 +44,17 @@ fn volts(line: &str) -> Vec<f64> {
     line.split_whitespace().map(|v| v.parse().unwrap()).collect()
 }
 
-#[test]
-fn the_bridge_drives_the_model_plant_around_the_fig5_circle() {
-    // this test is the robot: the model plant, its encoders, gyro and pose sensor; the
-    // bridge process gets their readings and sends back voltages, period by period
-    let mut child = spawn("fig5_fused.toml");
+/// This test is the robot: the model plant (with its friction scaled by `friction`), its
+/// encoders, gyro and pose sensor; the bridge process running `scenario` gets their readings
+/// and sends back voltages, period by period, for 4 s of the Fig. 5 circle. Returns the
+/// distance from the circle at the end and the peak voltage.
+fn drive_the_circle(scenario: &str, friction: f64) -> (f64, f64) {
+    let mut child = spawn(scenario);
     let rx = lines_of(&mut child);
     let mut stdin = child.stdin.take().unwrap();
-    let robot = RobotSpec::paper();
+    let mut robot = RobotSpec::paper();
+    robot.params.hub_friction *= friction;
+    robot.params.roller_friction *= friction;
     let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
     // the shipped scenario's sensors, with no outliers (the test checks the path, not the gate)
     let mut cfg = omnitrack_sim::feedback::example_sensors(11);
@@ -83,9 +86,26 @@ fn the_bridge_drives_the_model_plant_around_the_fig5_circle() {
     let status = child.wait().unwrap();
     assert!(status.success());
     let err = (plant.pose_world(&x) - circle.sample(4.0).pose_world).fixed_rows::<2>(0).norm();
-    eprintln!("after 4 s through the bridge: {:.2} mm from the circle, peak {peak:.2} V", err * 1e3);
+    eprintln!("{scenario}, friction x{friction}: after 4 s through the bridge {:.2} mm from the circle, peak {peak:.2} V", err * 1e3);
+    (err, peak)
+}
+
+#[test]
+fn the_bridge_drives_the_model_plant_around_the_fig5_circle() {
+    let (err, peak) = drive_the_circle("fig5_fused.toml", 1.0);
     assert!(err < 5e-3, "{err}");
     assert!(peak > 1.0 && peak < 24.0);
+}
+
+#[test]
+fn the_slip_aware_controller_through_the_bridge_holds_a_robot_with_no_friction() {
+    // the same loop with the slip-aware controller, on a robot with none of the friction its
+    // model has (the CTLC runs away there: MODEL.md §8)
+    for friction in [1.0, 0.0] {
+        let (err, peak) = drive_the_circle("fig5_slip_aware.toml", friction);
+        assert!(err < 5e-3, "friction x{friction}: {err}");
+        assert!(peak < 24.0 + 1e-9, "friction x{friction}: {peak}");
+    }
 }
 
 #[test]

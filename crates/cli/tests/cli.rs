@@ -400,3 +400,58 @@ fn bad_scenario_file(file: &str, name: &str, from: &str, to: &str, key: &str) {
     assert!(se.contains(key), "{name}: message must name `{key}`: {se}");
     assert!(!dir.join("out").join("log.csv").exists(), "{name}: nothing written on error");
 }
+
+#[test]
+fn bad_slip_aware_configs_are_clear_errors() {
+    bad_scenario_file(
+        "fig5_slip_aware.toml",
+        "sa-beta",
+        "observer_bandwidth_rad_s = 60.0",
+        "observer_bandwidth_rad_s = 900.0",
+        "controller.observer_bandwidth_rad_s = 900: must be a finite number in [0, 500]",
+    );
+    bad_scenario_file("fig5_slip_aware.toml", "sa-ki", "ki = [0.0, 0.0, 0.0]", "ki = [0.0, -1.0, 0.0]", "controller.ki[1] = -1");
+    bad_scenario_file("fig5_slip_aware.toml", "sa-kind", "kind = \"slip-aware\"", "kind = \"ctlc\"", "belong to kind = \"slip-aware\"");
+    bad_scenario_file(
+        "fig5_slip_aware.toml",
+        "sa-continuous",
+        "period_s = 0.001",
+        "period_s = 0.001\ntiming = \"continuous\"",
+        "feedback: a continuous controller needs kind = \"truth\"",
+    );
+    bad_scenario_file(
+        "fig7_slip_aware.toml",
+        "sa-slip-threshold",
+        "slip_threshold_m_s = 0.05 ",
+        "slip_threshold_m_s = 0.0 ",
+        "controller.slip_threshold_m_s = 0",
+    );
+}
+
+#[test]
+fn the_robustness_study_writes_its_table_plot_and_report() {
+    let out = tmp("robustness");
+    let o = bin()
+        .args(["study", "robustness"])
+        .arg(repo().join("configs/scenarios/fig5_slip_aware.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{so}\n{se}");
+    for f in ["robustness.csv", "robustness.md", "robustness.png", "robustness.svg", "report.html"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("robustness.csv")).unwrap();
+    // every variation with each of the three controllers
+    assert!(csv.lines().count() > 3 * 10, "{csv}");
+    let row = |v: &str, c: &str| -> f64 {
+        let l = csv.lines().find(|l| l.starts_with(&format!("{v},{c},"))).unwrap_or_else(|| panic!("{v} {c}"));
+        l.split(',').nth(2).unwrap().parse().unwrap()
+    };
+    // friction x0: the paper's CTLC runs away, the slip-aware controller stays within 4 mm
+    assert!(row("friction x0", "ctlc") > 0.1, "{csv}");
+    assert!(row("friction x0", "slip-aware") < 4e-3, "{csv}");
+    assert!(so.contains("| friction x0 |"), "{so}");
+}

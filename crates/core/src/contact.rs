@@ -125,6 +125,22 @@ impl<T: Real, const N: usize> LoadSplit<T, N> {
         Some(Self { split: a.transpose() * inv, rows })
     }
 
+    /// The acceleration magnitude along the unit direction `dir` (body frame) at which the
+    /// first wheel's load reaches zero (the robot starts to tip), m/s²; infinite if none does
+    /// (a centre of gravity on the floor).
+    pub fn lift_off_accel(&self, gravity_m_s2: T, cog_height_m: T, dir: &Vector2<T>) -> T {
+        // per unit mass: loads = split (g, −h a_x, −h a_y)
+        let n0 = self.split * Vector3::new(gravity_m_s2, T::zero(), T::zero());
+        let dn = self.split * Vector3::new(T::zero(), -cog_height_m * dir.x, -cog_height_m * dir.y);
+        let mut a = T::max_value().unwrap_or_else(T::one);
+        for i in 0..N {
+            if dn[i] < T::zero() {
+                a = a.min(n0[i] / -dn[i]);
+            }
+        }
+        a
+    }
+
     /// Normal loads, N, of a robot of `mass_kg` whose centre of gravity sits `cog_height_m`
     /// above the floor and accelerates at `accel_body` (m/s², body frame), under gravity
     /// `gravity_m_s2`: the minimum-norm split that carries m g and balances the moment
@@ -190,6 +206,18 @@ mod tests {
             moment += lay.positions()[i] * *li;
         }
         assert!((moment + a * (m * h)).norm() < 1e-9, "{moment}");
+    }
+
+    #[test]
+    fn lift_off_acceleration_is_g_l_over_2h_along_a_diagonal() {
+        // along x the two front wheels (at ±45°, x = L/√2) unload together: g (L/√2) / h ...
+        // and along a wheel's own direction (45°) that wheel alone: g L / (2 h) (the plant's test)
+        let (g, h, l) = (9.81, 0.12, 0.2125);
+        let s = split();
+        let a45 = s.lift_off_accel(g, h, &Vector2::new(-core::f64::consts::FRAC_1_SQRT_2, -core::f64::consts::FRAC_1_SQRT_2));
+        assert!((a45 - g * l / (2.0 * h)).abs() < 1e-9, "{a45}");
+        let loads = s.loads(1.0, g, h, &Vector2::new(-a45 * core::f64::consts::FRAC_1_SQRT_2, -a45 * core::f64::consts::FRAC_1_SQRT_2));
+        assert!(loads.iter().any(|&n| n.abs() < 1e-9), "{loads:?}");
     }
 
     #[test]

@@ -531,14 +531,32 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         // V̇_R = T⁻¹ Ẍ + ω (V_y, −V_x, 0)ᵀ (E5)
         let e5 = Vector3::new(v.z * v.y, -v.z * v.x, zero);
         let acc_ff = rotate(c, -s, &reference.accel_world) + e5;
-        let acc = acc_ff + rotate(c, -s, &fb_world);
-        let a_cog = Vector2::new(acc.x - e5.x, acc.y - e5.y);
+        let mut acc = acc_ff + rotate(c, -s, &fb_world);
+        let mut a_cog = Vector2::new(acc.x - e5.x, acc.y - e5.y);
+        // no floor gives more than μ g, and past the acceleration at which a wheel unloads the
+        // robot tips: a robot far behind its reference (it cannot follow it) is asked for at
+        // most the smaller (with 10 % to spare for tipping), in the direction the law wants
+        if let Some(tr) = self.traction {
+            let n = a_cog.norm();
+            let tip = if n > zero { self.split.lift_off_accel(tr.gravity_m_s2, tr.cog_height_m, &(a_cog / n)) } else { n };
+            let cap = (self.state.mu * tr.gravity_m_s2).min(T::lit(0.9) * tip);
+            if n > cap {
+                a_cog *= cap / n;
+                acc.x = a_cog.x + e5.x;
+                acc.y = a_cog.y + e5.y;
+            }
+        }
         let rest = self.model.coriolis(&v) + self.damping_force(&v_ref) - self.state.disturbance;
-        let inertial = g * acc;
+        // the grip scales the translation only: the heading's correction is kept (the
+        // direction of motion too), a robot that cannot keep up still faces the right way
+        let acc_turn = Vector3::new(zero, zero, acc.z);
+        let acc_move = Vector3::new(acc.x, acc.y, zero);
+        let inertial = g * acc_move;
+        let rest = rest + g * acc_turn;
         let u_ff = self.model.allocate(&(g * acc_ff + self.model.coriolis(&v) + self.damping_force(&v_ref)));
 
         // 3. allocation inside grip and voltage
-        let (u_alloc, scale) = self.allocate(&inertial, &rest, &acc, &a_cog, &v);
+        let (u_alloc, scale) = self.allocate(&inertial, &rest, &acc_move, &acc_turn, &a_cog, &v);
         let u_unlimited = u_alloc;
         let mut u = u_unlimited;
         // traction control, wheel by wheel: past the voltage at which a wheel, slipping by
@@ -591,7 +609,8 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         }
     }
 
-    /// Voltages for the generalised force `k · inertial + rest`, with the largest `k ∈ [0, 1]`
+    /// Voltages for the generalised force `k · inertial + rest` (`inertial` the translation's
+    /// share, `acc` its acceleration; the turn's, `acc_turn`, is in `rest`), with the largest `k ∈ [0, 1]`
     /// whose best null-space choice keeps every wheel within its predicted grip. The null-space
     /// choice minimises the largest traction use inside the voltage limit, or, when no choice
     /// is inside it, the largest voltage. Returns the voltages and `k`.
@@ -600,6 +619,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         inertial: &Vector3<T>,
         rest: &Vector3<T>,
         acc: &Vector3<T>,
+        acc_turn: &Vector3<T>,
         a_cog: &Vector2<T>,
         v: &Vector3<T>,
     ) -> (SVector<T, N>, T) {
@@ -630,7 +650,8 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         // not change them; the observer's estimate, of unknown origin, is left out)
         let coriolis = self.model.coriolis(v);
         let roller_body = self.h_f.transpose() * SVector::<T, N>::from_fn(|i, _| self.drive.roller_force(roller[i]));
-        let floor_force = |k: T| self.hub_split * (self.body_inertia.component_mul(acc) * k + coriolis - roller_body);
+        let turn = self.body_inertia.component_mul(acc_turn);
+        let floor_force = |k: T| self.hub_split * (self.body_inertia.component_mul(acc) * k + turn + coriolis - roller_body);
         // the best null-space voltages for scale k: (voltages, largest traction use, within the limit)
         let solve = |k: T| -> (SVector<T, N>, T, [T; N]) {
             // the null space spreads the force by the shared grip (a slipping wheel gets less);

@@ -6,7 +6,7 @@
 use omnitrack_core::{CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains};
 
 use crate::feedback::FeedbackSpec;
-use crate::scenario::{ControlLaw, PlantSpec, RunOptions, Scenario, ScenarioError, SupplyCheck};
+use crate::scenario::{ControlLaw, PlantSpec, RobotSpec, RunOptions, Scenario, ScenarioError, SupplyCheck};
 
 /// One way the plant's robot differs from the controller's model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,10 +122,10 @@ impl Candidate {
         }
     }
 
-    /// `s` driven by this controller, on the scenario's robot as its model.
-    pub fn apply(&self, s: &Scenario) -> Scenario {
+    /// `s` driven by this controller, built on `model` (the unvaried robot) as its model.
+    pub fn apply(&self, s: &Scenario, model: &RobotSpec) -> Scenario {
         let mut s = s.clone();
-        let own = Some(Box::new(s.controller.own_robot().unwrap_or(&s.robot).clone()));
+        let own = Some(Box::new(model.clone()));
         s.controller.law = match self {
             Candidate::CtlcPaper | Candidate::CtlcRetuned => {
                 let mut g = CtlcGains::paper();
@@ -179,12 +179,13 @@ pub fn robustness(scenario: &Scenario, progress: &mut dyn FnMut(usize, usize, &s
     let variations = Variation::for_scenario(scenario);
     let total = variations.len() * Candidate::ALL.len();
     let settle = (0.2 * scenario.duration_s).min(2.0);
+    let model = scenario.controller.own_robot().unwrap_or(&scenario.robot).clone();
     let mut rows = Vec::with_capacity(total);
     for v in &variations {
         let plant_case = v.apply(scenario);
         // what the plant itself needs: the CTLC on the plant's own consistent model
         let needs = {
-            let mut own = Candidate::CtlcPaper.apply(&plant_case);
+            let mut own = Candidate::CtlcPaper.apply(&plant_case, &plant_case.robot);
             if let ControlLaw::Ctlc { robot, .. } = &mut own.controller.law {
                 *robot = None;
             }
@@ -192,7 +193,7 @@ pub fn robustness(scenario: &Scenario, progress: &mut dyn FnMut(usize, usize, &s
         };
         for c in Candidate::ALL {
             progress(rows.len() + 1, total, &format!("{} with {}", v.label(), c.name()));
-            let mut s = c.apply(&plant_case);
+            let mut s = c.apply(&plant_case, &model);
             s.supply_check = SupplyCheck::Off;
             let (err, head, sat, diverged) = match s.run(RunOptions { record_log: true, progress: None }) {
                 Ok(r) => {
