@@ -529,13 +529,15 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
         _ => {
             let est = fb.estimator.as_ref();
             let pose = sensors.pose.ok_or_else(|| invalid(f, "feedback: kind = \"fused\" needs a [feedback.pose] sensor"))?;
+            let d = omnitrack_sim::feedback::example_ekf();
             let ekf = EkfConfig {
-                twist_sigma: Vector3::from(est.and_then(|e| e.twist_sigma).unwrap_or([0.01, 0.01, 0.01])),
-                twist_sigma_per_speed: Vector3::from(est.and_then(|e| e.twist_sigma_per_speed).unwrap_or([0.15, 0.15, 0.15])),
-                max_consecutive_rejections: est.and_then(|e| e.max_consecutive_rejections).unwrap_or(10),
-                slip_inflation: est.and_then(|e| e.slip_inflation).unwrap_or(100.0),
+                // defaults: the estimator tuning of docs/ESTIMATION.md, one copy (it is the preset)
+                twist_sigma: est.and_then(|e| e.twist_sigma).map_or(d.twist_sigma, Vector3::from),
+                twist_sigma_per_speed: est.and_then(|e| e.twist_sigma_per_speed).map_or(d.twist_sigma_per_speed, Vector3::from),
+                max_consecutive_rejections: est.and_then(|e| e.max_consecutive_rejections).unwrap_or(d.max_consecutive_rejections),
+                slip_inflation: est.and_then(|e| e.slip_inflation).unwrap_or(d.slip_inflation),
                 pose_sigma: Vector3::new(pose.noise_m.max(1e-6), pose.noise_m.max(1e-6), pose.noise_rad.max(1e-6)),
-                gate_chi2: est.and_then(|e| e.gate_chi2).unwrap_or(16.27),
+                gate_chi2: est.and_then(|e| e.gate_chi2).unwrap_or(d.gate_chi2),
                 compensate_latency: est.and_then(|e| e.compensate_latency).unwrap_or(true),
             };
             ekf.validate().map_err(|e| range_err(f, "feedback.estimator", e, 1.0, ""))?;
@@ -1152,6 +1154,18 @@ mod tests {
     fn shipped(name: &str) -> Scenario {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios");
         load_scenario(&dir.join(name)).unwrap()
+    }
+
+    #[test]
+    fn a_fused_scenario_without_estimator_table_gets_the_documented_tuning() {
+        // one copy of the defaults: the config reader once said 0.01 rad/s for the heading's
+        // twist noise where the preset (docs/ESTIMATION.md) says 0.003
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios");
+        let text = std::fs::read_to_string(dir.join("fig5_fused.toml")).unwrap();
+        let cut = &text[..text.find("[feedback.estimator]").unwrap()];
+        let s = scenario_from_str(cut, "fig5_fused.toml", &Folder(dir)).unwrap();
+        let FeedbackSpec::Fused { ekf, .. } = s.feedback else { panic!("fused") };
+        assert_eq!(ekf, omnitrack_sim::feedback::example_ekf());
     }
 
     #[test]

@@ -374,3 +374,13 @@ fn a_push_is_estimated_and_cancelled_by_the_observer() {
     assert!((c.inner.state().disturbance.y - 40.0).abs() < 1.0, "{}", c.inner.state().disturbance);
     assert!(worst_late < 1e-4, "{worst_late}");
 }
+
+#[test]
+fn a_continuous_slip_aware_controller_is_refused_with_a_reason() {
+    // it keeps state between periods (observer, estimates): evaluating it at the integrator's
+    // stages would advance that state at the wrong times
+    let mut s = truth_fig5();
+    s.timing = ControlTiming::Continuous { step_s: 1e-3 };
+    let e = s.run(RunOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("keeps state between periods") && e.contains("controller.timing"), "{e}");
+}
