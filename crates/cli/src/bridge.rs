@@ -13,15 +13,7 @@ use crate::config::BridgeFile;
 
 /// Runs the bridge until stdin closes.
 pub fn run(s: &Scenario, settings: BridgeFile) -> Result<()> {
-    match s.robot.wheel_count() {
-        3 => run_n::<3>(s, settings),
-        4 => run_n::<4>(s, settings),
-        5 => run_n::<5>(s, settings),
-        6 => run_n::<6>(s, settings),
-        7 => run_n::<7>(s, settings),
-        8 => run_n::<8>(s, settings),
-        n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"),
-    }
+    omnitrack_sim::with_wheel_count!(s.robot.wheel_count(), run_n(s, settings), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))
 }
 
 fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile) -> Result<()> {

@@ -349,15 +349,7 @@ fn rows<const R: usize, const C: usize>(m: &omnitrack_core::nalgebra::SMatrix<f6
 
 fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> {
     let robot = config::load_robot(path)?;
-    let (g, e, h) = match robot.wheel_count() {
-        3 => model_rows::<3>(&robot, variant)?,
-        4 => model_rows::<4>(&robot, variant)?,
-        5 => model_rows::<5>(&robot, variant)?,
-        6 => model_rows::<6>(&robot, variant)?,
-        7 => model_rows::<7>(&robot, variant)?,
-        8 => model_rows::<8>(&robot, variant)?,
-        n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"),
-    };
+    let (g, e, h) = omnitrack_sim::with_wheel_count!(robot.wheel_count(), model_rows(&robot, variant), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))?;
     if as_json {
         println!(
             "{}",

@@ -18,6 +18,33 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+/// Calls `$f::<N>(args…)` with the const generic `N` equal to the runtime wheel count `$n`, for
+/// the supported counts 3 to 8 ([`scenario::SUPPORTED_WHEEL_COUNTS`]), and evaluates
+/// `$fallback` with the count bound to `$other` for any other: the one place a count read from
+/// a file becomes the core's const generic.
+///
+/// ```
+/// fn wheels<const N: usize>(x: usize) -> Result<usize, String> { Ok(N * x) }
+/// let r = omnitrack_sim::with_wheel_count!(4, wheels(10), n => Err(format!("{n} wheels")));
+/// assert_eq!(r, Ok(40));
+/// let r = omnitrack_sim::with_wheel_count!(9, wheels(10), n => Err(format!("{n} wheels")));
+/// assert_eq!(r, Err("9 wheels".to_string()));
+/// ```
+#[macro_export]
+macro_rules! with_wheel_count {
+    ($n:expr, $f:ident ( $($arg:expr),* ), $other:ident => $fallback:expr) => {
+        match $n {
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            $other => $fallback,
+        }
+    };
+}
+
 pub mod bridge;
 pub mod controller;
 pub mod feedback;

@@ -360,21 +360,6 @@ pub struct RunResult {
     pub voltage_limit_v: f64,
 }
 
-/// Calls `$f::<N>($args)` with `N` the wheel count, for the supported counts.
-macro_rules! dispatch {
-    ($n:expr, $f:ident ( $($arg:expr),* )) => {
-        match $n {
-            3 => $f::<3>($($arg),*),
-            4 => $f::<4>($($arg),*),
-            5 => $f::<5>($($arg),*),
-            6 => $f::<6>($($arg),*),
-            7 => $f::<7>($($arg),*),
-            8 => $f::<8>($($arg),*),
-            n => Err(ScenarioError::WheelCount(n)),
-        }
-    };
-}
-
 impl Scenario {
     fn check_wheels(&self) -> Result<usize, ScenarioError> {
         let n = self.robot.wheel_count();
@@ -389,21 +374,21 @@ impl Scenario {
     /// Runs the scenario.
     pub fn run(&self, options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
         let n = self.check_wheels()?;
-        dispatch!(n, run_n(self, options))
+        crate::with_wheel_count!(n, run_n(self, options), n => Err(ScenarioError::WheelCount(n)))
     }
 
     /// The largest voltage following the reference exactly needs under the controller's
     /// model, V (`None` for a controller without a model, an open loop).
     pub fn required_peak_voltage(&self) -> Result<Option<f64>, ScenarioError> {
         let n = self.check_wheels()?;
-        dispatch!(n, peak_n(self))
+        crate::with_wheel_count!(n, peak_n(self), n => Err(ScenarioError::WheelCount(n)))
     }
 
     /// Runs the closed loop `repeat` times (built once, no log, no preflight) and returns the
     /// wall time of each run, seconds.
     pub fn time_runs(&self, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
         let n = self.check_wheels()?;
-        dispatch!(n, time_n(self, repeat))
+        crate::with_wheel_count!(n, time_n(self, repeat), n => Err(ScenarioError::WheelCount(n)))
     }
 }
 

@@ -277,9 +277,9 @@ fn fig7_fused_keeps_heading_and_final_error_and_beats_the_ctlc_sideways() {
     let (lat, head, fin, _) = fig7_response(&fig7_slip_aware_fused());
     assert!(head <= 0.03, "peak heading {head}");
     assert!(fin <= 5e-3, "final {fin}");
-    // the target is 5 mm; measured 7.1 mm (seed 1; 4.1 to 7.1 over seeds 1 to 3): the fused
+    // the target is 5 mm; measured 5.15 mm (seed 1; 4.4 to 5.2 over seeds 1 to 3): the fused
     // estimate's error after the hit, the true-state run stays at 1 mm
-    assert!(lat <= 7.5e-3, "peak lateral {lat}");
+    assert!(lat <= 5.5e-3, "peak lateral {lat}");
     // the paper's CTLC with the same sensors, for contrast
     let (ctlc_lat, ctlc_head, _, _) = fig7_response(&{
         let mut s = scenario::fig7(ModelVariant::Consistent);
