@@ -32,7 +32,8 @@
 //!    gives the floor's whole grip at that slip: more would only spin it. The plant's damping
 //!    per body axis is estimated by recursive least squares on the observer's output and fed
 //!    forward (at the reference twist). Optionally (`estimate_mu`, off by default) the floor's
-//!    μ is bounded from below by the body's acceleration while the wheels slip together.
+//!    μ is estimated from each slipping wheel's hub force (the drive law) with the traction law
+//!    and the friction ellipse inverted; it then sets the grip the allocation plans with.
 //!
 //! No heap, `no_std`, generic over the float and the wheel count.
 
@@ -161,6 +162,8 @@ pub struct SlipAwareState<T: Real, const N: usize> {
     pub u: SVector<T, N>,
     /// The hub accelerations commanded at the last update, m/s².
     pub hub_accel: SVector<T, N>,
+    /// The wheels' rim speeds at the last update, m/s (`None` before the first).
+    pub rim_speed: Option<SVector<T, N>>,
     /// The body twist at the last update, and the centre of gravity's acceleration measured
     /// from it, low-passed over 20 ms (the loads follow it), body frame, m/s².
     pub twist_prev: Option<Vector3<T>>,
@@ -316,6 +319,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             saturated: false,
             u: SVector::zeros(),
             hub_accel: SVector::zeros(),
+            rim_speed: None,
             twist_prev: None,
             accel_measured: Vector2::zeros(),
             loads: [T::zero(); N],
@@ -379,6 +383,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         self.state.share = [T::one(); N];
         self.state.saturated = false;
         self.state.twist_prev = None;
+        self.state.rim_speed = None;
     }
 
     /// The damping the controller currently believes in, per body axis (the model's diagonal
@@ -499,24 +504,47 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
                 *sh = if target < *sh { target } else { (*sh + dt / T::lit(0.1)).min(target) };
                 *sh = sh.max(T::lit(0.05));
             }
-            // μ from what the floor gives while the wheels slip together: the body's
-            // acceleration then is the friction's, |m a| = μ m g σ(s / v_s) with s the median
-            // slip (each wheel on its friction ellipse as far as the traction law puts it; the
-            // rollers' drag, small while launching, is neglected: a lower bound otherwise);
-            // without such evidence the estimate relaxes to the prior (60 s)
+            // μ, wheel by wheel, from the traction law inverted: a wheel slipping by s past the
+            // threshold pushes the floor with its hub force f (the drive law: the voltage it
+            // had, its rim's speed and acceleration), and the plant's law is f = μ N σ(s/v_s)
+            // scaled back onto the friction ellipse when the rollers' drag B (their model
+            // force) takes part of it; solved for μ. Loads from the measured acceleration.
+            // Without such evidence the estimate relaxes to the prior (60 s).
             if tr.estimate_mu && dt > zero {
-                let (sigma, _) = tr.slip_law.sigma_and_slope(median_slip / tr.slip_speed_m_s);
+                let rims = self.j * v + slip;
+                let roller = self.h_f * v;
+                let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &self.state.accel_measured);
+                let least = T::lit(0.2) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
+                let (mut sum, mut count) = (zero, 0usize);
+                if let Some(prev) = self.state.rim_speed {
+                    for i in 0..N {
+                        let (sigma, _) = tr.slip_law.sigma_and_slope(slip[i].abs() / tr.slip_speed_m_s);
+                        if slip[i].abs() <= thr || loads[i] < least || sigma < T::lit(0.3) {
+                            continue;
+                        }
+                        let f = self.drive.hub_force(self.state.u[i], rims[i], (rims[i] - prev[i]) / dt).abs();
+                        let b = (self.drive.roller_damping * roller[i] / tr.roller_grip_ratio).abs();
+                        // X = (μN)²: σ² X² − f² σ² X − f² b² = 0 on the ellipse; μN = f/σ inside it
+                        let inside = f / sigma;
+                        let mu_n = if (sigma * sigma + (b / inside) * (b / inside)) <= one {
+                            inside
+                        } else {
+                            let (s2, f2) = (sigma * sigma, f * f);
+                            ((f2 * s2 + (f2 * f2 * s2 * s2 + T::lit(4.0) * s2 * f2 * b * b).sqrt()) / (T::lit(2.0) * s2)).sqrt()
+                        };
+                        sum += mu_n / loads[i];
+                        count += 1;
+                    }
+                }
                 let mu = self.state.mu;
-                let a = self.state.accel_measured.norm();
-                // only while the robot accelerates (> 0.05 g): at a steady speed the hub
-                // traction and the rollers' drag cancel in the body's acceleration
-                self.state.mu = if slipping_now && sigma > T::lit(0.5) && a > T::lit(0.05) * tr.gravity_m_s2 {
-                    let sample = a / (tr.gravity_m_s2 * sigma);
-                    mu + (dt / T::lit(0.05)).min(one) * (sample - mu)
+                self.state.mu = if count > 0 {
+                    let sample = sum / T::lit(count as f64);
+                    mu + (dt / T::lit(0.1)).min(one) * (sample - mu)
                 } else {
                     mu + (dt / T::lit(60.0)).min(one) * (tr.floor_mu - mu)
                 }
                 .clamp(T::lit(0.02), T::lit(10.0));
+                self.state.rim_speed = Some(rims);
             }
         }
 

@@ -316,24 +316,25 @@ fn the_damping_estimate_converges_on_the_slipping_plant() {
 }
 
 #[test]
-fn the_floor_mu_estimate_is_a_lower_bound_found_while_the_wheels_slip() {
-    // a launch asking for 6.7 m/s² on a floor of μ = 0.5 (4.9 m/s² of grip), the controller
-    // told μ = 1.5 and asked to estimate it: while the wheels slip together the body's own
-    // acceleration bounds the floor's μ from below (the rollers' drag takes a share the
-    // estimate cannot see), and traction control holds the spinning wheels near 2 v_s
-    let mut s = fig7_slip_aware();
-    s.trajectory = scenario::TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.0, 0.3).unwrap());
-    s.duration_s = 1.5;
-    if let PlantSpec::Slipping { slip, terrain } = &mut s.plant {
-        slip.floor_mu = 0.5;
-        *terrain = Terrain::default();
+fn the_floor_mu_estimate_converges_where_the_wheels_slip() {
+    // a launch asking for 6.7 m/s² on floors of μ = 0.3 and 0.5 (less grip than that), the
+    // controller told μ = 1.5 and asked to estimate it: each slipping wheel's hub force (the
+    // drive law) against the traction law and friction ellipse, inverted, gives the floor's μ
+    for floor in [0.3, 0.5] {
+        let mut s = fig7_slip_aware();
+        s.trajectory = scenario::TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.0, 0.3).unwrap());
+        s.duration_s = 1.5;
+        if let PlantSpec::Slipping { slip, terrain } = &mut s.plant {
+            slip.floor_mu = floor;
+            *terrain = Terrain::default();
+        }
+        if let ControlLaw::SlipAware { traction: Some(t), .. } = &mut s.controller.law {
+            t.estimate_mu = true;
+        }
+        let c = run_keeping(&s, &RobotParams::paper());
+        let mu = c.inner.mu_estimate();
+        assert!((mu - floor).abs() < 0.05 * floor.max(0.5), "floor {floor}: estimate {mu}");
     }
-    if let ControlLaw::SlipAware { traction: Some(t), .. } = &mut s.controller.law {
-        t.estimate_mu = true;
-    }
-    let c = run_keeping(&s, &RobotParams::paper());
-    let mu = c.inner.mu_estimate();
-    assert!(mu > 0.25 && mu < 0.6, "mu estimate {mu}");
 }
 
 #[test]
