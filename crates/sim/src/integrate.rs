@@ -1,15 +1,23 @@
-//! Integrators: classical RK4 (fixed step), a semi-implicit Euler for stiff wheels, and an
-//! adaptive Dormand–Prince 5(4). docs/INTEGRATORS.md compares them on the slipping plant.
+//! Integrators, all of them here and each working on any [`Plant`]: classical RK4 (fixed
+//! step), a semi-implicit Euler and Verwer's Rosenbrock-W ROS2 for the plant's stiff diagonal,
+//! an adaptive driver for ROS2, and an adaptive Dormand–Prince 5(4). docs/INTEGRATORS.md
+//! compares them on the slipping plant. Hand-written rather than a crate's: they run inside a
+//! 1 kHz loop with no allocation, on the states' own types.
 
 use core::ops::{Add, Mul};
 
 use nalgebra::SVector;
+
+use crate::plant::Plant;
 
 /// A state an ODE integrator can combine linearly and measure.
 pub trait OdeState: Copy + Add<Output = Self> + Mul<f64, Output = Self> {
     /// The largest `|err_i| / (atol + rtol · max(|a_i|, |b_i|))` over the components: the
     /// error measure of adaptive step control.
     fn scaled_error(err: &Self, a: &Self, b: &Self, atol: f64, rtol: f64) -> f64;
+
+    /// `f(self_i, other_i)` component by component (the stiff integrators' diagonal solves).
+    fn zip_map(&self, other: &Self, f: impl Fn(f64, f64) -> f64) -> Self;
 }
 
 /// [`OdeState::scaled_error`] over matching slices.
@@ -21,6 +29,54 @@ impl<const D: usize> OdeState for SVector<f64, D> {
     fn scaled_error(err: &Self, a: &Self, b: &Self, atol: f64, rtol: f64) -> f64 {
         scaled_error_of(err.as_slice(), a.as_slice(), b.as_slice(), atol, rtol)
     }
+
+    fn zip_map(&self, other: &Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        nalgebra::Matrix::zip_map(self, other, f)
+    }
+}
+
+/// One step of [`Integrator::SemiImplicitEuler`] on `plant`: explicit Euler, with the stiff
+/// components ([`Plant::derivatives_and_stiffness`]) linearly implicit,
+/// `Δx_i = h f_i / (1 − h ∂f_i/∂x_i)`. Without stiff components, explicit Euler.
+pub fn semi_implicit_euler_step<const N: usize, P: Plant<N> + ?Sized>(
+    plant: &P,
+    t: f64,
+    x: &P::State,
+    u: &SVector<f64, N>,
+    h: f64,
+) -> P::State {
+    let (d, stiff) = plant.derivatives_and_stiffness(t, x, u);
+    match stiff {
+        None => *x + d * h,
+        Some(j) => *x + d.zip_map(&j, |di, ji| h * di / (1.0 - h * ji)),
+    }
+}
+
+/// Verwer's ROS2 ([`Integrator::RosenbrockW2`]) on `plant` with `W = I − γ h diag(stiffness)`
+/// ([`Plant::derivatives_and_stiffness`]; none stiff: Heun's method): the second-order step
+/// and its embedded first-order solution `x + h k1`, for step control.
+pub fn rosenbrock_w2_pair<const N: usize, P: Plant<N> + ?Sized>(
+    plant: &P,
+    t: f64,
+    x: &P::State,
+    u: &SVector<f64, N>,
+    h: f64,
+) -> (P::State, P::State) {
+    const GAMMA: f64 = 1.0 + core::f64::consts::FRAC_1_SQRT_2;
+    let (f1, stiff) = plant.derivatives_and_stiffness(t, x, u);
+    let w_inv = |v: P::State| match &stiff {
+        None => v,
+        Some(j) => v.zip_map(j, |vi, ji| vi / (1.0 - GAMMA * h * ji)),
+    };
+    let k1 = w_inv(f1);
+    let f2 = plant.derivatives(t + h, &(*x + k1 * h), u);
+    let k2 = w_inv(f2 + k1 * (-2.0));
+    (*x + k1 * (1.5 * h) + k2 * (0.5 * h), *x + k1 * h)
+}
+
+/// The second-order step of [`rosenbrock_w2_pair`].
+pub fn rosenbrock_w2_step<const N: usize, P: Plant<N> + ?Sized>(plant: &P, t: f64, x: &P::State, u: &SVector<f64, N>, h: f64) -> P::State {
+    rosenbrock_w2_pair(plant, t, x, u, h).0
 }
 
 /// How the plant is integrated between control samples.
@@ -159,6 +215,22 @@ pub fn adaptive<S: OdeState>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn without_stiff_components_the_stiff_methods_are_euler_and_heun() {
+        use crate::plant::ModelPlant;
+        use omnitrack_core::{DynamicModel, ModelVariant, RobotParams, WheelLayout};
+        let lay = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+        let plant = ModelPlant::new(DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::Consistent).unwrap());
+        let x = nalgebra::Vector6::new(0.3, -0.2, 1.0, 0.5, -0.4, 3.0);
+        let u = SVector::<f64, 4>::new(10.0, -3.0, 7.0, 20.0);
+        let h = 1e-3;
+        let f = |s: &nalgebra::Vector6<f64>| plant.derivatives(0.0, s, &u);
+        assert_eq!(semi_implicit_euler_step(&plant, 0.0, &x, &u, h), x + f(&x) * h);
+        let k1 = f(&x);
+        let heun = x + (k1 + f(&(x + k1 * h))) * (0.5 * h);
+        assert!((rosenbrock_w2_step(&plant, 0.0, &x, &u, h) - heun).amax() < 1e-15);
+    }
     use nalgebra::Vector2;
 
     #[test]

@@ -44,23 +44,11 @@ pub trait Plant<const N: usize> {
         None
     }
 
-    /// One step of [`crate::Integrator::SemiImplicitEuler`]: explicit Euler by default; a
-    /// plant with stiff parts treats them implicitly.
-    fn semi_implicit_step(&self, t_s: f64, state: &Self::State, u: &SVector<f64, N>, h_s: f64) -> Self::State {
-        *state + self.derivatives(t_s, state, u) * h_s
-    }
-
-    /// One step of [`crate::Integrator::RosenbrockW2`]. The default treats nothing as stiff,
-    /// which makes it Heun's method; a plant with stiff parts overrides it.
-    fn rosenbrock_w2_step(&self, t_s: f64, x: &Self::State, u: &SVector<f64, N>, h: f64) -> Self::State {
-        self.rosenbrock_w2_pair(t_s, x, u, h).0
-    }
-
-    /// [`Plant::rosenbrock_w2_step`] and its embedded first-order solution `x + h k1`.
-    fn rosenbrock_w2_pair(&self, t_s: f64, x: &Self::State, u: &SVector<f64, N>, h: f64) -> (Self::State, Self::State) {
-        let k1 = self.derivatives(t_s, x, u);
-        let k2 = self.derivatives(t_s + h, &(*x + k1 * h), u) + k1 * (-2.0);
-        (*x + k1 * (1.5 * h) + k2 * (0.5 * h), *x + k1 * h)
+    /// `ẋ` and, for the components a stiff integrator should treat implicitly, their own
+    /// stiffness `∂ẋ_i/∂x_i` (zero elsewhere; `None`: nothing is stiff). The integrators of
+    /// [`crate::integrate`] use it; a plant computes it with its derivative, in one evaluation.
+    fn derivatives_and_stiffness(&self, t_s: f64, state: &Self::State, u: &SVector<f64, N>) -> (Self::State, Option<Self::State>) {
+        (self.derivatives(t_s, state, u), None)
     }
 
     /// One classical RK4 step of `h_s` seconds from `t_s` under constant voltages `u`.

@@ -7,7 +7,7 @@ use crate::controller::Controller;
 use crate::feedback::{Feedback, FeedbackInfo, Truth};
 use crate::plant::WheelReport;
 
-use crate::integrate::{Integrator, OdeState, adaptive, dp45, rk4_step};
+use crate::integrate::{Integrator, OdeState, adaptive, dp45, rk4_step, rosenbrock_w2_pair, rosenbrock_w2_step, semi_implicit_euler_step};
 use crate::plant::Plant;
 
 /// When the controller runs.
@@ -270,17 +270,17 @@ where
                     }
                     Integrator::RosenbrockW2 => {
                         for j in 0..substeps {
-                            x = plant.rosenbrock_w2_step(t + j as f64 * h, &x, &u, h);
+                            x = rosenbrock_w2_step(plant, t + j as f64 * h, &x, &u, h);
                         }
                     }
                     Integrator::SemiImplicitEuler => {
                         for j in 0..substeps {
-                            x = plant.semi_implicit_step(t + j as f64 * h, &x, &u, h);
+                            x = semi_implicit_euler_step(plant, t + j as f64 * h, &x, &u, h);
                         }
                     }
                     Integrator::RosenbrockW2Adaptive { rtol } => {
                         let (x1, h_next) = adaptive(
-                            |tt, s: &P::State, hh| plant.rosenbrock_w2_pair(tt, s, &u, hh),
+                            |tt, s: &P::State, hh| rosenbrock_w2_pair(plant, tt, s, &u, hh),
                             t,
                             &x,
                             t + period,

@@ -139,6 +139,14 @@ impl<const N: usize> OdeState for SlipState<N> {
             .max(f(e.wheel_speed.as_slice(), a.wheel_speed.as_slice(), b.wheel_speed.as_slice(), atol, rtol))
             .max(f(e.current.as_slice(), a.current.as_slice(), b.current.as_slice(), atol, rtol))
     }
+
+    fn zip_map(&self, o: &Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Self {
+            body: self.body.zip_map(&o.body, &f),
+            wheel_speed: self.wheel_speed.zip_map(&o.wheel_speed, &f),
+            current: self.current.zip_map(&o.current, &f),
+        }
+    }
 }
 
 /// Everything the plant computes at one instant: the derivative and its parts.
@@ -472,39 +480,12 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
         Some(self.evaluate(t_s, state, u).wheels)
     }
 
-    /// ROS2 with W = I − γ h diag(stiff part): wheel spins (their own slip stiffness) and
-    /// currents (−R_a/L_a); explicit in the body. See [`crate::Integrator::RosenbrockW2`].
-    fn rosenbrock_w2_pair(&self, t_s: f64, x: &SlipState<N>, u: &SVector<f64, N>, h: f64) -> (SlipState<N>, SlipState<N>) {
-        const GAMMA: f64 = 1.0 + core::f64::consts::FRAC_1_SQRT_2;
+    /// The wheel spins' own slip stiffness ([`Evaluation::wheel_stiffness`]) and, with
+    /// inductance, the currents' `−R_a / L_a`; the body is not stiff.
+    fn derivatives_and_stiffness(&self, t_s: f64, x: &SlipState<N>, u: &SVector<f64, N>) -> (SlipState<N>, Option<SlipState<N>>) {
         let ev = self.evaluate(t_s, x, u);
         let el = if self.slip.armature_inductance_h > 0.0 { -self.p.armature_resistance / self.slip.armature_inductance_h } else { 0.0 };
-        let w_inv = |v: SlipState<N>| {
-            let mut o = v;
-            for i in 0..N {
-                o.wheel_speed[i] /= 1.0 - GAMMA * h * ev.wheel_stiffness[i];
-                o.current[i] /= 1.0 - GAMMA * h * el;
-            }
-            o
-        };
-        let k1 = w_inv(ev.derivative);
-        let f2 = self.eval(t_s + h, &(*x + k1 * h), u, false).derivative;
-        let k2 = w_inv(f2 + k1 * (-2.0));
-        (*x + k1 * (1.5 * h) + k2 * (0.5 * h), *x + k1 * h)
-    }
-
-    /// Explicit Euler for the body, linearly implicit Euler for each wheel's spin (and
-    /// current): `Δω = h f / (1 − h ∂f/∂ω)` with the wheel's own stiffness
-    /// ([`Evaluation::wheel_stiffness`]).
-    fn semi_implicit_step(&self, t_s: f64, x: &SlipState<N>, u: &SVector<f64, N>, h: f64) -> SlipState<N> {
-        let ev = self.evaluate(t_s, x, u);
-        let d = &ev.derivative;
-        let mut next = SlipState { body: x.body + d.body * h, wheel_speed: x.wheel_speed, current: x.current };
-        for i in 0..N {
-            next.wheel_speed[i] += h * d.wheel_speed[i] / (1.0 - h * ev.wheel_stiffness[i]);
-            let tau_e =
-                if self.slip.armature_inductance_h > 0.0 { -self.p.armature_resistance / self.slip.armature_inductance_h } else { 0.0 };
-            next.current[i] += h * d.current[i] / (1.0 - h * tau_e);
-        }
-        next
+        let stiff = SlipState { body: SVector::zeros(), wheel_speed: SVector::from(ev.wheel_stiffness), current: SVector::repeat(el) };
+        (ev.derivative, Some(stiff))
     }
 }

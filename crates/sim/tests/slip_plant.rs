@@ -90,6 +90,10 @@ impl OdeState for Aug {
     fn scaled_error(e: &Self, a: &Self, b: &Self, atol: f64, rtol: f64) -> f64 {
         SlipState::scaled_error(&e.0, &a.0, &b.0, atol, rtol)
     }
+
+    fn zip_map(&self, o: &Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        Aug(self.0.zip_map(&o.0, &f), self.1.zip_map(&o.1, &f))
+    }
 }
 
 fn energy_imbalance(slip: SlipParams, u: impl Fn(f64) -> SVector<f64, 4>) -> (f64, SVector<f64, 7>) {
