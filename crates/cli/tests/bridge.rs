@@ -122,6 +122,7 @@ fn malformed_lines_nan_and_wrong_column_counts_are_answered_with_zero_volts() {
         "0.001 1 1 1 1",
         "\u{fffd}\u{1}garbage",
         "0.002 1 2 3 4 5",
+        "0.002 1e200 0 0 0",
     ];
     for l in good.iter().chain(bad.iter()) {
         writeln!(stdin, "{l}").unwrap();
@@ -140,8 +141,12 @@ fn malformed_lines_nan_and_wrong_column_counts_are_answered_with_zero_volts() {
     assert!(stderr.contains("`one` is not a number"), "{stderr}");
     assert!(stderr.contains("NaN is not a finite number") && stderr.contains("inf is not a finite number"), "{stderr}");
     assert!(stderr.contains("does not come after"), "{stderr}");
+    // a wheel at 1e200 rad/s is refused, not fed to the estimator (it used to poison every
+    // later answer with NaN)
+    assert!(stderr.contains("wheel 1 speed") && stderr.contains("beyond the plausible"), "{stderr}");
     assert!(!stderr.contains("panicked"));
     assert_ne!(replies.last().unwrap(), "0.000 0.000 0.000 0.000", "good lines are answered again");
+    assert!(replies.iter().all(|r| !r.contains("NaN")), "{replies:?}");
 }
 
 #[test]

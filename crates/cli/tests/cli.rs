@@ -455,3 +455,23 @@ fn the_robustness_study_writes_its_table_plot_and_report() {
     assert!(row("friction x0", "slip-aware") < 4e-3, "{csv}");
     assert!(so.contains("| friction x0 |"), "{so}");
 }
+
+#[test]
+fn an_unlimited_supply_runs_and_plots_no_limit_line() {
+    // voltage_limit_v = inf is "no limit": it used to be stored as 1.8e308 V and the voltage
+    // plot tried to draw lines there, for ever
+    let good = std::fs::read_to_string(repo().join("configs/scenarios/fig5.toml")).unwrap();
+    let robots = repo().join("configs/robots").canonicalize().unwrap();
+    let edited =
+        good.replacen("voltage_limit_v = 24.0", "voltage_limit_v = inf", 1).replace("\"../robots/", &format!("\"{}/", robots.display()));
+    assert!(edited.contains("voltage_limit_v = inf"));
+    let dir = tmp("unlimited");
+    std::fs::write(dir.join("s.toml"), edited).unwrap();
+    let o = bin().arg("run").arg(dir.join("s.toml")).arg("--out").arg(dir.join("out")).output().unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{so}\n{se}");
+    let svg = std::fs::read_to_string(dir.join("out").join("voltages.svg")).unwrap();
+    assert!(!svg.contains("V limit"), "no limit line for no limit");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out").join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["saturated_fraction"].as_f64(), Some(0.0));
+}

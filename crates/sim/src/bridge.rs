@@ -81,6 +81,21 @@ pub enum LineError {
         /// The value.
         value: f64,
     },
+    /// A measurement no robot can make (a wheel at hundreds of m/s): a corrupted line.
+    #[error("column `{name}`: {value} {unit} is beyond the plausible ±{limit} {unit}")]
+    Implausible {
+        /// The measurement's name.
+        name: String,
+        /// Its value.
+        value: f64,
+        /// The bound.
+        limit: f64,
+        /// Its unit.
+        unit: &'static str,
+    },
+    /// The controller's answer was not finite (its estimate had gone astray): 0 V is sent.
+    #[error("the controller's voltages were not finite; answering 0 V")]
+    NonFiniteCommand,
     /// Time did not increase.
     #[error("t = {t} s does not come after the previous t = {previous} s")]
     TimeNotIncreasing {
@@ -159,6 +174,12 @@ impl Columns {
     }
 }
 
+/// Wheel speeds beyond this are refused as corrupted, rad/s (80 m/s at an 8 cm wheel).
+pub const MAX_WHEEL_SPEED_RAD_S: f64 = 1e3;
+
+/// Yaw rates beyond this are refused as corrupted, rad/s.
+pub const MAX_GYRO_RAD_S: f64 = 100.0;
+
 /// The controller and estimator behind the bridge, for a robot with N wheels.
 pub struct Bridge<const N: usize> {
     columns: Columns,
@@ -220,6 +241,7 @@ impl<const N: usize> Bridge<N> {
         let c = &self.columns;
         let mut speeds = SVector::<f64, N>::zeros();
         let mut counts = [0i64; N];
+        let mut counts_now = None;
         match c.kind {
             Wheels::Speeds => {
                 for (i, &col) in c.wheels.iter().enumerate() {
@@ -236,8 +258,27 @@ impl<const N: usize> Bridge<N> {
                 for i in 0..N {
                     counts[i] = now[i] as i64;
                 }
-                self.counts_prev = Some(now);
+                counts_now = Some(now);
             }
+        }
+        // refused like a malformed line, before anything is remembered of it
+        for (i, w) in speeds.iter().enumerate() {
+            if !(w.abs() <= MAX_WHEEL_SPEED_RAD_S) {
+                return Err(LineError::Implausible {
+                    name: format!("wheel {} speed", i + 1),
+                    value: *w,
+                    limit: MAX_WHEEL_SPEED_RAD_S,
+                    unit: "rad/s",
+                });
+            }
+        }
+        if let Some(g) = c.gyro.map(|i| v[i])
+            && !(g.abs() <= MAX_GYRO_RAD_S)
+        {
+            return Err(LineError::Implausible { name: "gyro".into(), value: g, limit: MAX_GYRO_RAD_S, unit: "rad/s" });
+        }
+        if let Some(now) = counts_now {
+            self.counts_prev = Some(now);
         }
         let mut poses = Vec::new();
         if let Some([ix, iy, ith]) = c.pose {
@@ -254,6 +295,10 @@ impl<const N: usize> Bridge<N> {
         let (est, info) = self.feedback.step(&m);
         self.controller.measure_wheels(&m.wheel_speeds_rad_s);
         let cmd = self.controller.command(t, &est, &trajectory.sample(t));
+        if !cmd.u.iter().all(|x| x.is_finite()) {
+            self.feedback.applied(&SVector::zeros());
+            return Err(LineError::NonFiniteCommand);
+        }
         self.feedback.applied(&cmd.u);
         Ok((cmd.u, info))
     }

@@ -39,6 +39,13 @@ pub trait Controller<const N: usize> {
     }
 }
 
+/// A limit's volts for reports: infinite for [`VoltageLimit::unlimited`] (which stores the
+/// largest float so that the no_std core needs no infinity), so that plots and messages see
+/// "no limit" rather than 1.8e308 V.
+pub fn limit_v(limit: &VoltageLimit<f64>) -> f64 {
+    if limit.max_abs_v() >= f64::MAX { f64::INFINITY } else { limit.max_abs_v() }
+}
+
 impl<const N: usize> Controller<N> for Ctlc<f64, N> {
     #[inline]
     fn command(&mut self, _t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N> {
@@ -46,7 +53,7 @@ impl<const N: usize> Controller<N> for Ctlc<f64, N> {
     }
 
     fn voltage_limit_v(&self) -> f64 {
-        self.limit().max_abs_v()
+        limit_v(self.limit())
     }
 
     fn required_voltages(&self, reference: &Reference<f64>) -> Option<SVector<f64, N>> {
@@ -91,7 +98,7 @@ impl<const N: usize> Controller<N> for SlipAwareLoop<N> {
     }
 
     fn voltage_limit_v(&self) -> f64 {
-        self.inner.limit().max_abs_v()
+        limit_v(self.inner.limit())
     }
 
     fn measure_wheels(&mut self, wheel_speeds_rad_s: &SVector<f64, N>) {
@@ -183,7 +190,7 @@ impl<const N: usize> Controller<N> for OpenLoop<N> {
     }
 
     fn voltage_limit_v(&self) -> f64 {
-        self.limit.max_abs_v()
+        limit_v(&self.limit)
     }
 }
 
