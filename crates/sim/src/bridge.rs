@@ -263,7 +263,7 @@ impl<const N: usize> Bridge<N> {
         }
         // refused like a malformed line, before anything is remembered of it
         for (i, w) in speeds.iter().enumerate() {
-            if !(w.abs() <= MAX_WHEEL_SPEED_RAD_S) {
+            if !w.is_finite() || w.abs() > MAX_WHEEL_SPEED_RAD_S {
                 return Err(LineError::Implausible {
                     name: format!("wheel {} speed", i + 1),
                     value: *w,
@@ -273,7 +273,7 @@ impl<const N: usize> Bridge<N> {
             }
         }
         if let Some(g) = c.gyro.map(|i| v[i])
-            && !(g.abs() <= MAX_GYRO_RAD_S)
+            && (!g.is_finite() || g.abs() > MAX_GYRO_RAD_S)
         {
             return Err(LineError::Implausible { name: "gyro".into(), value: g, limit: MAX_GYRO_RAD_S, unit: "rad/s" });
         }
