@@ -475,3 +475,10 @@ fn an_unlimited_supply_runs_and_plots_no_limit_line() {
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("out").join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["saturated_fraction"].as_f64(), Some(0.0));
 }
+
+#[test]
+fn an_unstable_loop_stops_with_a_message_and_a_nonzero_exit() {
+    // a 4 s control period on Fig. 5: the sampled loop is unstable; it used to run to the end
+    // and report a 1.4e18 m error with exit 0
+    bad_scenario_file("fig5.toml", "period-4", "period_s = 0.001", "period_s = 4.0", "is no longer physical");
+}

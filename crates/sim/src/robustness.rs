@@ -203,7 +203,9 @@ pub fn robustness(scenario: &Scenario, progress: &mut dyn FnMut(usize, usize, &s
                     let e = (0..t.len()).filter(|&k| t[k] >= settle).map(|k| ex[k].hypot(ey[k])).fold(0.0, f64::max);
                     (e, r.summary.max_heading_error_rad, r.summary.saturated_fraction, false)
                 }
-                Err(ScenarioError::Sim(crate::sim::SimError::Diverged { .. })) => (f64::INFINITY, f64::INFINITY, 1.0, true),
+                Err(ScenarioError::Sim(crate::sim::SimError::Diverged { .. } | crate::sim::SimError::Unphysical { .. })) => {
+                    (f64::INFINITY, f64::INFINITY, 1.0, true)
+                }
                 Err(e) => return Err(e),
             };
             rows.push(RobustnessRow {

@@ -146,6 +146,33 @@ pub enum SimError {
         /// When.
         t_s: f64,
     },
+    /// The state left every physical range (a robot faster than 1 km/s, spinning faster than
+    /// 10⁴ rad/s or 1000 km away): the closed loop is unstable, most often a control period or
+    /// integrator step too long for the gains or the plant.
+    #[error(
+        "the run stopped at t = {t_s} s: {what} is no longer physical (the closed loop is unstable;          a shorter controller.period_s or more plant.substeps usually cure it)"
+    )]
+    Unphysical {
+        /// When.
+        t_s: f64,
+        /// What, with its value.
+        what: String,
+    },
+}
+
+/// What of a state no robot reaches, if anything: speed beyond 1 km/s, yaw rate beyond
+/// 10⁴ rad/s, a position 1000 km from the origin.
+fn unphysical(pose: &Vector3<f64>, twist: &Vector3<f64>) -> Option<String> {
+    let speed = twist.x.hypot(twist.y);
+    if speed > 1e3 {
+        Some(format!("the speed ({speed:.3e} m/s)"))
+    } else if twist.z.abs() > 1e4 {
+        Some(format!("the yaw rate ({:.3e} rad/s)", twist.z))
+    } else if pose.x.hypot(pose.y) > 1e6 {
+        Some(format!("the position ({:.3e} m from the origin)", pose.x.hypot(pose.y)))
+    } else {
+        None
+    }
 }
 
 /// How a run ended.
@@ -238,6 +265,9 @@ where
         let twist = plant.twist_body(&x);
         if !(pose.iter().chain(twist.iter()).all(|v| v.is_finite())) {
             return Err(SimError::Diverged { t_s: t });
+        }
+        if let Some(what) = unphysical(&pose, &twist) {
+            return Err(SimError::Unphysical { t_s: t, what });
         }
         let reference = trajectory.sample(t);
         let (estimate, info) = feedback.estimate(t, plant, &x);
