@@ -1,12 +1,12 @@
 //! `omnitrack control --stdio SCENARIO`: the controller and estimator of a scenario against a
-//! plant outside the program. The protocol is in `omnitrack_sim::bridge` and the README.
+//! plant outside the program. The protocol is in `omnitrack_sim::run::bridge` and the README.
 
 use std::io::{BufRead, Write};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use omnitrack_sim::bridge::{Bridge, Columns, format_voltages};
+use omnitrack_sim::run::bridge::{Bridge, Columns, format_voltages};
 use omnitrack_sim::{ControlLaw, FeedbackSpec, Scenario};
 
 use crate::config::BridgeFile;

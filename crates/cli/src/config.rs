@@ -12,7 +12,7 @@ use omnitrack_core::{
     Circle, CtlcGains, EkfConfig, FeedforwardForm, HeadingMode, ModelVariant, RobotParams, SaturationPolicy, SlipAwareGains, StraightLine,
     VoltageLimit,
 };
-use omnitrack_sim::scenario::SUPPORTED_WHEEL_COUNTS;
+use omnitrack_sim::run::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{
     ControlLaw, ControlTiming, ControllerSpec, EncoderConfig, FeedbackSpec, GyroConfig, Integrator, Obstacle, Patch, PlantSpec,
     PoseSensorConfig, Push, RobotSpec, Scenario, SegmentSpec, SensorConfig, SlipLaw, SlipParams, SupplyCheck, Terrain, TrajectorySpec,
@@ -529,7 +529,7 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
         _ => {
             let est = fb.estimator.as_ref();
             let pose = sensors.pose.ok_or_else(|| invalid(f, "feedback: kind = \"fused\" needs a [feedback.pose] sensor"))?;
-            let d = omnitrack_sim::feedback::example_ekf();
+            let d = omnitrack_sim::sensing::feedback::example_ekf();
             let ekf = EkfConfig {
                 // defaults: the estimator tuning of docs/ESTIMATION.md, one copy (it is the preset)
                 twist_sigma: est.and_then(|e| e.twist_sigma).map_or(d.twist_sigma, Vector3::from),
@@ -1165,12 +1165,12 @@ mod tests {
         let cut = &text[..text.find("[feedback.estimator]").unwrap()];
         let s = scenario_from_str(cut, "fig5_fused.toml", &Folder(dir)).unwrap();
         let FeedbackSpec::Fused { ekf, .. } = s.feedback else { panic!("fused") };
-        assert_eq!(ekf, omnitrack_sim::feedback::example_ekf());
+        assert_eq!(ekf, omnitrack_sim::sensing::feedback::example_ekf());
     }
 
     #[test]
     fn shipped_fig5_and_fig7_files_are_the_presets_the_benchmarks_run() {
-        use omnitrack_sim::scenario as sc;
+        use omnitrack_sim::run::scenario as sc;
         for (file, preset) in [
             ("fig5.toml", sc::fig5()),
             ("fig7.toml", sc::fig7(ModelVariant::Consistent)),
@@ -1198,7 +1198,7 @@ mod tests {
             assert_eq!(s, preset, "{file} and its preset in omnitrack-sim have drifted apart");
         }
         // the fused scenario's sensors and tuning are the presets tests and benchmarks use
-        assert_eq!(shipped("fig5_fused.toml").feedback, omnitrack_sim::feedback::example_fused(1));
+        assert_eq!(shipped("fig5_fused.toml").feedback, omnitrack_sim::sensing::feedback::example_fused(1));
     }
 
     fn err(text: &str) -> String {

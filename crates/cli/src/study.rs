@@ -13,7 +13,7 @@ use crate::plots::{self, Plot, Series};
 pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: usize) -> Result<()> {
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let (rows, gap) =
-        omnitrack_sim::study::integrators(s, reference_substeps, repeat.max(1)).with_context(|| format!("scenario `{}`", s.name))?;
+        omnitrack_sim::run::study::integrators(s, reference_substeps, repeat.max(1)).with_context(|| format!("scenario `{}`", s.name))?;
     let mut csv = String::from("method,setting,max_position_error_m,final_position_error_m,median_run_s\n");
     let mut md = format!(
         "Scenario `{}`, {} s simulated, control period {} s. Reference: Dormand-Prince at rtol 1e-10 \
@@ -76,10 +76,10 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
     Ok(())
 }
 
-/// `omnitrack study robustness`: runs [`omnitrack_sim::robustness::robustness`] and writes
+/// `omnitrack study robustness`: runs [`omnitrack_sim::run::robustness::robustness`] and writes
 /// `robustness.csv`, `robustness.md`, the plot (PNG + SVG) and `report.html`; prints the table.
 pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
-    use omnitrack_sim::robustness::{Candidate, robustness};
+    use omnitrack_sim::run::robustness::{Candidate, robustness};
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let rows = robustness(s, &mut |k, n, what| eprintln!("[{k}/{n}] {what}")).with_context(|| format!("scenario `{}`", s.name))?;
     let mm = |e: f64| if e.is_finite() { format!("{:.2}", e * 1e3) } else { "diverged".into() };

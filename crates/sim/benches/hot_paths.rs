@@ -8,7 +8,7 @@ use omnitrack_core::{
     Circle, Ctlc, CtlcGains, DynamicModel, Estimate, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout,
 };
 use omnitrack_sim::integrate::rk4_step;
-use omnitrack_sim::scenario::fig5;
+use omnitrack_sim::run::scenario::fig5;
 use omnitrack_sim::{ModelPlant, Plant, SummaryAccumulator, simulate};
 
 fn main() {
@@ -129,7 +129,7 @@ fn fig5_closed_loop_10s_1khz_c_baseline(b: Bencher) {
 
 /// The Fig. 7 slipping plant at cruise, with voltages near the cruise's.
 fn fig7_plant() -> (omnitrack_sim::SlipPlant<4>, omnitrack_sim::SlipState<4>, SVector<f64, 4>) {
-    let s = omnitrack_sim::scenario::fig7(ModelVariant::Consistent);
+    let s = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
     let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
     let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
     let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
@@ -153,13 +153,13 @@ fn slipping_plant_derivatives(b: Bencher) {
 #[divan::bench(sample_count = 20)]
 fn fig7_closed_loop_10s_slipping(b: Bencher) {
     // Fig. 7 for 10 s (the obstacle at 2 s), controller on consistent, Dormand–Prince rtol 1e-3
-    let mut s = omnitrack_sim::scenario::fig7(ModelVariant::Consistent);
+    let mut s = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
     s.duration_s = 10.0;
     b.bench_local(|| black_box(s.time_runs(1).unwrap()));
 }
 
 fn fused_feedback() -> (omnitrack_sim::Sensed<4>, omnitrack_core::Ctlc<f64, 4>) {
-    let spec = omnitrack_sim::feedback::example_fused(1);
+    let spec = omnitrack_sim::sensing::feedback::example_fused(1);
     let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let sensed = omnitrack_sim::Sensed::<4>::new(&spec, layout, 0.08, 14.0, Vector3::new(0.0, -0.5, 0.0)).unwrap();
     (sensed, ctlc::<f64>())
@@ -227,7 +227,7 @@ fn control_step_fused_with_delayed_pose(b: Bencher) {
 fn bridge_round_trip(b: Bencher) {
     // one line in, one line out, without the pipes: parse, estimate, control, format
     let (f, c) = fused_feedback();
-    let mut bridge = omnitrack_sim::bridge::Bridge::new(omnitrack_sim::bridge::Columns::default_for(4), f, Box::new(c), 1e-4);
+    let mut bridge = omnitrack_sim::run::bridge::Bridge::new(omnitrack_sim::run::bridge::Columns::default_for(4), f, Box::new(c), 1e-4);
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
     let mut k = 0usize;
     let mut line = String::new();
@@ -237,7 +237,7 @@ fn bridge_round_trip(b: Bencher) {
         use std::fmt::Write as _;
         let _ = write!(line, "{} -3.5 -3.6 3.5 3.6", k as f64 * 1e-3);
         let (u, _) = bridge.line(&traj, black_box(&line)).unwrap();
-        black_box(omnitrack_sim::bridge::format_voltages(&u))
+        black_box(omnitrack_sim::run::bridge::format_voltages(&u))
     });
 }
 

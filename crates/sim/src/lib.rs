@@ -1,25 +1,26 @@
 //! # omnitrack-sim
 //!
-//! The simulated robot and the loop that runs a controller against it:
+//! The simulated robot and the loop that runs a controller against it, by what things are:
 //!
-//! - [`plant`]: plants that only compute derivatives; their state lives outside them.
-//! - [`integrate`]: fixed-step integrators.
-//! - [`sim`]: the sampled control loop (state sampled, voltages held for one period) and the
-//!   continuous loop (controller evaluated at every integrator stage, as in the paper's
-//!   Simulink run).
-//! - [`log`]: the run's data as named columns, and its CSV form.
-//! - [`summary`]: tracking figures of a run.
-//! - [`preflight`]: whether a commanded motion is within the supply voltage, before a run.
-//! - [`controller`]: the [`Controller`] trait every consumer takes; the CTLC, the slip-aware
-//!   controller and open-loop schedules behind it.
-//! - [`robustness`]: the robustness study (controllers against plants unlike their model).
+//! - [`plant`]: plants, which only compute derivatives (and their stiff diagonal); the model
+//!   plant, [`plant::slipping`] (the slipping plant, MODEL.md §7) and [`plant::terrain`]
+//!   (obstacles, floor patches, pushes).
+//! - [`integrate`]: every integrator, each on any plant.
+//! - [`sensing`]: [`sensing::sensors`] (encoders, gyro, pose sensor) and [`sensing::feedback`]
+//!   (truth, odometry, the fused estimate).
+//! - [`run`]: [`run::controller`] (the [`Controller`] trait every consumer takes: the CTLC, the
+//!   slip-aware controller, open-loop schedules), [`run::scenario`] (a run's specification,
+//!   built into plant, controller and feedback), [`run::closed_loop`] (the sampled and the
+//!   continuous loop), [`run::log`], [`run::summary`], [`run::preflight`] (the supply check),
+//!   [`run::study`] and [`run::robustness`] (the studies), [`run::bridge`] (the stdio protocol).
+//! - [`with_wheel_count!`]: the one place a runtime wheel count becomes the const generic.
 //!
 //! Everything here is `f64` and SI.
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
 /// Calls `$f::<N>(args…)` with the const generic `N` equal to the runtime wheel count `$n`, for
-/// the supported counts 3 to 8 ([`scenario::SUPPORTED_WHEEL_COUNTS`]), and evaluates
+/// the supported counts 3 to 8 ([`run::scenario::SUPPORTED_WHEEL_COUNTS`]), and evaluates
 /// `$fallback` with the count bound to `$other` for any other: the one place a count read from
 /// a file becomes the core's const generic.
 ///
@@ -45,34 +46,23 @@ macro_rules! with_wheel_count {
     };
 }
 
-pub mod bridge;
-pub mod controller;
-pub mod feedback;
 pub mod integrate;
-pub mod log;
 pub mod plant;
-pub mod preflight;
-pub mod robustness;
-pub mod scenario;
-pub mod sensors;
-pub mod sim;
-pub mod slip;
-pub mod study;
-pub mod summary;
-pub mod terrain;
+pub mod run;
+pub mod sensing;
 
-pub use controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
-pub use feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 pub use integrate::{Integrator, OdeState, rk4_step};
-pub use log::{Log, LogRecorder};
+pub use plant::slipping::{SlipLaw, SlipParams, SlipPlant, SlipState};
+pub use plant::terrain::{Obstacle, Patch, Push, Terrain};
 pub use plant::{ModelPlant, Plant, WheelReport};
-pub use preflight::{Infeasible, PreflightReport, check_supply};
-pub use scenario::{
+pub use run::closed_loop::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
+pub use run::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
+pub use run::log::{Log, LogRecorder};
+pub use run::preflight::{Infeasible, PreflightReport, check_supply};
+pub use run::scenario::{
     ControlLaw, ControllerSpec, PlantSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SegmentSpec, SupplyCheck,
     TrajectorySpec,
 };
-pub use sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};
-pub use sim::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
-pub use slip::{SlipLaw, SlipParams, SlipPlant, SlipState};
-pub use summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};
-pub use terrain::{Obstacle, Patch, Push, Terrain};
+pub use run::summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};
+pub use sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+pub use sensing::sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};

@@ -2,7 +2,7 @@
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::{EkfConfig, ModelVariant, Odometry};
-use omnitrack_sim::scenario::{fig5, fig7};
+use omnitrack_sim::run::scenario::{fig5, fig7};
 use omnitrack_sim::{
     ControlLaw, ControllerSpec, FeedbackSpec, GyroConfig, Patch, PlantSpec, PoseSensorConfig, RunOptions, Scenario, SegmentSpec,
     SensorConfig, Terrain, TrajectorySpec,
@@ -10,14 +10,14 @@ use omnitrack_sim::{
 
 /// The shipped fused scenario's sensors without gyro bias and outliers (tests add them).
 fn sensors(seed: u64) -> SensorConfig {
-    let mut s = omnitrack_sim::feedback::example_sensors(seed);
+    let mut s = omnitrack_sim::sensing::feedback::example_sensors(seed);
     s.gyro = s.gyro.map(|g| GyroConfig { bias_rad_s: 0.0, ..g });
     s.pose = s.pose.map(|p| PoseSensorConfig { outlier_probability: 0.0, outlier_m: 0.0, ..p });
     s
 }
 
 fn ekf() -> EkfConfig<f64> {
-    omnitrack_sim::feedback::example_ekf()
+    omnitrack_sim::sensing::feedback::example_ekf()
 }
 
 fn fused(mut s: Scenario, sensors: SensorConfig, ekf: EkfConfig<f64>) -> Scenario {
@@ -164,7 +164,8 @@ fn average_nees(seeds: u64, at: &[usize]) -> Vec<f64> {
         let start = s.initial_pose_world + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 1e-3;
         let mut fb = omnitrack_sim::Sensed::<4>::new(&s.feedback, s.robot.layout::<4>().unwrap(), 0.08, 14.0, start).unwrap();
         let x0 = omnitrack_sim::ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
-        omnitrack_sim::sim::simulate_with(&plant, &mut ctlc, &mut fb, &s.trajectory, x0, s.duration_s, s.timing, &mut obs).unwrap();
+        omnitrack_sim::run::closed_loop::simulate_with(&plant, &mut ctlc, &mut fb, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)
+            .unwrap();
         for j in 0..at.len() {
             sums[j] += nees[j];
         }

@@ -91,7 +91,7 @@ fn steady_state_speed_under_constant_voltage_matches_e_v_equals_h_prime_u() {
     let plant = ModelPlant::new(m.clone());
     let v_target = Vector3::new(0.8, -0.3, 0.0);
     let u = m.allocate(&(m.e() * v_target));
-    let x = omnitrack_sim::sim::integrate_open_loop(&plant, Vector6::zeros(), &u, 3.0, 3000);
+    let x = omnitrack_sim::run::closed_loop::integrate_open_loop(&plant, Vector6::zeros(), &u, 3.0, 3000);
     // slowest time constant G/E = 20.4/279 s ≈ 73 ms: 3 s is > 40 time constants
     assert!((plant.twist_body(&x) - v_target).norm() < 1e-9, "{}", plant.twist_body(&x));
 }

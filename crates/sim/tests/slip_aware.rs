@@ -7,8 +7,8 @@ use omnitrack_core::{
     Ctlc, CtlcGains, Estimate, ModelVariant, Reference, RobotParams, SaturationPolicy, SlipAware, SlipAwareGains, StraightLine, Trajectory,
     VoltageLimit, WheelLayout,
 };
-use omnitrack_sim::controller::SlipAwareLoop;
-use omnitrack_sim::scenario::{self, fig5, fig5_slip_aware, fig7_slip_aware, fig7_slip_aware_fused, slip_aware_law};
+use omnitrack_sim::run::controller::SlipAwareLoop;
+use omnitrack_sim::run::scenario::{self, fig5, fig5_slip_aware, fig7_slip_aware, fig7_slip_aware_fused, slip_aware_law};
 use omnitrack_sim::{
     ControlLaw, ControlTiming, Controller, FeedbackSpec, Integrator, ModelPlant, Plant, PlantSpec, RunOptions, Scenario, SlipParams,
     SlipPlant, Terrain, disturbance_response, first_obstacle_contact, simulate,
@@ -283,7 +283,7 @@ fn fig7_fused_keeps_heading_and_final_error_and_beats_the_ctlc_sideways() {
     // the paper's CTLC with the same sensors, for contrast
     let (ctlc_lat, ctlc_head, _, _) = fig7_response(&{
         let mut s = scenario::fig7(ModelVariant::Consistent);
-        s.feedback = omnitrack_sim::feedback::example_fused(1);
+        s.feedback = omnitrack_sim::sensing::feedback::example_fused(1);
         s
     });
     assert!(lat < 0.6 * ctlc_lat && head < 0.1 * ctlc_head, "{lat} vs {ctlc_lat}, {head} vs {ctlc_head}");

@@ -5,7 +5,7 @@ use core::ops::{Add, Mul};
 use nalgebra::{SVector, Vector2, Vector3};
 use omnitrack_core::{DynamicModel, ModelVariant, RobotParams, WheelLayout};
 use omnitrack_sim::integrate::{OdeState, rk4_step};
-use omnitrack_sim::slip::{SlipParams, SlipPlant, SlipState};
+use omnitrack_sim::plant::slipping::{SlipParams, SlipPlant, SlipState};
 use omnitrack_sim::{ModelPlant, Obstacle, Plant, Terrain};
 
 fn layout() -> WheelLayout<f64, 4> {

@@ -7,7 +7,7 @@
 use nalgebra::Vector3;
 use omnitrack_core::{Reference, Trajectory};
 
-use crate::controller::Controller;
+use crate::run::controller::Controller;
 
 /// The largest voltage a motion needs, and where.
 #[derive(Debug, Clone, Copy, PartialEq)]

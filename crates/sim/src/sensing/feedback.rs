@@ -4,13 +4,13 @@ use nalgebra::{Matrix3, SVector, Vector3};
 use omnitrack_core::{EkfConfig, Estimate, Odometry, ParamError, PoseEkf, SlipCompensation, WheelLayout};
 
 use crate::plant::Plant;
-use crate::sensors::{Measurements, SensorConfig, SensorSuite};
+use crate::sensing::sensors::{Measurements, SensorConfig, SensorSuite};
 
 /// The sensors of `configs/scenarios/fig5_fused.toml`: 512-line quadrature encoders, a gyro
 /// (2 mrad/s noise, 0.5 mrad/s bias) and an omni-vision pose sensor (30 Hz, 5 mm / 5 mrad,
 /// 50 ms latency, 5 % dropouts, 1 % outliers of 0.5 m).
 pub fn example_sensors(seed: u64) -> SensorConfig {
-    use crate::sensors::{EncoderConfig, GyroConfig, PoseSensorConfig};
+    use crate::sensing::sensors::{EncoderConfig, GyroConfig, PoseSensorConfig};
     SensorConfig {
         encoder: EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
         gyro: Some(GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0005 }),

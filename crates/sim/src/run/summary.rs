@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use crate::sim::{Observer, Sample};
+use crate::run::closed_loop::{Observer, Sample};
 
 /// Tracking figures of one run. Errors are world-frame, `e = X − X_d`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -2,8 +2,8 @@
 //! evidence (docs/INTEGRATORS.md).
 
 use crate::integrate::Integrator;
-use crate::scenario::{RunOptions, Scenario, ScenarioError};
-use crate::sim::ControlTiming;
+use crate::run::closed_loop::ControlTiming;
+use crate::run::scenario::{RunOptions, Scenario, ScenarioError};
 
 /// One candidate's figures.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,8 +5,8 @@
 
 use omnitrack_core::{CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains};
 
-use crate::feedback::FeedbackSpec;
-use crate::scenario::{ControlLaw, PlantSpec, RobotSpec, RunOptions, Scenario, ScenarioError, SupplyCheck};
+use crate::run::scenario::{ControlLaw, PlantSpec, RobotSpec, RunOptions, Scenario, ScenarioError, SupplyCheck};
+use crate::sensing::feedback::FeedbackSpec;
 
 /// One way the plant's robot differs from the controller's model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -203,9 +203,9 @@ pub fn robustness(scenario: &Scenario, progress: &mut dyn FnMut(usize, usize, &s
                     let e = (0..t.len()).filter(|&k| t[k] >= settle).map(|k| ex[k].hypot(ey[k])).fold(0.0, f64::max);
                     (e, r.summary.max_heading_error_rad, r.summary.saturated_fraction, false)
                 }
-                Err(ScenarioError::Sim(crate::sim::SimError::Diverged { .. } | crate::sim::SimError::Unphysical { .. })) => {
-                    (f64::INFINITY, f64::INFINITY, 1.0, true)
-                }
+                Err(ScenarioError::Sim(
+                    crate::run::closed_loop::SimError::Diverged { .. } | crate::run::closed_loop::SimError::Unphysical { .. },
+                )) => (f64::INFINITY, f64::INFINITY, 1.0, true),
                 Err(e) => return Err(e),
             };
             rows.push(RobustnessRow {

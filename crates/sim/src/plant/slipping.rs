@@ -23,8 +23,8 @@ use omnitrack_core::error::{Domain, check};
 use omnitrack_core::{Drive, LoadSplit, ParamError, RobotParams, WheelLayout};
 
 use crate::integrate::OdeState;
+use crate::plant::terrain::{RideHeight, Terrain};
 use crate::plant::{Plant, WheelReport};
-use crate::terrain::{RideHeight, Terrain};
 
 /// The floor and the contact, beyond the robot's own parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]

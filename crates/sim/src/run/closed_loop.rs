@@ -3,9 +3,9 @@
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::{Command, Estimate, Reference, Trajectory};
 
-use crate::controller::Controller;
-use crate::feedback::{Feedback, FeedbackInfo, Truth};
 use crate::plant::WheelReport;
+use crate::run::controller::Controller;
+use crate::sensing::feedback::{Feedback, FeedbackInfo, Truth};
 
 use crate::integrate::{Integrator, OdeState, adaptive, dp45, rk4_step, rosenbrock_w2_pair, rosenbrock_w2_step, semi_implicit_euler_step};
 use crate::plant::Plant;

@@ -252,7 +252,7 @@ mod tests {
 
     fn cfg() -> SensorConfig {
         // the shipped fused scenario's sensors, at 50 Hz with no losses, for exact counting
-        let mut c = crate::feedback::example_sensors(7);
+        let mut c = crate::sensing::feedback::example_sensors(7);
         c.pose = c.pose.map(|p| PoseSensorConfig { rate_hz: 50.0, latency_s: 0.04, dropout: 0.0, outlier_probability: 0.0, ..p });
         c
     }

@@ -23,10 +23,10 @@
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::Trajectory;
 
-use crate::controller::Controller;
+use crate::run::controller::Controller;
 
-use crate::feedback::{FeedbackInfo, Sensed};
-use crate::sensors::Measurements;
+use crate::sensing::feedback::{FeedbackInfo, Sensed};
+use crate::sensing::sensors::Measurements;
 
 /// Where the wheel information comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,7 +2,7 @@
 
 use std::io::{self, Write};
 
-use crate::sim::{Observer, Sample};
+use crate::run::closed_loop::{Observer, Sample};
 
 /// A table of `f64` with named columns, stored row-major.
 #[derive(Debug, Clone, PartialEq, Default)]

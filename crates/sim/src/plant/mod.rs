@@ -1,4 +1,9 @@
-//! Plants: the simulated robot. A plant only computes derivatives; its state is passed in.
+//! Plants: the simulated robot. A plant only computes derivatives (and, with stiff parts, their
+//! stiff diagonal); its state is passed in and the integrators of [`crate::integrate`] step it.
+//! The model plant is here; the slipping plant and the floor it drives on are submodules.
+
+pub mod slipping;
+pub mod terrain;
 
 use nalgebra::{SVector, Vector3, Vector6};
 use omnitrack_core::{DynamicModel, body_to_world};
@@ -131,7 +136,7 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
 
     /// RK4 as [`rk4_step`] does it, but with one `sin_cos` per step instead of four (the
     /// stages' headings differ from the step's by `O(ω h)`, so their sines and cosines
-    /// follow from the first by angle addition, [`sin_cos_near`]) and the voltages' part of
+    /// follow from the first by angle addition, `sin_cos_near`) and the voltages' part of
     /// the acceleration computed once, since they are held over the step.
     #[inline]
     fn step(&self, _t_s: f64, x: &Vector6<f64>, u: &SVector<f64, N>, h: f64) -> Vector6<f64> {

@@ -1,0 +1,13 @@
+//! Running a controller against a plant: the controller seam, scenarios, the loop, what a run
+//! records and reports, the studies, and the bridge to a plant outside the program.
+
+pub mod bridge;
+pub mod closed_loop;
+pub mod controller;
+pub mod log;
+pub mod preflight;
+pub mod presets;
+pub mod robustness;
+pub mod scenario;
+pub mod study;
+pub mod summary;
