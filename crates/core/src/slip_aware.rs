@@ -160,8 +160,6 @@ pub struct SlipAwareState<T: Real, const N: usize> {
     pub saturated: bool,
     /// The voltages applied since the last update, V.
     pub u: SVector<T, N>,
-    /// The hub accelerations commanded at the last update, m/s².
-    pub hub_accel: SVector<T, N>,
     /// The wheels' rim speeds at the last update, m/s (`None` before the first).
     pub rim_speed: Option<SVector<T, N>>,
     /// The body twist at the last update, and the centre of gravity's acceleration measured
@@ -176,8 +174,7 @@ pub struct SlipAwareState<T: Real, const N: usize> {
     /// The acceleration scale the last update needed to stay within grip and voltage, [0, 1].
     pub accel_scale: T,
     /// Whether the wheels slipped together at the last update (the median slip past the
-    /// threshold); the damping estimate and the integral hold still meanwhile, the μ estimate
-    /// learns.
+    /// threshold); the damping estimate and the integral hold still meanwhile.
     pub floor_slipping: bool,
     /// How long the wheels have spun together (median slip past 2 v_s), s; past 50 ms (longer
     /// than an obstacle's edge takes) traction control caps the spinning wheels' voltages.
@@ -318,7 +315,6 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             share: [T::one(); N],
             saturated: false,
             u: SVector::zeros(),
-            hub_accel: SVector::zeros(),
             rim_speed: None,
             twist_prev: None,
             accel_measured: Vector2::zeros(),
@@ -624,7 +620,6 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         st.saturated = saturated || scale < one;
         st.accel_scale = scale;
         st.u = u;
-        st.hub_accel = self.j * (acc * scale);
         st.known_force = known;
         Command {
             u,

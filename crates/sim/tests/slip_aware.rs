@@ -385,3 +385,24 @@ fn a_continuous_slip_aware_controller_is_refused_with_a_reason() {
     let e = s.run(RunOptions::default()).unwrap_err().to_string();
     assert!(e.contains("keeps state between periods") && e.contains("controller.timing"), "{e}");
 }
+
+#[test]
+fn slip_compensated_odometry_reads_the_floor_where_plain_odometry_reads_the_rims() {
+    // Fig. 7's launch and cruise on the slipping plant (1.8 s, before the obstacle), odometry
+    // alone: the wheels run ahead of the floor by the slip their traction needs, so plain
+    // odometry drifts; with the traction law inverted from the applied voltages it does not
+    // (the motor model is the plant's here)
+    let run = |compensate_slip: bool| {
+        let mut s = scenario::fig7(ModelVariant::Consistent);
+        s.feedback = FeedbackSpec::Odometry {
+            sensors: omnitrack_sim::sensing::feedback::example_sensors(1),
+            slip_threshold_m_s: 0.05,
+            compensate_slip,
+        };
+        s.duration_s = 1.8;
+        s.run(RunOptions::default()).unwrap().summary.max_estimate_error_m
+    };
+    let (plain, compensated) = (run(false), run(true));
+    assert!(plain > 0.02, "plain odometry {plain}");
+    assert!(compensated < 2e-3, "compensated {compensated}");
+}
