@@ -173,7 +173,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
     });
     plots.push(Plot {
         stem: "path".into(),
-        title: format!("{scenario}: path in the X-Y plane (cf. Fig. 5b)"),
+        title: format!("{scenario}: path in the X-Y plane{}", if scenario.starts_with("fig5") { " (cf. Fig. 5b)" } else { "" }),
         x_label: "x (m)".into(),
         y_label: "y (m)".into(),
         series: vec![

@@ -240,12 +240,12 @@ fn report_html(
     );
     let _ = writeln!(
         h,
-        "<p>Robot <b>{}</b> ({} wheels); controller: <b>{}</b>; plant: <b>{}</b>; {:?}; {} s simulated.</p>",
+        "<p>Robot <b>{}</b> ({} wheels); controller: <b>{}</b>; plant: <b>{}</b>; {}; {} s simulated.</p>",
         esc(&scenario.robot.name),
         result.wheel_count,
         esc(&scenario.controller.label()),
         esc(&scenario.plant.label()),
-        scenario.timing,
+        esc(&scenario.timing.label()),
         scenario.duration_s
     );
     for w in &result.warnings {

@@ -34,6 +34,23 @@ pub enum ControlTiming {
 }
 
 impl ControlTiming {
+    /// In words, for reports: `sampled every 0.001 s (1000 Hz), dormand-prince (rtol 0.001)`.
+    pub fn label(&self) -> String {
+        match *self {
+            ControlTiming::Sampled { period_s, substeps, integrator } => {
+                let how = match integrator {
+                    Integrator::Rk4 => format!("rk4, {substeps} step(s) per period"),
+                    Integrator::SemiImplicitEuler => format!("semi-implicit Euler, {substeps} step(s) per period"),
+                    Integrator::RosenbrockW2 => format!("rosenbrock-w2, {substeps} step(s) per period"),
+                    Integrator::RosenbrockW2Adaptive { rtol } => format!("rosenbrock-w2 adaptive (rtol {rtol})"),
+                    Integrator::DormandPrince45 { rtol } => format!("dormand-prince (rtol {rtol})"),
+                };
+                format!("sampled every {period_s} s ({} Hz), {how}", 1.0 / period_s)
+            }
+            ControlTiming::Continuous { step_s } => format!("continuous (evaluated at every RK4 stage, step {step_s} s)"),
+        }
+    }
+
     /// Seconds between two observed samples.
     pub fn sample_period_s(&self) -> f64 {
         match *self {

@@ -51,8 +51,9 @@ impl Log {
         Some(self.data.iter().skip(c).step_by(w).copied().collect())
     }
 
-    /// Writes the log as CSV: a header line, then one line per row. Values are written with
-    /// Rust's shortest round-trip formatting, so reading them back gives the same `f64`.
+    /// Writes the log as CSV: a header line, then one line per row. Values are written in
+    /// their shortest round-trip form ([`push_number`]), so reading them back gives the same
+    /// `f64`.
     pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
         writeln!(w, "{}", self.columns.join(","))?;
         let mut line = String::new();
@@ -62,13 +63,25 @@ impl Log {
                 if j > 0 {
                     line.push(',');
                 }
-                use std::fmt::Write as _;
-                let _ = write!(line, "{v}");
+                push_number(&mut line, *v);
             }
             line.push('\n');
             w.write_all(line.as_bytes())?;
         }
         Ok(())
+    }
+}
+
+/// Appends `v` in its shortest form that reads back to the same `f64`: plain decimals for
+/// magnitudes in [1e-4, 1e16) and 0, scientific notation otherwise (`8.610394105295563e-22`
+/// rather than 22 zeros first).
+pub fn push_number(out: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    let a = v.abs();
+    if v == 0.0 || (1e-4..1e16).contains(&a) || !v.is_finite() {
+        let _ = write!(out, "{v}");
+    } else {
+        let _ = write!(out, "{v:e}");
     }
 }
 
@@ -176,5 +189,18 @@ mod tests {
         assert_eq!(vals, vec![0.1, 1.0 / 3.0]);
         assert_eq!(log.column("x").unwrap(), vec![1.0 / 3.0, -2.5e-17]);
         assert!(log.column("nope").is_none());
+    }
+
+    #[test]
+    fn tiny_and_huge_numbers_are_written_with_an_exponent_and_read_back_exactly() {
+        for v in [8.610394105295563e-22, -2.5e-17, 3.0e20, 1e-4, 0.0, -0.0, 42.5, 1.0 / 3.0, 9.999e15, 1e16, f64::MIN_POSITIVE] {
+            let mut s = String::new();
+            push_number(&mut s, v);
+            assert!(s.len() <= 24, "{v}: {s}");
+            assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{v}: {s}");
+        }
+        let mut s = String::new();
+        push_number(&mut s, 8.610394105295563e-22);
+        assert_eq!(s, "8.610394105295563e-22");
     }
 }
