@@ -228,8 +228,27 @@ fn one_of(
     }
 }
 
+/// Which kind of file `text` is, if it is plainly the other kind: a scenario has a
+/// `[controller]` or `[trajectory]` table (or a `robot` key), a robot a `[motor]` table.
+fn looks_like(text: &str) -> Option<&'static str> {
+    let t: toml::Table = text.parse().ok()?;
+    if t.contains_key("controller") || t.contains_key("trajectory") || t.get("robot").is_some_and(|v| v.is_str()) {
+        Some("scenario")
+    } else if t.contains_key("motor") && t.contains_key("wheels") {
+        Some("robot")
+    } else {
+        None
+    }
+}
+
 /// Parses a robot file's text. `file` names it in errors.
 pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> {
+    if looks_like(text) == Some("scenario") {
+        return Err(invalid(
+            file,
+            "this is a scenario file (it has a [controller], [trajectory] or `robot` entry); a robot file is expected here (e.g. configs/robots/paper.toml)",
+        ));
+    }
     let rf: RobotFile = parse(text, file)?;
     let m = &rf.motor;
     let rpm = 60.0 / (2.0 * std::f64::consts::PI);
@@ -809,6 +828,12 @@ pub fn load_scenario(path: &Path) -> Result<Scenario, ConfigError> {
 
 /// Parses a scenario's text. `file` names it in errors; `source` gives its robot files.
 pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<Scenario, ConfigError> {
+    if looks_like(text) == Some("robot") {
+        return Err(invalid(
+            file,
+            "this is a robot file (it has [motor] and [wheels] tables); a scenario file is expected here (e.g. configs/scenarios/fig5.toml)",
+        ));
+    }
     let sf: ScenarioFile = parse(text, file)?;
     let f = file;
     let (rtext, rname) = source.read(&sf.robot)?;

@@ -482,3 +482,16 @@ fn an_unstable_loop_stops_with_a_message_and_a_nonzero_exit() {
     // and report a 1.4e18 m error with exit 0
     bad_scenario_file("fig5.toml", "period-4", "period_s = 0.001", "period_s = 4.0", "is no longer physical");
 }
+
+#[test]
+fn a_scenario_given_for_a_robot_and_a_robot_for_a_scenario_are_named_as_such() {
+    let o = bin().arg("model").arg(repo().join("configs/scenarios/fig5.toml")).output().unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{se}");
+    assert!(se.contains("this is a scenario file") && se.contains("a robot file is expected"), "{se}");
+    let dir = tmp("robot-as-scenario");
+    let o = bin().arg("run").arg(repo().join("configs/robots/paper.toml")).arg("--out").arg(dir.join("out")).output().unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{se}");
+    assert!(se.contains("this is a robot file") && se.contains("a scenario file is expected"), "{se}");
+}
