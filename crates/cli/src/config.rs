@@ -512,8 +512,17 @@ struct EstimatorFile {
 fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, ConfigError> {
     let Some(fb) = fb else { return Ok(FeedbackSpec::Truth) };
     if fb.kind == FeedbackKind::Truth {
-        if fb.encoder.is_some() || fb.gyro.is_some() || fb.pose.is_some() || fb.estimator.is_some() {
-            return Err(invalid(f, "feedback: sensors and estimator belong to kind = \"odometry\" or \"fused\""));
+        if fb.encoder.is_some()
+            || fb.gyro.is_some()
+            || fb.pose.is_some()
+            || fb.estimator.is_some()
+            || fb.compensate_slip
+            || fb.estimate_odometry_scale
+        {
+            return Err(invalid(
+                f,
+                "feedback: sensors, estimator, compensate_slip and estimate_odometry_scale belong to kind = \"odometry\" or \"fused\"",
+            ));
         }
         return Ok(FeedbackSpec::Truth);
     }
@@ -537,10 +546,10 @@ fn feedback_from(fb: Option<&FeedbackFile>, f: &str) -> Result<FeedbackSpec, Con
     check("slip_threshold_m_s", slip_threshold_m_s, "m/s", Domain::Positive).map_err(|e| range_err(f, "feedback", e, 1.0, "m/s"))?;
     match fb.kind {
         FeedbackKind::Odometry => {
-            if fb.pose.is_some() || fb.estimator.is_some() {
+            if fb.pose.is_some() || fb.estimator.is_some() || fb.estimate_odometry_scale {
                 return Err(invalid(
                     f,
-                    "feedback: [feedback.pose] and [feedback.estimator] need kind = \"fused\"; odometry uses the encoders (and a gyro, if given) alone",
+                    "feedback: [feedback.pose], [feedback.estimator] and estimate_odometry_scale need kind = \"fused\"; odometry uses the encoders (and a gyro, if given) alone",
                 ));
             }
             Ok(FeedbackSpec::Odometry { sensors, slip_threshold_m_s, compensate_slip: fb.compensate_slip })
