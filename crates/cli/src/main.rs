@@ -91,6 +91,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Print every number a robot file takes: key, unit, allowed range, meaning (Markdown).
+    Keys,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -207,6 +209,10 @@ fn dispatch(cmd: Command) -> Result<()> {
             bridge::run(&s, settings)
         }
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
+        Command::Keys => {
+            print!("{}", config::robot::key_table());
+            Ok(())
+        }
     }
 }
 

@@ -42,8 +42,8 @@ impl<T: Real> CtlcGains<T> {
 
     /// Every gain must be finite and > 0 (the error system is then exponentially stable).
     pub fn validate(&self) -> Result<(), ParamError> {
-        const KP: [&str; 3] = ["kp[x]", "kp[y]", "kp[theta]"];
-        const KV: [&str; 3] = ["kv[x]", "kv[y]", "kv[theta]"];
+        const KP: [&str; 3] = ["kp[0]", "kp[1]", "kp[2]"]; // x, y, θ: the file's array index
+        const KV: [&str; 3] = ["kv[0]", "kv[1]", "kv[2]"]; // x, y, θ: the file's array index
         for i in 0..3 {
             check(KP[i], self.kp[i].as_f64(), "1/s^2", Domain::Positive)?;
             check(KV[i], self.kv[i].as_f64(), "1/s", Domain::Positive)?;
@@ -54,6 +54,7 @@ impl<T: Real> CtlcGains<T> {
 
 /// Which form of the feedforward the controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum FeedforwardForm {
     /// The exact world-frame model, with the term `G ω (V_y, −V_x, 0)ᵀ` (MODEL.md E5).
     #[default]
@@ -256,6 +257,6 @@ mod tests {
         let model = DynamicModel::new(&RobotParams::paper(), &lay, ModelVariant::NoSlip).unwrap();
         let mut g = CtlcGains::paper();
         g.kv.y = 0.0;
-        assert_eq!(Ctlc::new(model, g, VoltageLimit::unlimited()).unwrap_err().field, "kv[y]");
+        assert_eq!(Ctlc::new(model, g, VoltageLimit::unlimited()).unwrap_err().field, "kv[1]");
     }
 }

@@ -34,6 +34,37 @@ impl Domain {
     }
 }
 
+impl Domain {
+    /// The range in interval notation, as a table shows it: `(0, ∞)`, `[0, 10]`, `(−∞, ∞)`.
+    pub fn interval(&self) -> Interval {
+        Interval(*self)
+    }
+}
+
+/// [`Domain::interval`]'s text.
+#[derive(Debug, Clone, Copy)]
+pub struct Interval(Domain);
+
+impl fmt::Display for Interval {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Domain::Positive => write!(f, "(0, ∞)"),
+            Domain::NonNegative => write!(f, "[0, ∞)"),
+            Domain::Finite => write!(f, "(−∞, ∞)"),
+            Domain::Closed { min, max } => write!(f, "[{}, {}]", Short(min), Short(max)),
+        }
+    }
+}
+
+/// A bound as a person writes it: `1e-6`, not `0.000001`.
+struct Short(f64);
+
+impl fmt::Display for Short {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0 != 0.0 && self.0.abs() < 1e-3 { write!(f, "{:e}", self.0) } else { write!(f, "{}", self.0) }
+    }
+}
+
 impl fmt::Display for Domain {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

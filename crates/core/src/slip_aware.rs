@@ -86,9 +86,9 @@ impl<T: Real> SlipAwareGains<T> {
 
     /// Every gain in its range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        const KP: [&str; 3] = ["kp[x]", "kp[y]", "kp[theta]"];
-        const KV: [&str; 3] = ["kv[x]", "kv[y]", "kv[theta]"];
-        const KI: [&str; 3] = ["ki[x]", "ki[y]", "ki[theta]"];
+        const KP: [&str; 3] = ["kp[0]", "kp[1]", "kp[2]"]; // x, y, θ: the file's array index
+        const KV: [&str; 3] = ["kv[0]", "kv[1]", "kv[2]"]; // x, y, θ: the file's array index
+        const KI: [&str; 3] = ["ki[0]", "ki[1]", "ki[2]"]; // x, y, θ: the file's array index
         for i in 0..3 {
             check(KP[i], self.kp[i].as_f64(), "1/s^2", Domain::Positive)?;
             check(KV[i], self.kv[i].as_f64(), "1/s", Domain::Positive)?;

@@ -28,6 +28,10 @@ const ALLOWED: &[&str] = &[
     "quote",
     "syn",
     "unicode-ident",
+    // the optional `serde` feature (config files read straight into the core's types)
+    "serde",
+    "serde_core",
+    "serde_derive",
 ];
 
 fn cargo() -> Command {
@@ -56,7 +60,18 @@ fn ensure_target() {
 fn core_builds_without_std_for_a_cortex_m4() {
     ensure_target();
     let out = cargo()
-        .args(["build", "--quiet", "-p", "omnitrack-core", "--no-default-features", "--target", TARGET, "--target-dir"])
+        .args([
+            "build",
+            "--quiet",
+            "-p",
+            "omnitrack-core",
+            "--no-default-features",
+            "--features",
+            "serde",
+            "--target",
+            TARGET,
+            "--target-dir",
+        ])
         .arg(target_dir())
         .output()
         .expect("cargo runs");
@@ -67,7 +82,21 @@ fn core_builds_without_std_for_a_cortex_m4() {
 fn core_depends_only_on_allowed_no_std_crates() {
     ensure_target();
     let out = cargo()
-        .args(["tree", "--quiet", "-p", "omnitrack-core", "--no-default-features", "-e", "normal", "--prefix", "none", "--target", TARGET])
+        .args([
+            "tree",
+            "--quiet",
+            "-p",
+            "omnitrack-core",
+            "--no-default-features",
+            "--features",
+            "serde",
+            "-e",
+            "normal",
+            "--prefix",
+            "none",
+            "--target",
+            TARGET,
+        ])
         .output()
         .expect("cargo runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

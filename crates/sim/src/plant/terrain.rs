@@ -15,7 +15,8 @@ use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
 
 /// A box obstacle, axis-aligned in the world frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Obstacle {
     /// Centre of the footprint, world frame, m.
     pub center_m: [f64; 2],
@@ -26,7 +27,8 @@ pub struct Obstacle {
 }
 
 /// A rectangle of floor with its own friction coefficient.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Patch {
     /// Centre, world frame, m.
     pub center_m: [f64; 2],

@@ -226,7 +226,8 @@ impl PlantSpec {
 }
 
 /// What to do when the commanded motion needs more voltage than the supply gives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum SupplyCheck {
     /// Refuse to run, saying what cannot be followed.
     #[default]

@@ -61,11 +61,13 @@ impl Rng {
 }
 
 /// Incremental wheel encoders on the motor shafts.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EncoderConfig {
     /// Lines per motor revolution, [1, 1e7].
     pub counts_per_motor_rev: f64,
-    /// Quadrature decoding: four counts per line.
+    /// Quadrature decoding: four counts per line (default true).
+    #[serde(default = "yes")]
     pub quadrature: bool,
 }
 
@@ -78,17 +80,24 @@ impl EncoderConfig {
     }
 }
 
+fn yes() -> bool {
+    true
+}
+
 /// A rate gyro about the vertical axis.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GyroConfig {
     /// White noise per sample, rad/s, [0, 10].
     pub noise_rad_s: f64,
-    /// Constant bias, rad/s, [−1, 1].
+    /// Constant bias, rad/s, [−1, 1] (default 0).
+    #[serde(default)]
     pub bias_rad_s: f64,
 }
 
-/// An absolute pose sensor (omni-vision).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// An absolute pose sensor (omni-vision). Options absent from a file are 0.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PoseSensorConfig {
     /// Measurements per second, (0, 1000].
     pub rate_hz: f64,
@@ -97,12 +106,16 @@ pub struct PoseSensorConfig {
     /// Heading noise, rad, [0, π].
     pub noise_rad: f64,
     /// Delay from taking a measurement to its arrival, s, [0, 1].
+    #[serde(default)]
     pub latency_s: f64,
     /// Probability that a measurement is lost, [0, 1].
+    #[serde(default)]
     pub dropout: f64,
     /// Probability that a measurement is an outlier, [0, 1].
+    #[serde(default)]
     pub outlier_probability: f64,
     /// Size of an outlier's position error, m, [0, 100].
+    #[serde(default)]
     pub outlier_m: f64,
 }
 

@@ -1,0 +1,156 @@
+//! Reading robots and scenarios from TOML files, converting to SI at the edge.
+//!
+//! Every error names the file and the key (`body.mass_kg`), and, for a bad value, the
+//! allowed range. Unknown keys are errors: a misspelt key never silently falls back to a
+//! default.
+//!
+//! Where a file's table has the shape of a runtime type (`[contact]` is
+//! `omnitrack_sim::SlipParams`, `[feedback.encoder]` is `EncoderConfig`, `[[obstacle]]` is
+//! `Obstacle`, `model = "consistent"` is `ModelVariant`, …) it is read straight into it and
+//! checked by that type's own `validate`. What stays here is loading: paths, `file:line:col`,
+//! the file's keys in messages, alternative unit keys (`k3_v_per_rpm`), and the tables whose
+//! keys choose between specs (`kind = "slip-aware"`).
+//!
+//! - [`robot`]: robot files, and [`robot::ROBOT_KEYS`], the table of their keys
+//! - [`scenario`]: scenario files (trajectory, plant, timing, terrain, `[bridge]`)
+//! - [`controller`]: the `[controller]` table
+//! - [`feedback`]: the `[feedback]` table
+
+use std::path::PathBuf;
+
+use omnitrack_core::ParamError;
+use omnitrack_core::error::Domain;
+use serde::de::DeserializeOwned;
+
+pub mod controller;
+pub mod feedback;
+pub mod robot;
+pub mod scenario;
+#[cfg(test)]
+mod tests;
+
+pub use robot::load_robot;
+pub use scenario::{BridgeFile, load_bridge, load_scenario, scenario_from_str};
+
+/// A config that cannot be used, with where and why.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("{file}: cannot read: {error}")]
+    Read {
+        /// The file.
+        file: String,
+        /// Why (said in the message, so not a `source`).
+        error: std::io::Error,
+    },
+    /// Not TOML, or not the expected shape (unknown or missing key, wrong type).
+    #[error("{file}{location}: {key}{message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// `:line:column`, when known.
+        location: String,
+        /// `key: `, when known.
+        key: String,
+        /// The parser's words.
+        message: String,
+    },
+    /// A value outside its range.
+    #[error("{file}: {key} = {value}: must be {domain}{unit}")]
+    Range {
+        /// The file.
+        file: String,
+        /// The key, dotted.
+        key: String,
+        /// The value as written.
+        value: f64,
+        /// " (unit)" or "".
+        unit: String,
+        /// The allowed range.
+        domain: Domain,
+    },
+    /// Anything else wrong with the content.
+    #[error("{file}: {message}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+pub(crate) fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, ConfigError> {
+    let to_err = |e: toml::de::Error, key: String| {
+        let location = e
+            .span()
+            .map(|sp| {
+                let before = &text[..sp.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!(":{line}:{col}")
+            })
+            .unwrap_or_default();
+        ConfigError::Parse { file: file.to_string(), location, key, message: e.message().to_string() }
+    };
+    let de = toml::Deserializer::parse(text).map_err(|e| to_err(e, String::new()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path == "." || path.is_empty() { String::new() } else { format!("{path}: ") };
+        to_err(e.into_inner(), key)
+    })
+}
+
+/// A core range error `e` said in the file's terms: its `key` and its unit (`factor` SI per
+/// file unit).
+pub(crate) fn range_err_key(file: &str, key: String, e: ParamError, factor: f64, unit: &str) -> ConfigError {
+    ConfigError::Range {
+        file: file.to_string(),
+        key,
+        value: e.value / factor,
+        unit: if unit.is_empty() { String::new() } else { format!(" ({unit})") },
+        domain: e.domain,
+    }
+}
+
+/// [`range_err_key`] for a key `prefix.field`.
+pub(crate) fn range_err(file: &str, prefix: &str, e: ParamError, factor: f64, unit: &str) -> ConfigError {
+    let key = if prefix.is_empty() { e.field.to_string() } else { format!("{prefix}.{}", e.field) };
+    range_err_key(file, key, e, factor, unit)
+}
+
+pub(crate) fn invalid(file: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid { file: file.to_string(), message: message.into() }
+}
+
+/// Which kind of file `text` is, if it is plainly the other kind: a scenario has a
+/// `[controller]` or `[trajectory]` table (or a `robot` key), a robot a `[motor]` table.
+pub(crate) fn looks_like(text: &str) -> Option<&'static str> {
+    let t: toml::Table = text.parse().ok()?;
+    if t.contains_key("controller") || t.contains_key("trajectory") || t.get("robot").is_some_and(|v| v.is_str()) {
+        Some("scenario")
+    } else if t.contains_key("motor") && t.contains_key("wheels") {
+        Some("robot")
+    } else {
+        None
+    }
+}
+
+/// Where a scenario's robot files come from: the file system, or (for the shipped
+/// scenarios) text compiled into the program.
+pub trait Source {
+    /// The text of `path` (relative paths are relative to the scenario's folder), and the
+    /// name to use for it in messages.
+    fn read(&self, path: &str) -> Result<(String, String), ConfigError>;
+}
+
+/// Files relative to a folder.
+pub struct Folder(pub PathBuf);
+
+impl Source for Folder {
+    fn read(&self, path: &str) -> Result<(String, String), ConfigError> {
+        let p = self.0.join(path);
+        let name = p.display().to_string();
+        let text = std::fs::read_to_string(&p).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
+        Ok((text, name))
+    }
+}

@@ -1,0 +1,141 @@
+use super::robot::{self, robot_from_str};
+use super::*;
+use std::path::Path;
+
+use omnitrack_core::ModelVariant;
+use omnitrack_core::error::Domain;
+use omnitrack_sim::{FeedbackSpec, RobotSpec, Scenario};
+
+const PAPER: &str = include_str!("../../../../configs/robots/paper.toml");
+
+#[test]
+fn paper_robot_file_gives_the_paper_parameters() {
+    let r = robot_from_str(PAPER, "paper.toml").unwrap();
+    let want = RobotSpec::paper();
+    assert_eq!(r.wheel_count(), 4);
+    let fields = r.params.fields();
+    for (i, (name, v, _, _)) in want.params.fields().into_iter().enumerate() {
+        assert!((fields[i].1 - v).abs() <= 1e-12 * v.abs(), "{name}: {} vs {v}", fields[i].1);
+    }
+    for i in 0..4 {
+        for k in 0..2 {
+            assert!((r.wheel_positions_m[i][k] - want.wheel_positions_m[i][k]).abs() < 1e-12);
+            assert!((r.drive_directions[i][k] - want.drive_directions[i][k]).abs() < 1e-12);
+        }
+    }
+}
+
+fn shipped(name: &str) -> Scenario {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios");
+    load_scenario(&dir.join(name)).unwrap()
+}
+
+#[test]
+fn a_fused_scenario_without_estimator_table_gets_the_documented_tuning() {
+    // one copy of the defaults: the config reader once said 0.01 rad/s for the heading's
+    // twist noise where the preset (docs/ESTIMATION.md) says 0.003
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios");
+    let text = std::fs::read_to_string(dir.join("fig5_fused.toml")).unwrap();
+    let cut = &text[..text.find("[feedback.estimator]").unwrap()];
+    let s = scenario_from_str(cut, "fig5_fused.toml", &Folder(dir)).unwrap();
+    let FeedbackSpec::Fused { ekf, .. } = s.feedback else { panic!("fused") };
+    assert_eq!(ekf, omnitrack_sim::sensing::feedback::example_ekf());
+}
+
+#[test]
+fn shipped_fig5_and_fig7_files_are_the_presets_the_benchmarks_run() {
+    use omnitrack_sim::run::scenario as sc;
+    for (file, preset) in [
+        ("fig5.toml", sc::fig5()),
+        ("fig7.toml", sc::fig7(ModelVariant::Consistent)),
+        ("fig5_slip_aware.toml", sc::fig5_slip_aware()),
+        ("fig7_slip_aware.toml", sc::fig7_slip_aware()),
+        ("fig7_slip_aware_fused.toml", sc::fig7_slip_aware_fused()),
+    ] {
+        let mut s = shipped(file);
+        assert_eq!(s.name, preset.name);
+        s.description = preset.description.clone();
+        s.robot.name = preset.robot.name.clone();
+        // the file's robot is read from paper.toml; equal to the preset's to rounding of the unit conversions
+        for ((a, va, _, _), (_, vb, _, _)) in s.robot.params.fields().into_iter().zip(preset.robot.params.fields()) {
+            assert!((va - vb).abs() <= 1e-12 * vb.abs(), "{file}: {a}");
+        }
+        s.robot.params = preset.robot.params;
+        for (p, q) in s.robot.wheel_positions_m.iter_mut().zip(&preset.robot.wheel_positions_m) {
+            assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
+            *p = *q;
+        }
+        for (p, q) in s.robot.drive_directions.iter_mut().zip(&preset.robot.drive_directions) {
+            assert!((p[0] - q[0]).abs() < 1e-12 && (p[1] - q[1]).abs() < 1e-12);
+            *p = *q;
+        }
+        assert_eq!(s, preset, "{file} and its preset in omnitrack-sim have drifted apart");
+    }
+    // the fused scenario's sensors and tuning are the presets tests and benchmarks use
+    assert_eq!(shipped("fig5_fused.toml").feedback, omnitrack_sim::sensing::feedback::example_fused(1));
+}
+
+fn err(text: &str) -> String {
+    robot_from_str(text, "r.toml").unwrap_err().to_string()
+}
+
+#[test]
+fn robot_errors_name_file_key_and_range() {
+    let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = -20.0"));
+    assert!(e.contains("r.toml: body.mass_kg = -20: must be a finite number > 0"), "{e}");
+    let e = err(&PAPER.replace("k3_v_per_rpm = 0.0038", "k3_v_per_rpm = -0.0038"));
+    assert!(e.contains("motor.k3_v_per_rpm = -0.0038"), "{e}");
+    let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = \"heavy\""));
+    assert!(e.contains("body.mass_kg") && e.contains("invalid type"), "{e}");
+    let e = err(&PAPER.replace("mass_kg = 20.0", "mass_kg = 20.0\ncolour = \"red\""));
+    assert!(e.contains("unknown field `colour`"), "{e}");
+    let e = err(&PAPER.replace("k2_mnm_per_a = 36.4", ""));
+    assert!(e.contains("missing field `motor.k2_mnm_per_a` (or `motor.k2_nm_per_a`)"), "{e}");
+    let e = err(&PAPER.replace("mu_t = 0.38", "mu_t = nan"));
+    assert!(e.contains("friction.mu_t = NaN"), "{e}");
+}
+
+/// The README's table of robot keys is `omnitrack keys`' output, made from [`robot::ROBOT_KEYS`].
+#[test]
+fn readme_key_table_is_the_parsers_table() {
+    let readme = include_str!("../../../../README.md");
+    let table = robot::key_table();
+    assert!(readme.contains(&table), "README.md's robot key table differs from `omnitrack keys`; paste this in:\n{table}");
+}
+
+/// Every key of the table, set outside its range, is refused naming that key and its unit;
+/// and the value read is the one written, converted by the table's factor.
+#[test]
+fn every_robot_key_is_read_and_range_checked_through_the_table() {
+    let base: toml::Table = PAPER.parse().unwrap();
+    for k in robot::ROBOT_KEYS {
+        let (table, name) = k.key.split_once('.').unwrap();
+        let mut t = base.clone();
+        let section = t.get_mut(table).and_then(|v| v.as_table_mut()).unwrap();
+        // the alternative key of the same quantity, if any, goes
+        for other in robot::ROBOT_KEYS.iter().filter(|o| o.field == k.field && o.key != k.key) {
+            section.remove(other.key.split_once('.').unwrap().1);
+        }
+        section.insert(name.into(), toml::Value::Float(-1.0));
+        let text = toml::to_string(&t).unwrap();
+        let err = robot_from_str(&text, "r.toml").unwrap_err().to_string();
+        assert!(err.contains(&format!("{} = -1", k.key)), "{}: {err}", k.key);
+        if !k.unit.is_empty() {
+            assert!(err.contains(&format!("({})", k.unit)) || err.contains(&format!("({};", k.unit)), "{}: unit missing in {err}", k.key);
+        }
+        // a good value (file units) arrives multiplied by the table's factor (SI)
+        let mut domains: Vec<(&str, Domain)> = RobotSpec::paper().params.fields().iter().map(|f| (f.0, f.3)).collect();
+        domains.extend(omnitrack_sim::SlipParams::default().fields().iter().map(|f| (f.0, f.3)));
+        let good = match domains.iter().find(|(f, _)| *f == k.field).unwrap().1 {
+            Domain::Closed { min, max } => 0.5 * (min + max) / k.si_per_unit,
+            _ => 0.5,
+        };
+        let section = t.get_mut(table).and_then(|v| v.as_table_mut()).unwrap();
+        section.insert(name.into(), toml::Value::Float(good));
+        let r = robot_from_str(&toml::to_string(&t).unwrap(), "r.toml").unwrap();
+        let mut si: Vec<(&str, f64)> = r.params.fields().iter().map(|f| (f.0, f.1)).collect();
+        si.extend(r.contact.unwrap().fields().iter().map(|f| (f.0, f.1)));
+        let got = si.iter().find(|(f, _)| *f == k.field).unwrap().1;
+        assert!((got - good * k.si_per_unit).abs() <= 1e-12 * got.abs(), "{}: read {got}, want {}", k.key, good * k.si_per_unit);
+    }
+}
