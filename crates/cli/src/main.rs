@@ -1,11 +1,7 @@
 //! The `omnitrack` program: run scenarios, reproduce the paper's figures, print the model's
 //! matrices, time the closed loop.
 
-mod bridge;
-mod config;
-mod plots;
-mod report;
-mod study;
+use omnitrack_cli::{bridge, config, report, study};
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};

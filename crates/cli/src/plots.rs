@@ -140,9 +140,23 @@ pub fn write(plot: &Plot, dir: &Path) -> Result<(PathBuf, PathBuf)> {
     let size = if plot.equal_aspect { (760, 760) } else { (960, 560) };
     let png = dir.join(format!("{}.png", plot.stem));
     let svg = dir.join(format!("{}.svg", plot.stem));
-    draw(BitMapBackend::new(&png, size).into_drawing_area(), plot).with_context(|| format!("writing {}", png.display()))?;
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area(), plot).with_context(|| format!("drawing {}", png.display()))?;
+    write_png(&png, size, &rgb).with_context(|| format!("writing {}", png.display()))?;
     draw(SVGBackend::new(&svg, size).into_drawing_area(), plot).with_context(|| format!("writing {}", svg.display()))?;
     Ok((png, svg))
+}
+
+/// An 8-bit RGB image as a PNG file.
+fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<()> {
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut enc = png::Encoder::new(file, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(())
 }
 
 fn col(log: &Log, name: &str) -> Result<Vec<f64>> {

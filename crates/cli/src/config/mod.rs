@@ -26,8 +26,6 @@ pub mod controller;
 pub mod feedback;
 pub mod robot;
 pub mod scenario;
-#[cfg(test)]
-mod tests;
 
 pub use robot::load_robot;
 pub use scenario::{BridgeFile, load_bridge, load_scenario, scenario_from_str};

@@ -1,6 +1,9 @@
-use super::robot::{self, robot_from_str};
-use super::*;
+//! Robot and scenario files read into the simulator's types.
+
 use std::path::Path;
+
+use omnitrack_cli::config::robot::{self, robot_from_str};
+use omnitrack_cli::config::{Folder, load_scenario, scenario_from_str};
 
 use omnitrack_core::ModelVariant;
 use omnitrack_core::error::Domain;

@@ -1,0 +1,14 @@
+//! The library behind the `omnitrack` program: everything but the argument parsing, so the
+//! Python bindings and the tests load files and write reports exactly as the program does.
+//!
+//! - [`config`]: robot and scenario files (TOML) into the simulator's types
+//! - [`report`]: a run's `summary.json`, plots and `report.html`
+//! - [`plots`]: PNG and SVG plots
+//! - [`study`]: measurements to choose on evidence (integrators, robustness)
+//! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
+
+pub mod bridge;
+pub mod config;
+pub mod plots;
+pub mod report;
+pub mod study;

@@ -1,0 +1,9 @@
+//! The simulator's physics and closed-loop tests, one binary (linking once): each module is one
+//! subject.
+
+mod closed_form;
+mod feedback;
+mod fig5;
+mod model_plant;
+mod slip_aware;
+mod slip_plant;
