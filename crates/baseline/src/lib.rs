@@ -1,7 +1,7 @@
 //! A straightforward scalar C implementation of the paper's Fig. 5 closed loop (CTLC on the
 //! model plant, 4 wheels, RK4, one step per control period).
 //!
-//! Two uses: `cargo bench` times it beside the Rust loop in the same run, so the ratio means
+//! Two uses: `cargo bench -p omnitrack-bench` times it beside the Rust loop in the same run, so the ratio means
 //! something on a noisy machine; and a test checks that both give the same figures, which an
 //! error in either would break.
 

@@ -4,11 +4,13 @@
 //! - [`config`]: robot and scenario files (TOML) into the simulator's types
 //! - [`report`]: a run's `summary.json`, plots and `report.html`
 //! - [`plots`]: PNG and SVG plots
+//! - [`progress`]: progress bars on stderr
 //! - [`study`]: measurements to choose on evidence (integrators, robustness)
 //! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
 
 pub mod bridge;
 pub mod config;
 pub mod plots;
+pub mod progress;
 pub mod report;
 pub mod study;

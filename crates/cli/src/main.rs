@@ -1,12 +1,11 @@
 //! The `omnitrack` program: run scenarios, reproduce the paper's figures, print the model's
 //! matrices, time the closed loop.
 
+use omnitrack_cli::progress::Progress;
 use omnitrack_cli::{bridge, config, report, study};
 
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -212,37 +211,7 @@ fn dispatch(cmd: Command) -> Result<()> {
     }
 }
 
-/// Progress on stderr, shown only once a job has taken more than a second.
-struct Progress {
-    start: Instant,
-    shown: bool,
-}
-
-impl Progress {
-    fn new() -> Self {
-        Self { start: Instant::now(), shown: false }
-    }
-
-    fn fraction(&mut self, f: f64) {
-        if self.start.elapsed().as_secs_f64() > 1.0 {
-            eprint!("\rsimulating: {:5.1}%", 100.0 * f);
-            let _ = std::io::stderr().flush();
-            self.shown = true;
-        }
-    }
-
-    fn stage(&mut self, what: &str) {
-        if self.shown {
-            eprintln!();
-            self.shown = false;
-        }
-        if self.start.elapsed().as_secs_f64() > 1.0 {
-            eprintln!("{what} ({:.1} s so far)", self.start.elapsed().as_secs_f64());
-        }
-    }
-}
-
-fn run_one(s: &Scenario, progress: &mut Progress) -> Result<omnitrack_sim::RunResult> {
+fn run_one(s: &Scenario, progress: &Progress) -> Result<omnitrack_sim::RunResult> {
     let mut report = |f: f64| progress.fraction(f);
     s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))
 }
@@ -250,9 +219,9 @@ fn run_one(s: &Scenario, progress: &mut Progress) -> Result<omnitrack_sim::RunRe
 /// Fig. 5 with truth feedback into `out`, and with fused feedback into `out/fused`, the
 /// report comparing them.
 fn reproduce_fig5(s: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
-    let mut progress = Progress::new();
-    let result = run_one(s, &mut progress)?;
-    let fused_result = run_one(fused, &mut progress)?;
+    let progress = Progress::new();
+    let result = run_one(s, &progress)?;
+    let fused_result = run_one(fused, &progress)?;
     progress.stage("writing results");
     let mut files = report::write_all(&out.join("fused"), fused, &fused_result, &mut |w| progress.stage(w))?;
     let section = report::feedback_section(&[
@@ -260,7 +229,7 @@ fn reproduce_fig5(s: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
         ("fused estimate (encoders, gyro, 30 Hz vision)", &fused_result, Some("fused/report.html")),
     ]);
     files.extend(report::write_all_with(out, s, &result, &section, &mut |w| progress.stage(w))?);
-    progress.stage("done");
+    progress.finish();
     print_run(s, &result, files.len(), out);
     println!(
         "{}: rms tracking error {:.3} mm, estimate off by {:.3} mm rms",
@@ -272,11 +241,11 @@ fn reproduce_fig5(s: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
 }
 
 fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
-    let mut progress = Progress::new();
-    let result = run_one(s, &mut progress)?;
+    let progress = Progress::new();
+    let result = run_one(s, &progress)?;
     progress.stage("writing results");
     let files = report::write_all(out, s, &result, &mut |w| progress.stage(w))?;
-    progress.stage("done");
+    progress.finish();
     print_run(s, &result, files.len(), out);
     Ok(())
 }
@@ -302,7 +271,7 @@ fn print_run(s: &Scenario, result: &omnitrack_sim::RunResult, files: usize, out:
 /// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`, then the
 /// CTLC fed the fused estimate and the `extra` runs (the slip-aware controller).
 fn reproduce_fig7(base: &Scenario, fused: &Scenario, extra: &[(&str, Scenario)], out: &Path) -> Result<()> {
-    let mut progress = Progress::new();
+    let progress = Progress::new();
     let mut runs = Vec::new();
     for variant in [ModelVariant::NoSlip, ModelVariant::Consistent] {
         let mut s = base.clone();
@@ -321,15 +290,15 @@ fn reproduce_fig7(base: &Scenario, fused: &Scenario, extra: &[(&str, Scenario)],
         runs.push((variant.name().to_string(), s, result));
     }
     progress.stage("running the controller on `consistent` with fused feedback");
-    let fused_result = run_one(fused, &mut progress)?;
+    let fused_result = run_one(fused, &progress)?;
     runs.push(("consistent-fused".to_string(), fused.clone(), fused_result));
     for (label, s) in extra {
         progress.stage(&format!("running `{label}`: {}", s.description));
-        let result = run_one(s, &mut progress)?;
+        let result = run_one(s, &progress)?;
         runs.push((label.to_string(), s.clone(), result));
     }
     let files = report::write_comparison(out, "Fig. 7: straight run over a 10 mm obstacle", &runs, &mut |w| progress.stage(w))?;
-    progress.stage("done");
+    progress.finish();
     let table: Vec<_> = runs
         .iter()
         .filter(|(_, s, _)| s.feedback == omnitrack_sim::FeedbackSpec::Truth)

@@ -54,34 +54,53 @@ impl Log {
     /// Writes the log as CSV: a header line, then one line per row. Values are written in
     /// their shortest round-trip form ([`push_number`]), so reading them back gives the same
     /// `f64`.
-    pub fn write_csv<W: Write>(&self, mut w: W) -> io::Result<()> {
-        writeln!(w, "{}", self.columns.join(","))?;
-        let mut line = String::new();
+    pub fn write_csv<W: Write>(&self, w: W) -> io::Result<()> {
+        let mut out = CsvRows::new(w, &self.columns)?;
         for i in 0..self.len() {
-            line.clear();
-            for (j, v) in self.row(i).iter().enumerate() {
-                if j > 0 {
-                    line.push(',');
-                }
-                push_number(&mut line, *v);
-            }
-            line.push('\n');
-            w.write_all(line.as_bytes())?;
+            out.write_row(self.row(i))?;
         }
-        Ok(())
+        out.finish()
     }
 }
 
-/// Appends `v` in its shortest form that reads back to the same `f64`: plain decimals for
-/// magnitudes in [1e-4, 1e16) and 0, scientific notation otherwise (`8.610394105295563e-22`
-/// rather than 22 zeros first).
+/// Rows of numbers written as CSV as they come (`csv`), each number by [`push_number`].
+pub struct CsvRows<W: Write> {
+    out: csv::Writer<W>,
+    field: String,
+}
+
+impl<W: Write> CsvRows<W> {
+    /// A writer that has written the header line `columns`.
+    pub fn new(w: W, columns: &[String]) -> io::Result<Self> {
+        let mut out = csv::WriterBuilder::new().buffer_capacity(1 << 16).from_writer(w);
+        out.write_record(columns).map_err(io::Error::other)?;
+        Ok(Self { out, field: String::new() })
+    }
+
+    /// Writes one row.
+    pub fn write_row(&mut self, row: &[f64]) -> io::Result<()> {
+        for v in row {
+            self.field.clear();
+            push_number(&mut self.field, *v);
+            self.out.write_field(&self.field).map_err(io::Error::other)?;
+        }
+        self.out.write_record(None::<&[u8]>).map_err(io::Error::other)
+    }
+
+    /// Flushes what is buffered.
+    pub fn finish(mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// Appends `v` in its shortest form that reads back to the same `f64`: integers without a
+/// decimal point (`0`, `1`, `-3`), else `ryu`'s shortest round-trip digits, in scientific
+/// notation for tiny and huge magnitudes (`8.610394105295563e-22` rather than 22 zeros first).
 pub fn push_number(out: &mut String, v: f64) {
-    use std::fmt::Write as _;
-    let a = v.abs();
-    if v == 0.0 || (1e-4..1e16).contains(&a) || !v.is_finite() {
-        let _ = write!(out, "{v}");
+    if v.fract() == 0.0 && v.abs() < 1e15 && !(v == 0.0 && v.is_sign_negative()) {
+        out.push_str(itoa::Buffer::new().format(v as i64));
     } else {
-        let _ = write!(out, "{v:e}");
+        out.push_str(ryu::Buffer::new().format(v));
     }
 }
 

@@ -7,38 +7,29 @@ use std::collections::VecDeque;
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
+use rand_core::{Rng as _, SeedableRng};
+use rand_xoshiro::Xoshiro256StarStar;
 
-/// A small, fast, seeded random number generator (xoshiro256**, seeded by SplitMix64).
+/// The sensors' seeded random numbers: xoshiro256** (`rand_xoshiro`, seeded through
+/// SplitMix64), uniforms of 53 bits, normals by Box–Muller.
+///
+/// Box–Muller is kept by hand rather than `rand_distr`'s ziggurat: it is ten lines, exact, and
+/// keeps every seeded figure written in docs/ and pinned by tests (the ziggurat draws a
+/// different sequence from the same generator).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rng {
-    s: [u64; 4],
+    inner: Xoshiro256StarStar,
     spare: Option<f64>,
 }
 
 impl Rng {
     /// A generator whose whole sequence follows from `seed`.
     pub fn new(seed: u64) -> Self {
-        let mut z = seed;
-        let mut next = || {
-            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut x = z;
-            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            x ^ (x >> 31)
-        };
-        Self { s: [next(), next(), next(), next()], spare: None }
+        Self { inner: Xoshiro256StarStar::seed_from_u64(seed), spare: None }
     }
 
     fn next_u64(&mut self) -> u64 {
-        let r = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = self.s[1] << 17;
-        self.s[2] ^= self.s[0];
-        self.s[3] ^= self.s[1];
-        self.s[1] ^= self.s[2];
-        self.s[0] ^= self.s[3];
-        self.s[2] ^= t;
-        self.s[3] = self.s[3].rotate_left(45);
-        r
+        self.inner.next_u64()
     }
 
     /// Uniform in [0, 1).

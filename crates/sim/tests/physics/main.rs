@@ -4,6 +4,7 @@
 mod closed_form;
 mod feedback;
 mod fig5;
+mod golden;
 mod model_plant;
 mod slip_aware;
 mod slip_plant;
