@@ -3,14 +3,18 @@
 //!
 //! - [`config`]: robot and scenario files (TOML) into the simulator's types
 //! - [`report`]: a run's `summary.json`, plots and `report.html`
+//! - [`output`]: output folders written whole or not at all; Ctrl-C
 //! - [`plots`]: PNG and SVG plots
 //! - [`progress`]: progress bars on stderr
+//! - [`runs`]: `omnitrack run` and `reproduce`: runs streamed into a staged folder
 //! - [`study`]: measurements to choose on evidence (integrators, robustness)
 //! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
 
 pub mod bridge;
 pub mod config;
+pub mod output;
 pub mod plots;
 pub mod progress;
 pub mod report;
+pub mod runs;
 pub mod study;

@@ -1,8 +1,8 @@
 //! The `omnitrack` program: run scenarios, reproduce the paper's figures, print the model's
 //! matrices, time the closed loop.
 
-use omnitrack_cli::progress::Progress;
-use omnitrack_cli::{bridge, config, report, study};
+use omnitrack_cli::report::Inputs;
+use omnitrack_cli::{bridge, config, runs, study};
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use omnitrack_core::ModelVariant;
-use omnitrack_sim::{ControlLaw, RunOptions, Scenario};
+use omnitrack_sim::Scenario;
 use serde_json::json;
 
 /// Model, simulate and control omnidirectional mobile robots.
@@ -27,17 +27,25 @@ enum Command {
     Run {
         /// The scenario (TOML), e.g. configs/scenarios/fig5.toml.
         scenario: PathBuf,
-        /// Output folder (created if missing).
+        /// Output folder: created, or replaced whole once the run is done (an old run's folder;
+        /// any other folder needs --force).
         #[arg(long)]
         out: PathBuf,
+        /// Replace --out even if it holds files that are not an omnitrack run's.
+        #[arg(long)]
+        force: bool,
     },
     /// Run one of the paper's experiments as shipped with omnitrack.
     Reproduce {
         /// Which figure.
         figure: Figure,
-        /// Output folder (created if missing).
+        /// Output folder: created, or replaced whole once the run is done (an old run's folder;
+        /// any other folder needs --force).
         #[arg(long)]
         out: PathBuf,
+        /// Replace --out even if it holds files that are not an omnitrack run's.
+        #[arg(long)]
+        force: bool,
     },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
@@ -154,15 +162,24 @@ impl config::Source for Shipped {
     }
 }
 
-fn shipped(file: &str) -> Result<Scenario> {
-    let (text, name) = config::Source::read(&Shipped, &format!("../scenarios/{file}"))?;
-    Ok(config::scenario_from_str(&text, &name, &Shipped)?)
+/// A shipped scenario; the files it was read from are added to `inputs`.
+fn shipped(file: &str, inputs: &mut Inputs) -> Result<Scenario> {
+    let source = config::Recording::new(Shipped);
+    let (text, name) = config::Source::read(&source, &format!("../scenarios/{file}"))?;
+    let s = config::scenario_from_str(&text, &name, &source)?;
+    inputs.extend(source.into_files());
+    Ok(s)
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    omnitrack_cli::output::install_interrupt_handler();
     match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(_) if omnitrack_cli::output::cancelled() => {
+            eprintln!("interrupted: nothing was written (an existing output folder is as it was)");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e}");
             for cause in e.chain().skip(1) {
@@ -175,21 +192,26 @@ fn main() -> ExitCode {
 
 fn dispatch(cmd: Command) -> Result<()> {
     match cmd {
-        Command::Run { scenario, out } => {
-            let s = config::load_scenario(&scenario)?;
-            run_and_write(&s, &out)
+        Command::Run { scenario, out, force } => {
+            let (s, inputs) = config::load_scenario_with_inputs(&scenario)?;
+            runs::run_and_write(&s, &inputs, &out, force)
         }
-        Command::Reproduce { figure: Figure::Fig5, out } => {
-            let s = shipped("fig5.toml")?;
-            let fused = shipped("fig5_fused.toml")?;
-            reproduce_fig5(&s, &fused, &out)
+        Command::Reproduce { figure: Figure::Fig5, out, force } => {
+            let mut inputs = Inputs::default();
+            let s = shipped("fig5.toml", &mut inputs)?;
+            let fused = shipped("fig5_fused.toml", &mut inputs)?;
+            runs::reproduce_fig5(&s, &fused, &inputs, &out, force)
         }
-        Command::Reproduce { figure: Figure::Fig7, out } => reproduce_fig7(
-            &shipped("fig7.toml")?,
-            &shipped("fig7_fused.toml")?,
-            &[("slip-aware", shipped("fig7_slip_aware.toml")?), ("slip-aware-fused", shipped("fig7_slip_aware_fused.toml")?)],
-            &out,
-        ),
+        Command::Reproduce { figure: Figure::Fig7, out, force } => {
+            let mut inputs = Inputs::default();
+            let base = shipped("fig7.toml", &mut inputs)?;
+            let fused = shipped("fig7_fused.toml", &mut inputs)?;
+            let extra = [
+                ("slip-aware", shipped("fig7_slip_aware.toml", &mut inputs)?),
+                ("slip-aware-fused", shipped("fig7_slip_aware_fused.toml", &mut inputs)?),
+            ];
+            runs::reproduce_fig7(&base, &fused, &extra, &inputs, &out, force)
+        }
         Command::Study { what: Study::Integrators, scenario, out, reference_substeps, repeat } => {
             let s = config::load_scenario(&scenario)?;
             study::integrators(&s, &out, reference_substeps, repeat)
@@ -211,108 +233,7 @@ fn dispatch(cmd: Command) -> Result<()> {
     }
 }
 
-fn run_one(s: &Scenario, progress: &Progress) -> Result<omnitrack_sim::RunResult> {
-    let mut report = |f: f64| progress.fraction(f);
-    s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))
-}
-
-/// Fig. 5 with truth feedback into `out`, and with fused feedback into `out/fused`, the
-/// report comparing them.
-fn reproduce_fig5(s: &Scenario, fused: &Scenario, out: &Path) -> Result<()> {
-    let progress = Progress::new();
-    let result = run_one(s, &progress)?;
-    let fused_result = run_one(fused, &progress)?;
-    progress.stage("writing results");
-    let mut files = report::write_all(&out.join("fused"), fused, &fused_result, &mut |w| progress.stage(w))?;
-    let section = report::feedback_section(&[
-        ("true state", &result, None),
-        ("fused estimate (encoders, gyro, 30 Hz vision)", &fused_result, Some("fused/report.html")),
-    ]);
-    files.extend(report::write_all_with(out, s, &result, &section, &mut |w| progress.stage(w))?);
-    progress.finish();
-    print_run(s, &result, files.len(), out);
-    println!(
-        "{}: rms tracking error {:.3} mm, estimate off by {:.3} mm rms",
-        fused.name,
-        fused_result.summary.rms_position_error_m * 1e3,
-        fused_result.summary.rms_estimate_error_m * 1e3
-    );
-    Ok(())
-}
-
-fn run_and_write(s: &Scenario, out: &Path) -> Result<()> {
-    let progress = Progress::new();
-    let result = run_one(s, &progress)?;
-    progress.stage("writing results");
-    let files = report::write_all(out, s, &result, &mut |w| progress.stage(w))?;
-    progress.finish();
-    print_run(s, &result, files.len(), out);
-    Ok(())
-}
-
-fn print_run(s: &Scenario, result: &omnitrack_sim::RunResult, files: usize, out: &Path) {
-    for w in &result.warnings {
-        eprintln!("warning: {w}");
-    }
-    let sm = &result.summary;
-    println!(
-        "{}: max position error {:.3} mm, rms {:.3} mm, final {:.4} mm; peak voltage {:.2} V; saturated {:.1}% of periods",
-        s.name,
-        sm.max_position_error_m * 1e3,
-        sm.rms_position_error_m * 1e3,
-        sm.final_position_error_m * 1e3,
-        sm.peak_voltage_v,
-        100.0 * sm.saturated_fraction
-    );
-    println!("wrote {files} files to {} (open report.html)", out.display());
-}
-
 /// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
-/// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`, then the
-/// CTLC fed the fused estimate and the `extra` runs (the slip-aware controller).
-fn reproduce_fig7(base: &Scenario, fused: &Scenario, extra: &[(&str, Scenario)], out: &Path) -> Result<()> {
-    let progress = Progress::new();
-    let mut runs = Vec::new();
-    for variant in [ModelVariant::NoSlip, ModelVariant::Consistent] {
-        let mut s = base.clone();
-        if let ControlLaw::Ctlc { variant: v, .. } = &mut s.controller.law {
-            *v = variant;
-        }
-        s.name = format!("{} ({})", base.name, variant);
-        progress.stage(&format!("running the controller on `{variant}`"));
-        let result = {
-            let mut report = |f: f64| progress.fraction(f);
-            s.run(RunOptions { record_log: true, progress: Some(&mut report) }).with_context(|| format!("scenario `{}`", s.name))?
-        };
-        for w in &result.warnings {
-            eprintln!("warning ({variant}): {w}");
-        }
-        runs.push((variant.name().to_string(), s, result));
-    }
-    progress.stage("running the controller on `consistent` with fused feedback");
-    let fused_result = run_one(fused, &progress)?;
-    runs.push(("consistent-fused".to_string(), fused.clone(), fused_result));
-    for (label, s) in extra {
-        progress.stage(&format!("running `{label}`: {}", s.description));
-        let result = run_one(s, &progress)?;
-        runs.push((label.to_string(), s.clone(), result));
-    }
-    let files = report::write_comparison(out, "Fig. 7: straight run over a 10 mm obstacle", &runs, &mut |w| progress.stage(w))?;
-    progress.finish();
-    let table: Vec<_> = runs
-        .iter()
-        .filter(|(_, s, _)| s.feedback == omnitrack_sim::FeedbackSpec::Truth)
-        .map(|(l, s, r)| {
-            let resp =
-                omnitrack_sim::first_obstacle_contact(&r.log, r.wheel_count).and_then(|t| omnitrack_sim::disturbance_response(&r.log, t));
-            (l.clone(), s.controller.label(), r.summary, resp)
-        })
-        .collect();
-    println!("{}", report::verdict(&table));
-    println!("wrote {} files to {} (open report.html)", files.len(), out.display());
-    Ok(())
-}
-
 fn rows<const R: usize, const C: usize>(m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
     let tiny = 1e-12 * m.amax();
     (0..R).map(|r| (0..C).map(|c| if m[(r, c)].abs() < tiny { 0.0 } else { m[(r, c)] }).collect()).collect()

@@ -2,7 +2,6 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -11,10 +10,30 @@ use serde_json::json;
 
 use crate::plots;
 
+/// The files a run was made from, (name, text), the scenario first: copied into the output's
+/// `inputs/` folder and listed in `summary.json`, so every result says what produced it.
+pub type Inputs = Vec<(String, String)>;
+
+/// Writes `inputs` into `dir/inputs/` under their file names; returns the names (and paths).
+fn write_inputs(dir: &Path, inputs: &Inputs) -> Result<Vec<PathBuf>> {
+    let folder = dir.join("inputs");
+    fs::create_dir_all(&folder).with_context(|| format!("creating {}", folder.display()))?;
+    let mut out = Vec::new();
+    for (name, text) in inputs {
+        let base =
+            Path::new(name.trim_start_matches("(shipped) ")).file_name().map_or("input.toml".into(), |n| n.to_string_lossy().into_owned());
+        let path = folder.join(&base);
+        fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        out.push(path);
+    }
+    Ok(out)
+}
+
 /// The summary as JSON: the run's figures plus what it was.
 pub fn summary_json(scenario: &Scenario, result: &RunResult) -> serde_json::Value {
     let mut v = serde_json::to_value(result.summary).unwrap_or_default();
     if let Some(obj) = v.as_object_mut() {
+        obj.insert("omnitrack_version".into(), json!(env!("CARGO_PKG_VERSION")));
         obj.insert("scenario".into(), json!(scenario.name));
         obj.insert("wheel_count".into(), json!(result.wheel_count));
         obj.insert("voltage_limit_v".into(), json!(if result.voltage_limit_v.is_finite() { Some(result.voltage_limit_v) } else { None }));
@@ -40,6 +59,7 @@ pub fn write_comparison(
     dir: &Path,
     title: &str,
     runs: &[(String, Scenario, RunResult)],
+    inputs: &Inputs,
     note: &mut dyn FnMut(&str),
 ) -> Result<Vec<PathBuf>> {
     fs::create_dir_all(dir).with_context(|| format!("creating the output folder {}", dir.display()))?;
@@ -47,7 +67,7 @@ pub fn write_comparison(
     let mut table = Vec::new();
     for (label, scenario, result) in runs {
         note(&format!("writing the `{label}` run"));
-        files.extend(write_all(&dir.join(label), scenario, result, note)?);
+        files.extend(write_all(&dir.join(label), scenario, result, inputs, note)?);
         let response = first_obstacle_contact(&result.log, result.wheel_count).and_then(|t| disturbance_response(&result.log, t));
         table.push((label.clone(), scenario.controller.label(), result.summary, response));
     }
@@ -55,9 +75,6 @@ pub fn write_comparison(
         .iter()
         .map(|(label, controller, summary, response)| json!({"run": label, "controller": controller, "summary": summary, "after_obstacle": response}))
         .collect::<Vec<_>>());
-    let cj = dir.join("comparison.json");
-    fs::write(&cj, serde_json::to_string_pretty(&json)? + "\n")?;
-    files.push(cj);
     let logs: Vec<(String, &omnitrack_sim::Log)> = runs.iter().map(|(l, _, r)| (l.clone(), &r.log)).collect();
     let mut svgs = Vec::new();
     for p in plots::comparison(&logs, title)? {
@@ -119,6 +136,10 @@ pub fn write_comparison(
     let html = dir.join("report.html");
     fs::write(&html, h)?;
     files.push(html);
+    // last: a folder with a comparison.json is complete
+    let cj = dir.join("comparison.json");
+    fs::write(&cj, serde_json::to_string_pretty(&json)? + "\n")?;
+    files.push(cj);
     Ok(files)
 }
 
@@ -175,10 +196,10 @@ pub fn verdict(table: &[Row]) -> String {
     )
 }
 
-/// Writes `log.csv`, `summary.json`, the plots (PNG + SVG) and `report.html` into `dir`.
-/// Returns the files written.
-pub fn write_all(dir: &Path, scenario: &Scenario, result: &RunResult, note: &mut dyn FnMut(&str)) -> Result<Vec<PathBuf>> {
-    write_all_with(dir, scenario, result, "", note)
+/// Writes the plots (PNG + SVG), `report.html`, `inputs/` and, last, `summary.json` into `dir`
+/// (where the run streamed `log.csv`). Returns the files written.
+pub fn write_all(dir: &Path, scenario: &Scenario, result: &RunResult, inputs: &Inputs, note: &mut dyn FnMut(&str)) -> Result<Vec<PathBuf>> {
+    write_all_with(dir, scenario, result, "", inputs, note)
 }
 
 /// [`write_all`] with an HTML section added to the report before the plots.
@@ -187,18 +208,12 @@ pub fn write_all_with(
     scenario: &Scenario,
     result: &RunResult,
     extra_html: &str,
+    inputs: &Inputs,
     note: &mut dyn FnMut(&str),
 ) -> Result<Vec<PathBuf>> {
     fs::create_dir_all(dir).with_context(|| format!("creating the output folder {}", dir.display()))?;
-    let mut files = Vec::new();
-    let csv = dir.join("log.csv");
-    let f = fs::File::create(&csv).with_context(|| format!("creating {}", csv.display()))?;
-    result.log.write_csv(BufWriter::new(f)).with_context(|| format!("writing {}", csv.display()))?;
-    files.push(csv);
-    let summary = summary_json(scenario, result);
-    let sj = dir.join("summary.json");
-    fs::write(&sj, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", sj.display()))?;
-    files.push(sj);
+    let mut files = vec![dir.join("log.csv")];
+    let mut summary = summary_json(scenario, result);
     note("drawing plots");
     let plots = plots::standard(&result.log, &scenario.name, result.wheel_count, result.voltage_limit_v)?;
     let mut svgs = Vec::new();
@@ -211,6 +226,16 @@ pub fn write_all_with(
     let html = dir.join("report.html");
     fs::write(&html, report_html(scenario, result, &summary, &svgs, extra_html)).with_context(|| format!("writing {}", html.display()))?;
     files.push(html);
+    let copied = write_inputs(dir, inputs)?;
+    if let Some(obj) = summary.as_object_mut() {
+        let names: Vec<String> = copied.iter().map(|p| format!("inputs/{}", p.file_name().unwrap_or_default().to_string_lossy())).collect();
+        obj.insert("inputs".into(), json!(names));
+    }
+    files.extend(copied);
+    // last: a folder with a summary.json is complete
+    let sj = dir.join("summary.json");
+    fs::write(&sj, serde_json::to_string_pretty(&summary)? + "\n").with_context(|| format!("writing {}", sj.display()))?;
+    files.push(sj);
     Ok(files)
 }
 

@@ -28,7 +28,7 @@ pub mod robot;
 pub mod scenario;
 
 pub use robot::load_robot;
-pub use scenario::{BridgeFile, load_bridge, load_scenario, scenario_from_str};
+pub use scenario::{BridgeFile, load_bridge, load_scenario, load_scenario_with_inputs, scenario_from_str};
 
 /// A config that cannot be used, with where and why.
 #[derive(Debug, thiserror::Error)]
@@ -141,6 +141,65 @@ pub trait Source {
     fn read(&self, path: &str) -> Result<(String, String), ConfigError>;
 }
 
+/// The largest config file read, bytes: far beyond any real one, and a guard against
+/// `robot = "/dev/zero"`.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// A config file's text, refused past [`MAX_CONFIG_BYTES`]; `name` names it in errors.
+pub(crate) fn read_text(path: &std::path::Path, name: &str) -> Result<String, ConfigError> {
+    use std::io::Read as _;
+    let read_err = |error| ConfigError::Read { file: name.to_string(), error };
+    let f = std::fs::File::open(path).map_err(read_err)?;
+    let mut bytes = Vec::new();
+    f.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes).map_err(read_err)?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        return Err(invalid(name, format!("larger than {} KiB: not a config file", MAX_CONFIG_BYTES / 1024)));
+    }
+    String::from_utf8(bytes).map_err(|e| invalid(name, format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to())))
+}
+
+/// The longest `name` (it titles every plot) and `description`, characters.
+pub const MAX_NAME_CHARS: usize = 200;
+
+/// Refuses a `name` or `description` longer than [`MAX_NAME_CHARS`] (×10 for a description).
+pub(crate) fn check_name(file: &str, key: &str, v: Option<&str>) -> Result<(), ConfigError> {
+    let max = if key == "description" { 10 * MAX_NAME_CHARS } else { MAX_NAME_CHARS };
+    match v {
+        Some(t) if t.chars().count() > max => Err(invalid(file, format!("{key}: {} characters; at most {max}", t.chars().count()))),
+        _ => Ok(()),
+    }
+}
+
+/// A source that keeps every file it gives (name and text), so a run's output can carry
+/// the files it was made from.
+pub struct Recording<S> {
+    inner: S,
+    files: std::cell::RefCell<Vec<(String, String)>>,
+}
+
+impl<S: Source> Recording<S> {
+    /// Records what `inner` gives.
+    pub fn new(inner: S) -> Self {
+        Self { inner, files: Default::default() }
+    }
+
+    /// Every file read, in order, each once: (name, text).
+    pub fn into_files(self) -> Vec<(String, String)> {
+        self.files.into_inner()
+    }
+}
+
+impl<S: Source> Source for Recording<S> {
+    fn read(&self, path: &str) -> Result<(String, String), ConfigError> {
+        let got = self.inner.read(path)?;
+        let mut files = self.files.borrow_mut();
+        if !files.iter().any(|(n, _)| *n == got.1) {
+            files.push((got.1.clone(), got.0.clone()));
+        }
+        Ok(got)
+    }
+}
+
 /// Files relative to a folder.
 pub struct Folder(pub PathBuf);
 
@@ -148,7 +207,7 @@ impl Source for Folder {
     fn read(&self, path: &str) -> Result<(String, String), ConfigError> {
         let p = self.0.join(path);
         let name = p.display().to_string();
-        let text = std::fs::read_to_string(&p).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
+        let text = read_text(&p, &name)?;
         Ok((text, name))
     }
 }

@@ -8,7 +8,7 @@ use omnitrack_sim::run::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{RobotSpec, SlipParams};
 use serde::Deserialize;
 
-use super::{ConfigError, invalid, looks_like, parse, range_err, range_err_key};
+use super::{ConfigError, invalid, looks_like, parse, range_err, range_err_key, read_text};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -271,6 +271,7 @@ pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> 
         ));
     }
     let rf: RobotFile = parse(text, file)?;
+    super::check_name(file, "name", rf.name.as_deref())?;
     let m = &rf.motor;
     let k2 = one_of(file, (m.k2_mnm_per_a, "motor.k2_mnm_per_a"), (m.k2_nm_per_a, "motor.k2_nm_per_a"))?;
     let k3 = one_of(file, (m.k3_v_per_rpm, "motor.k3_v_per_rpm"), (m.k3_v_s_per_rad, "motor.k3_v_s_per_rad"))?;
@@ -360,6 +361,6 @@ fn wheel_geometry(w: &WheelsFile, file: &str) -> Result<Geometry, ConfigError> {
 /// Reads a robot file from disk.
 pub fn load_robot(path: &Path) -> Result<RobotSpec, ConfigError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
+    let text = read_text(path, &name)?;
     robot_from_str(&text, &name)
 }

@@ -16,7 +16,7 @@ use serde::Deserialize;
 use super::controller::{self, TimingName};
 use super::feedback;
 use super::robot::robot_from_str;
-use super::{ConfigError, Folder, Source, invalid, looks_like, parse, range_err, range_err_key};
+use super::{ConfigError, Folder, Source, invalid, looks_like, parse, range_err, range_err_key, read_text};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,7 +64,7 @@ impl Default for BridgeFile {
 pub fn load_bridge(path: &Path) -> Result<(Scenario, BridgeFile), ConfigError> {
     let s = load_scenario(path)?;
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
+    let text = read_text(path, &name)?;
     let sf: ScenarioFile = parse(&text, &name)?;
     let b = sf.bridge.unwrap_or_default();
     if !(1..=1_000_000).contains(&b.watchdog_periods) {
@@ -174,9 +174,21 @@ struct PreflightFile {
 /// Reads a scenario file from disk; its robot paths are relative to its folder.
 pub fn load_scenario(path: &Path) -> Result<Scenario, ConfigError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|error| ConfigError::Read { file: name.clone(), error })?;
+    let text = read_text(path, &name)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     scenario_from_str(&text, &name, &Folder(dir))
+}
+
+/// [`load_scenario`], and every file it read, the scenario first: (name, text).
+pub fn load_scenario_with_inputs(path: &Path) -> Result<(Scenario, Vec<(String, String)>), ConfigError> {
+    let name = path.display().to_string();
+    let text = read_text(path, &name)?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let source = super::Recording::new(Folder(dir));
+    let s = scenario_from_str(&text, &name, &source)?;
+    let mut files = vec![(name, text)];
+    files.extend(source.into_files());
+    Ok((s, files))
 }
 
 /// Parses a scenario's text. `file` names it in errors; `source` gives its robot files.
@@ -188,6 +200,8 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         ));
     }
     let sf: ScenarioFile = parse(text, file)?;
+    super::check_name(file, "name", sf.name.as_deref())?;
+    super::check_name(file, "description", sf.description.as_deref())?;
     let f = file;
     let (rtext, rname) = source.read(&sf.robot)?;
     let robot = robot_from_str(&rtext, &rname)?;

@@ -2,4 +2,5 @@
 
 mod bridge;
 mod config;
+mod output;
 mod runs;

@@ -104,6 +104,11 @@ pub trait Observer<const N: usize> {
     fn wants_wheels(&self) -> bool {
         false
     }
+
+    /// Whether the run should stop after this sample (cancelled, or the log cannot be written).
+    fn stop(&self) -> bool {
+        false
+    }
 }
 
 impl<const N: usize> Observer<N> for () {
@@ -121,6 +126,10 @@ impl<const N: usize, A: Observer<N>, B: Observer<N>> Observer<N> for (A, B) {
     fn wants_wheels(&self) -> bool {
         self.0.wants_wheels() || self.1.wants_wheels()
     }
+
+    fn stop(&self) -> bool {
+        self.0.stop() || self.1.stop()
+    }
 }
 
 impl<const N: usize, A: Observer<N>, B: Observer<N>, C: Observer<N>> Observer<N> for (A, B, C) {
@@ -133,6 +142,10 @@ impl<const N: usize, A: Observer<N>, B: Observer<N>, C: Observer<N>> Observer<N>
 
     fn wants_wheels(&self) -> bool {
         self.0.wants_wheels() || self.1.wants_wheels() || self.2.wants_wheels()
+    }
+
+    fn stop(&self) -> bool {
+        self.0.stop() || self.1.stop() || self.2.stop()
     }
 }
 
@@ -160,6 +173,12 @@ pub enum SimError {
     /// The state became NaN or infinite.
     #[error("the simulation diverged at t = {t_s} s (the state is no longer finite)")]
     Diverged {
+        /// When.
+        t_s: f64,
+    },
+    /// An observer asked to stop: the run was cancelled (Ctrl-C) or its log cannot be written.
+    #[error("the run was stopped at t = {t_s} s")]
+    Stopped {
         /// When.
         t_s: f64,
     },
@@ -305,6 +324,9 @@ where
         });
         if k == steps {
             break;
+        }
+        if observer.stop() {
+            return Err(SimError::Stopped { t_s: t });
         }
         match timing {
             ControlTiming::Sampled { integrator, .. } => {

@@ -113,15 +113,23 @@ pub fn push_number(out: &mut String, v: f64) {
 /// V_R; `vx_d, vy_d, omega_d` the desired body twist `T(θ_d)⁻¹ Ẋ_d`; `ex, ey, etheta` the
 /// world-frame tracking error (heading wrapped); `u1..uN` the voltages held over the period
 /// starting at `t` (V); `saturated` 1 when the voltage limit changed them.
-#[derive(Debug, Clone)]
-pub struct LogRecorder<const N: usize> {
+///
+/// Memory stays bounded however long the run: [`LogRecorder::keep_every`] keeps only every
+/// k-th row in memory (for plots), and [`LogRecorder::streaming`] writes every row to a CSV
+/// sink as it comes.
+pub struct LogRecorder<'w, const N: usize> {
     log: Log,
     row: Vec<f64>,
     wheels: bool,
     estimates: bool,
+    keep_every: usize,
+    keep: bool,
+    seen: usize,
+    sink: Option<CsvRows<&'w mut dyn Write>>,
+    error: Option<io::Error>,
 }
 
-impl<const N: usize> LogRecorder<N> {
+impl<'w, const N: usize> LogRecorder<'w, N> {
     /// An empty recorder; `wheels`: also the per-wheel columns; `estimates`: also the
     /// estimate and slip-signal columns.
     pub fn new(wheels: bool, estimates: bool) -> Self {
@@ -143,16 +151,52 @@ impl<const N: usize> LogRecorder<N> {
             );
         }
         let w = cols.len();
-        Self { log: Log::new(cols), row: Vec::with_capacity(w), wheels, estimates }
+        Self {
+            log: Log::new(cols),
+            row: Vec::with_capacity(w),
+            wheels,
+            estimates,
+            keep_every: 1,
+            keep: true,
+            seen: 0,
+            sink: None,
+            error: None,
+        }
     }
 
-    /// The log so far.
+    /// Keeps only rows 0, k, 2k, … (and the last) in memory; `None`: none at all.
+    pub fn keep_every(mut self, k: Option<usize>) -> Self {
+        self.keep = k.is_some();
+        self.keep_every = k.unwrap_or(1).max(1);
+        self
+    }
+
+    /// Also writes every row, as CSV with the header first, to `w`.
+    pub fn streaming(mut self, w: &'w mut dyn Write) -> Self {
+        match CsvRows::new(w, self.log.columns()) {
+            Ok(c) => self.sink = Some(c),
+            Err(e) => self.error = Some(e),
+        }
+        self
+    }
+
+    /// The rows kept, and whether every streamed row was written (the first error, if not).
+    pub fn finish(self) -> (Log, io::Result<()>) {
+        let written = match (self.error, self.sink) {
+            (Some(e), _) => Err(e),
+            (None, Some(sink)) => sink.finish(),
+            (None, None) => Ok(()),
+        };
+        (self.log, written)
+    }
+
+    /// The rows kept.
     pub fn into_log(self) -> Log {
         self.log
     }
 }
 
-impl<const N: usize> Observer<N> for LogRecorder<N> {
+impl<const N: usize> Observer<N> for LogRecorder<'_, N> {
     fn observe(&mut self, s: &Sample<'_, N>) {
         let r = s.reference;
         let vd = omnitrack_core::world_to_body(r.pose_world.z, &r.velocity_world);
@@ -182,11 +226,25 @@ impl<const N: usize> Observer<N> for LogRecorder<N> {
             self.row.push(s.feedback.slip_signal_m_s);
             self.row.push(if s.feedback.slip { 1.0 } else { 0.0 });
         }
-        self.log.push_row(&self.row);
+        if self.keep && (self.seen.is_multiple_of(self.keep_every) || s.last) {
+            self.log.push_row(&self.row);
+        }
+        self.seen += 1;
+        if let Some(sink) = self.sink.as_mut()
+            && self.error.is_none()
+            && let Err(e) = sink.write_row(&self.row)
+        {
+            self.error = Some(e);
+        }
     }
 
     fn wants_wheels(&self) -> bool {
         self.wheels
+    }
+
+    fn stop(&self) -> bool {
+        // a log that cannot be written (a full disk) ends the run rather than losing its tail
+        self.error.is_some()
     }
 }
 

@@ -195,7 +195,7 @@ pub fn robustness(scenario: &Scenario, progress: &mut dyn FnMut(usize, usize, &s
             progress(rows.len() + 1, total, &format!("{} with {}", v.label(), c.name()));
             let mut s = c.apply(&plant_case, &model);
             s.supply_check = SupplyCheck::Off;
-            let (err, head, sat, diverged) = match s.run(RunOptions { record_log: true, progress: None }) {
+            let (err, head, sat, diverged) = match s.run(RunOptions { record_log: true, progress: None, ..Default::default() }) {
                 Ok(r) => {
                     let t = r.log.column("t").unwrap_or_default();
                     let ex = r.log.column("ex").unwrap_or_default();

@@ -325,6 +325,9 @@ pub enum ScenarioError {
     /// Slip compensation without a contact model.
     #[error("feedback.compensate_slip needs a [contact] table (floor_mu, slip_speed_m_s) in the robot file")]
     NoContactForCompensation,
+    /// The streamed log could not be written (the run was stopped there).
+    #[error("writing the log: {0}")]
+    LogWrite(String),
     /// The controller's robot has another number of wheels than the plant's.
     #[error("the controller's robot has {controller} wheels but the plant's has {plant}")]
     WheelCountMismatch {
@@ -338,10 +341,18 @@ pub enum ScenarioError {
 /// How to run.
 #[derive(Default)]
 pub struct RunOptions<'a> {
-    /// Keep every sample in a [`Log`] (off for benchmarks).
+    /// Keep samples in [`RunResult::log`] (off for benchmarks).
     pub record_log: bool,
+    /// Keep only every k-th sample (and the last) in that log; 0 or 1: every one. The
+    /// summary always sees every sample.
+    pub log_stride: usize,
+    /// Every sample, as a CSV row with the log's columns, written here while the run goes:
+    /// memory stays bounded however long the run.
+    pub stream_csv: Option<&'a mut dyn std::io::Write>,
     /// Called now and then with the fraction of simulated time done, [0, 1].
     pub progress: Option<&'a mut dyn FnMut(f64)>,
+    /// Set (e.g. by a Ctrl-C handler) to stop the run at the next sample.
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
 }
 
 /// What a run produced.
@@ -508,6 +519,7 @@ fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
 
 struct Progress<'a, 'b> {
     report: &'a mut Option<&'b mut dyn FnMut(f64)>,
+    cancel: Option<&'b std::sync::atomic::AtomicBool>,
     every: usize,
     count: usize,
     duration_s: f64,
@@ -522,6 +534,10 @@ impl<const N: usize> Observer<N> for Progress<'_, '_> {
         {
             f(s.t_s / self.duration_s);
         }
+    }
+
+    fn stop(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
     }
 }
 
@@ -579,17 +595,25 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
         },
     };
     let limit = controller.voltage_limit_v();
-    let progress = Progress { report: &mut options.progress, every: 1000, count: 0, duration_s: s.duration_s };
+    let progress = Progress { report: &mut options.progress, cancel: options.cancel, every: 1000, count: 0, duration_s: s.duration_s };
     let wheels = matches!(plant, AnyPlant::Slip(_));
     let mut feedback = build_feedback::<N>(s)?;
     let estimates = !feedback.is_truth();
     let c = &mut *controller;
+    let keep = options.record_log.then_some(options.log_stride.max(1));
     let (summary, log) = with_plant!(&plant, |p| {
         let x0 = initial(p, s);
-        if options.record_log {
-            let mut obs = (SummaryAccumulator::new(), LogRecorder::<N>::new(wheels, estimates), progress);
-            simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
-            (obs.0.summary(), obs.1.into_log())
+        if keep.is_some() || options.stream_csv.is_some() {
+            let mut rec = LogRecorder::<N>::new(wheels, estimates).keep_every(keep);
+            if let Some(w) = options.stream_csv.take() {
+                rec = rec.streaming(w);
+            }
+            let mut obs = (SummaryAccumulator::new(), rec, progress);
+            let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
+            let (log, written) = obs.1.finish();
+            written.map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            ran?;
+            (obs.0.summary(), log)
         } else {
             let mut obs = (SummaryAccumulator::new(), progress);
             simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;

@@ -28,7 +28,7 @@ fn with(s: &Scenario, integrator: Integrator, substeps: usize) -> Scenario {
 }
 
 fn path(s: &Scenario) -> Result<(Vec<f64>, Vec<f64>), ScenarioError> {
-    let r = s.run(RunOptions { record_log: true, progress: None })?;
+    let r = s.run(RunOptions { record_log: true, progress: None, ..Default::default() })?;
     Ok((r.log.column("x").unwrap_or_default(), r.log.column("y").unwrap_or_default()))
 }
 

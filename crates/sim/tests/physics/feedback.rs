@@ -26,7 +26,7 @@ fn fused(mut s: Scenario, sensors: SensorConfig, ekf: EkfConfig<f64>) -> Scenari
 }
 
 fn run(s: &Scenario) -> omnitrack_sim::RunResult {
-    s.run(RunOptions { record_log: true, progress: None }).unwrap()
+    s.run(RunOptions { record_log: true, progress: None, ..Default::default() }).unwrap()
 }
 
 /// Odometry from the plant's true wheel spins (no encoder), against the true pose.

@@ -5,7 +5,7 @@ use omnitrack_sim::run::scenario::fig5;
 use omnitrack_sim::{RunOptions, Scenario};
 
 fn run(s: &Scenario) -> omnitrack_sim::RunResult {
-    s.run(RunOptions { record_log: true, progress: None }).unwrap()
+    s.run(RunOptions { record_log: true, progress: None, ..Default::default() }).unwrap()
 }
 
 #[test]
@@ -102,4 +102,31 @@ fn a_controller_with_a_wrong_model_leaves_eq_20_and_still_tracks() {
     // ... but the loop still tracks the circle
     eprintln!("final position error with the mismatch: {:.3} mm", mismatched.summary.final_position_error_m * 1e3);
     assert!(mismatched.summary.final_position_error_m < 5e-3);
+}
+
+/// The streamed CSV is every sample, exactly; the log kept in memory is every k-th and the
+/// last: memory bounded, nothing lost on disk.
+#[test]
+fn the_streamed_log_has_every_sample_and_the_kept_one_every_kth() {
+    let mut s = fig5();
+    s.duration_s = 1.0;
+    let full = run(&s).log;
+    let mut csv = Vec::new();
+    let kept = s.run(RunOptions { record_log: true, log_stride: 7, stream_csv: Some(&mut csv), ..Default::default() }).unwrap().log;
+    let text = String::from_utf8(csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap().split(',').collect::<Vec<_>>(), full.columns().iter().map(String::as_str).collect::<Vec<_>>());
+    let mut n = 0;
+    for (i, line) in lines.enumerate() {
+        let row: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        let want = full.row(i);
+        assert!(row.iter().zip(want).all(|(a, b)| a.to_bits() == b.to_bits() || a.is_nan() && b.is_nan()), "row {i}");
+        n += 1;
+    }
+    assert_eq!(n, full.len());
+    let want: Vec<usize> = (0..full.len()).filter(|i| i % 7 == 0 || *i == full.len() - 1).collect();
+    assert_eq!(kept.len(), want.len());
+    for (j, i) in want.iter().enumerate() {
+        assert_eq!(kept.row(j), full.row(*i));
+    }
 }

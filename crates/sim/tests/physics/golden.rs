@@ -30,7 +30,7 @@ fn a_seeded_fused_run_is_pinned_to_the_bit() {
         compensate_slip: false,
         estimate_odometry_scale: false,
     };
-    let r = s.run(RunOptions { record_log: true, progress: None }).unwrap();
+    let r = s.run(RunOptions { record_log: true, progress: None, ..Default::default() }).unwrap();
     let rows = (0..r.log.len()).flat_map(|i| r.log.row(i).to_vec());
     let print = fingerprint(rows);
     let rms = r.summary.rms_estimate_error_m;

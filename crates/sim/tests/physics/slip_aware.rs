@@ -181,7 +181,7 @@ fn fig5_mismatch(mut s: Scenario, friction: f64, mass: f64, inertia: f64, slippi
         s.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: Integrator::DormandPrince45 { rtol: 1e-3 } };
     }
     s.supply_check = omnitrack_sim::SupplyCheck::Off;
-    let r = s.run(RunOptions { record_log: true, progress: None }).unwrap();
+    let r = s.run(RunOptions { record_log: true, progress: None, ..Default::default() }).unwrap();
     let t = r.log.column("t").unwrap();
     let (ex, ey) = (r.log.column("ex").unwrap(), r.log.column("ey").unwrap());
     ((0..t.len()).filter(|&k| t[k] >= 2.0).map(|k| ex[k].hypot(ey[k])).fold(0.0, f64::max), s)
@@ -257,7 +257,7 @@ fn fig5_fused_stays_within_4_mm_on_the_model_plant_and_bounded_on_the_slipping_p
 }
 
 fn fig7_response(s: &Scenario) -> (f64, f64, f64, f64) {
-    let r = s.run(RunOptions { record_log: true, progress: None }).unwrap();
+    let r = s.run(RunOptions { record_log: true, progress: None, ..Default::default() }).unwrap();
     let hit = first_obstacle_contact(&r.log, 4).expect("the robot meets the obstacle");
     let d = disturbance_response(&r.log, hit).unwrap();
     (d.peak_lateral_deviation_m, d.peak_heading_error_rad, r.summary.final_position_error_m, r.summary.saturated_fraction)

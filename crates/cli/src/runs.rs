@@ -1,0 +1,154 @@
+//! `omnitrack run` and `omnitrack reproduce`: runs written into an output folder whole.
+//!
+//! Each run streams every sample to `log.csv` as it goes and keeps at most
+//! [`MAX_ROWS_IN_MEMORY`] of them for the plots, so memory stays bounded however long the run;
+//! the folder is staged ([`crate::output::Staging`]) and `summary.json` is written last.
+
+use std::fs;
+use std::io::{BufWriter, Write as _};
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use omnitrack_core::ModelVariant;
+use omnitrack_sim::{ControlLaw, RunOptions, RunResult, Scenario};
+
+use crate::output::{self, Staging};
+use crate::progress::Progress;
+use crate::report::{self, Inputs};
+
+/// Samples kept in memory for the plots and the obstacle figures: every one up to this many
+/// (Fig. 5: 10,001), every k-th beyond. `log.csv` always has every sample.
+pub const MAX_ROWS_IN_MEMORY: usize = 50_000;
+
+/// Runs `s`, streaming its log to `dir/log.csv`.
+pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResult> {
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let path = dir.join("log.csv");
+    let file = fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let mut csv = BufWriter::with_capacity(1 << 20, file);
+    let samples = (s.duration_s / s.timing.sample_period_s()).round() as usize + 1;
+    let mut report = |f: f64| progress.fraction(f);
+    let result = s
+        .run(RunOptions {
+            record_log: true,
+            log_stride: samples.div_ceil(MAX_ROWS_IN_MEMORY),
+            stream_csv: Some(&mut csv),
+            progress: Some(&mut report),
+            cancel: Some(&output::CANCEL),
+        })
+        .with_context(|| format!("scenario `{}`", s.name))?;
+    csv.flush().with_context(|| format!("writing {}", path.display()))?;
+    Ok(result)
+}
+
+/// `omnitrack run`: one scenario into `out`.
+pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool) -> Result<()> {
+    let staging = Staging::begin(out, force)?;
+    let progress = Progress::new();
+    progress.stage(&format!("running `{}`", s.name));
+    let result = run_into(s, staging.path(), &progress)?;
+    progress.stage("writing results");
+    let files = report::write_all(staging.path(), s, &result, inputs, &mut |w| progress.stage(w))?;
+    progress.finish();
+    staging.commit()?;
+    print_run(s, &result, files.len(), out);
+    Ok(())
+}
+
+/// Fig. 5 with truth feedback into `out`, and with fused feedback into `out/fused`, the
+/// report comparing them.
+pub fn reproduce_fig5(s: &Scenario, fused: &Scenario, inputs: &Inputs, out: &Path, force: bool) -> Result<()> {
+    let staging = Staging::begin(out, force)?;
+    let progress = Progress::new();
+    progress.stage("running Fig. 5 on the true state");
+    let result = run_into(s, staging.path(), &progress)?;
+    progress.stage("running Fig. 5 on the fused estimate");
+    let fused_result = run_into(fused, &staging.path().join("fused"), &progress)?;
+    progress.stage("writing results");
+    let mut files = report::write_all(&staging.path().join("fused"), fused, &fused_result, inputs, &mut |w| progress.stage(w))?;
+    let section = report::feedback_section(&[
+        ("true state", &result, None),
+        ("fused estimate (encoders, gyro, 30 Hz vision)", &fused_result, Some("fused/report.html")),
+    ]);
+    files.extend(report::write_all_with(staging.path(), s, &result, &section, inputs, &mut |w| progress.stage(w))?);
+    progress.finish();
+    staging.commit()?;
+    print_run(s, &result, files.len(), out);
+    println!(
+        "{}: rms tracking error {:.3} mm, estimate off by {:.3} mm rms",
+        fused.name,
+        fused_result.summary.rms_position_error_m * 1e3,
+        fused_result.summary.rms_estimate_error_m * 1e3
+    );
+    Ok(())
+}
+
+/// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`, then the
+/// CTLC fed the fused estimate and the `extra` runs (the slip-aware controller), each in a
+/// sub-folder, with a comparison page.
+pub fn reproduce_fig7(
+    base: &Scenario,
+    fused: &Scenario,
+    extra: &[(&str, Scenario)],
+    inputs: &Inputs,
+    out: &Path,
+    force: bool,
+) -> Result<()> {
+    let staging = Staging::begin(out, force)?;
+    let progress = Progress::new();
+    let mut runs = Vec::new();
+    for variant in [ModelVariant::NoSlip, ModelVariant::Consistent] {
+        let mut s = base.clone();
+        if let ControlLaw::Ctlc { variant: v, .. } = &mut s.controller.law {
+            *v = variant;
+        }
+        s.name = format!("{} ({})", base.name, variant);
+        progress.stage(&format!("running the controller on `{variant}`"));
+        let result = run_into(&s, &staging.path().join(variant.name()), &progress)?;
+        for w in &result.warnings {
+            eprintln!("warning ({variant}): {w}");
+        }
+        runs.push((variant.name().to_string(), s, result));
+    }
+    progress.stage("running the controller on `consistent` with fused feedback");
+    let fused_result = run_into(fused, &staging.path().join("consistent-fused"), &progress)?;
+    runs.push(("consistent-fused".to_string(), fused.clone(), fused_result));
+    for (label, s) in extra {
+        progress.stage(&format!("running `{label}`: {}", s.description));
+        let result = run_into(s, &staging.path().join(label), &progress)?;
+        runs.push((label.to_string(), s.clone(), result));
+    }
+    let files =
+        report::write_comparison(staging.path(), "Fig. 7: straight run over a 10 mm obstacle", &runs, inputs, &mut |w| progress.stage(w))?;
+    progress.finish();
+    staging.commit()?;
+    let table: Vec<_> = runs
+        .iter()
+        .filter(|(_, s, _)| s.feedback == omnitrack_sim::FeedbackSpec::Truth)
+        .map(|(l, s, r)| {
+            let resp =
+                omnitrack_sim::first_obstacle_contact(&r.log, r.wheel_count).and_then(|t| omnitrack_sim::disturbance_response(&r.log, t));
+            (l.clone(), s.controller.label(), r.summary, resp)
+        })
+        .collect();
+    println!("{}", report::verdict(&table));
+    println!("wrote {} files to {} (open report.html)", files.len(), out.display());
+    Ok(())
+}
+
+fn print_run(s: &Scenario, result: &RunResult, files: usize, out: &Path) {
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    let sm = &result.summary;
+    println!(
+        "{}: max position error {:.3} mm, rms {:.3} mm, final {:.4} mm; peak voltage {:.2} V; saturated {:.1}% of periods",
+        s.name,
+        sm.max_position_error_m * 1e3,
+        sm.rms_position_error_m * 1e3,
+        sm.final_position_error_m * 1e3,
+        sm.peak_voltage_v,
+        100.0 * sm.saturated_fraction
+    );
+    println!("wrote {files} files to {} (open report.html)", out.display());
+}
