@@ -1,22 +1,99 @@
 //! `omnitrack control --stdio SCENARIO`: the controller and estimator of a scenario against a
 //! plant outside the program. The protocol is in `omnitrack_sim::run::bridge` and the README.
+//!
+//! stdout carries exactly one answer (`t u1 … uN`) per measurement line, in order, and lines
+//! starting with `#` for everything else; stderr repeats the notices for a person.
 
 use std::io::{BufRead, Write};
+use std::path::Path;
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use omnitrack_sim::run::bridge::{Bridge, Columns, format_voltages};
+use omnitrack_core::nalgebra::SVector;
+use omnitrack_sim::run::bridge::{Bridge, Columns, LineError, format_answer, time_field};
+use omnitrack_sim::run::log::CsvRows;
 use omnitrack_sim::{ControlLaw, FeedbackSpec, Scenario};
 
 use crate::config::BridgeFile;
 
-/// Runs the bridge until stdin closes.
-pub fn run(s: &Scenario, settings: BridgeFile) -> Result<()> {
-    omnitrack_sim::with_wheel_count!(s.robot.wheel_count(), run_n(s, settings), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))
+/// The longest input line read, bytes; a longer one is refused (and not kept in memory).
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// Input lines read ahead of the controller at most; the reader waits beyond that, so bulk
+/// input never fills memory.
+const READ_AHEAD_LINES: usize = 256;
+
+/// Runs the bridge until stdin closes; `record`: also write every measurement and its
+/// answer to this CSV file.
+pub fn run(s: &Scenario, settings: BridgeFile, record: Option<&Path>) -> Result<()> {
+    omnitrack_sim::with_wheel_count!(s.robot.wheel_count(), run_n(s, settings, record), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))
 }
 
-fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile) -> Result<()> {
+enum Input {
+    Line(String),
+    TooLong,
+}
+
+/// Reads stdin on its own thread, so silence can be noticed; lines past [`MAX_LINE_BYTES`]
+/// are skipped to their end without being kept.
+fn spawn_reader() -> mpsc::Receiver<Input> {
+    let (tx, rx) = mpsc::sync_channel::<Input>(READ_AHEAD_LINES);
+    std::thread::spawn(move || {
+        let stdin = std::io::stdin();
+        let mut lock = stdin.lock();
+        let mut buf = Vec::new();
+        loop {
+            buf.clear();
+            let mut too_long = false;
+            let mut eof = false;
+            loop {
+                let chunk = match lock.fill_buf() {
+                    Ok(c) => c,
+                    Err(_) => return,
+                };
+                if chunk.is_empty() {
+                    eof = true;
+                    break;
+                }
+                let (take, done) = match chunk.iter().position(|&b| b == b'\n') {
+                    Some(i) => (i + 1, true),
+                    None => (chunk.len(), false),
+                };
+                if !too_long {
+                    if buf.len() + take > MAX_LINE_BYTES {
+                        too_long = true;
+                        buf.clear();
+                    } else {
+                        buf.extend_from_slice(&chunk[..take]);
+                    }
+                }
+                lock.consume(take);
+                if done {
+                    break;
+                }
+            }
+            let msg = if too_long {
+                Some(Input::TooLong)
+            } else if buf.is_empty() {
+                None
+            } else {
+                Some(Input::Line(String::from_utf8_lossy(&buf).into_owned()))
+            };
+            if let Some(m) = msg
+                && tx.send(m).is_err()
+            {
+                return;
+            }
+            if eof {
+                return;
+            }
+        }
+    });
+    rx
+}
+
+fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Path>) -> Result<()> {
     if matches!(s.controller.law, ControlLaw::OpenLoop { .. }) {
         bail!("controller: the bridge runs a control law (ctlc or slip-aware); an open-loop schedule needs no measurements");
     }
@@ -26,79 +103,109 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile) -> Result<()> {
         }
         FeedbackSpec::Odometry { sensors, .. } | FeedbackSpec::Fused { sensors, .. } => *sensors,
     };
-    let controller = s.controller.build::<N>(&s.robot)?;
-    let sensed = s.sensed::<N>()?;
     let rad_per_count = sensors.encoder.wheel_rad_per_count(s.robot.params.gear_ratio);
-    let mut bridge = Bridge::new(Columns::default_for(N), sensed, controller, rad_per_count);
+    let period_s = s.timing.sample_period_s();
+    let max_gap_s = period_s * f64::from(settings.watchdog_periods);
+    let fresh = |columns: Columns| -> Result<Bridge<N>> {
+        Ok(Bridge::new(columns, s.sensed::<N>()?, s.controller.build::<N>(&s.robot)?, rad_per_count, max_gap_s))
+    };
+    let mut bridge = fresh(Columns::default_for(N))?;
+    let mut recorder: Option<CsvRows<std::io::BufWriter<std::fs::File>>> = None;
+    let open_record = |columns: &Columns| -> Result<Option<CsvRows<std::io::BufWriter<std::fs::File>>>> {
+        let Some(path) = record else { return Ok(None) };
+        let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut names = columns.names();
+        names.extend((1..=N).map(|i| format!("u{i}")));
+        Ok(Some(CsvRows::new(std::io::BufWriter::new(f), &names).with_context(|| format!("writing {}", path.display()))?))
+    };
 
-    // stdin on its own thread, so that silence can be noticed
-    let (tx, rx) = mpsc::channel::<String>();
-    std::thread::spawn(move || {
-        let stdin = std::io::stdin();
-        let mut lock = stdin.lock();
-        let mut buf = Vec::new();
-        loop {
-            buf.clear();
-            match lock.read_until(b'\n', &mut buf) {
-                Ok(0) | Err(_) => break,
-                Ok(_) => {
-                    if tx.send(String::from_utf8_lossy(&buf).into_owned()).is_err() {
-                        break;
-                    }
-                }
-            }
-        }
-    });
-    let period = Duration::from_secs_f64(s.timing.sample_period_s());
-    let zeros = format_voltages(&omnitrack_core::nalgebra::SVector::<f64, N>::zeros());
+    let rx = spawn_reader();
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    let (mut lineno, mut silent, mut data_seen) = (0usize, 0u32, false);
+    let say = |out: &mut std::io::StdoutLock<'_>, text: &str| -> Result<()> {
+        eprintln!("{text}");
+        writeln!(out, "# {text}").context("writing to stdout")?;
+        out.flush().context("writing to stdout")
+    };
+    let zeros = SVector::<f64, N>::zeros();
+    let (mut lineno, mut data_seen, mut silent_notice) = (0usize, false, false);
+    let wall_watchdog = Duration::from_secs_f64(max_gap_s);
     loop {
-        match rx.recv_timeout(period) {
-            Ok(line) => {
+        let line = match rx.recv_timeout(wall_watchdog) {
+            Ok(Input::Line(l)) => l,
+            Ok(Input::TooLong) => {
                 lineno += 1;
-                silent = 0;
-                let line = line.trim();
-                if line.is_empty() {
-                    continue;
-                }
-                if line.starts_with('#') {
-                    if data_seen {
-                        eprintln!("line {lineno}: a header after data is ignored");
-                        continue;
-                    }
-                    match Columns::from_header(line, N) {
-                        Ok(c) => bridge.set_columns(c),
-                        Err(e) => bail!("line {lineno}: {e}"),
-                    }
-                    continue;
-                }
-                data_seen = true;
-                let reply = match bridge.line(&s.trajectory, line) {
-                    Ok((u, _)) => format_voltages(&u),
-                    Err(e) => {
-                        eprintln!("line {lineno}: {e}; answering 0 V");
-                        zeros.clone()
-                    }
-                };
-                writeln!(out, "{reply}").context("writing to stdout")?;
+                say(&mut out, &format!("line {lineno}: longer than {MAX_LINE_BYTES} bytes; skipped, answering 0 V"))?;
+                writeln!(out, "{}", format_answer("nan", &zeros)).context("writing to stdout")?;
                 out.flush().context("writing to stdout")?;
+                continue;
             }
             Err(RecvTimeoutError::Timeout) => {
-                silent = silent.saturating_add(1);
-                if silent >= settings.watchdog_periods {
-                    if silent == settings.watchdog_periods {
-                        eprintln!(
-                            "watchdog: no measurements for {} control periods; answering 0 V until they resume",
-                            settings.watchdog_periods
-                        );
-                    }
-                    writeln!(out, "{zeros}").context("writing to stdout")?;
-                    out.flush().context("writing to stdout")?;
+                // a notice, once per silence; answers only ever follow measurements
+                if data_seen && !silent_notice {
+                    say(
+                        &mut out,
+                        &format!("watchdog: no measurement for {max_gap_s:.3} s; the robot should hold 0 V (its driver's own watchdog)"),
+                    )?;
+                    silent_notice = true;
                 }
+                continue;
             }
-            Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        lineno += 1;
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        if line.starts_with('#') {
+            if data_seen {
+                eprintln!("line {lineno}: a comment or header after data is ignored");
+                continue;
+            }
+            match Columns::from_header(line, N) {
+                Ok(c) => bridge = fresh(c)?,
+                Err(e) => bail!("line {lineno}: {e}"),
+            }
+            continue;
+        }
+        if !data_seen {
+            recorder = open_record(bridge.columns())?;
+        }
+        data_seen = true;
+        silent_notice = false;
+        let t = time_field(bridge.columns(), line);
+        let mut answer = bridge.line(&s.trajectory, line);
+        if let Err(LineError::TimeNotIncreasing { t: now, previous }) = answer
+            && now < previous
+        {
+            say(
+                &mut out,
+                &format!(
+                    "line {lineno}: resync: t went back from {previous} s to {now} s (a restarted driver?); the estimator and controller restart here"
+                ),
+            )?;
+            bridge = fresh(bridge.columns().clone())?;
+            answer = bridge.line(&s.trajectory, line);
+        }
+        let u = match answer {
+            Ok((u, _)) => u,
+            Err(e) => {
+                say(&mut out, &format!("line {lineno}: {e}; answering 0 V"))?;
+                zeros
+            }
+        };
+        writeln!(out, "{}", format_answer(t, &u)).context("writing to stdout")?;
+        out.flush().context("writing to stdout")?;
+        if let Some(r) = recorder.as_mut()
+            && let Ok((_, mut values)) = bridge.parse_values(line)
+        {
+            values.extend(u.iter());
+            r.write_row(&values).context("writing the recording")?;
         }
     }
+    if let Some(r) = recorder {
+        r.finish().context("writing the recording")?;
+    }
+    Ok(())
 }

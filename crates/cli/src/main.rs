@@ -82,6 +82,10 @@ enum Command {
         stdio: bool,
         /// The scenario (TOML) with `[feedback]` (odometry or fused) and optionally `[bridge]`.
         scenario: PathBuf,
+        /// Also write every measurement line and its answer to this CSV file (the columns as
+        /// read, then u1..uN).
+        #[arg(long)]
+        record: Option<PathBuf>,
     },
     /// Time the closed loop of a scenario, in process, without file output.
     Bench {
@@ -218,12 +222,12 @@ fn dispatch(cmd: Command) -> Result<()> {
         }
         Command::Study { what: Study::Robustness, scenario, out, .. } => study::robustness(&config::load_scenario(&scenario)?, &out),
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
-        Command::Control { stdio, scenario } => {
+        Command::Control { stdio, scenario, record } => {
             if !stdio {
                 bail!("give --stdio: the bridge speaks over stdin and stdout");
             }
             let (s, settings) = config::load_bridge(&scenario)?;
-            bridge::run(&s, settings)
+            bridge::run(&s, settings, record.as_deref())
         }
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
         Command::Keys => {

@@ -40,9 +40,24 @@ fn lines_of(child: &mut Child) -> mpsc::Receiver<String> {
     rx
 }
 
-fn volts(line: &str) -> Vec<f64> {
-    line.split_whitespace().map(|v| v.parse().unwrap()).collect()
+/// The next answer, skipping the bridge's `#` notices (as a client does).
+fn next_answer(rx: &mpsc::Receiver<String>) -> String {
+    loop {
+        let l = rx.recv_timeout(Duration::from_secs(5)).expect("an answer per measurement line");
+        if !l.starts_with('#') {
+            return l;
+        }
+    }
 }
+
+/// An answer's echoed time and its voltages.
+fn answer(line: &str) -> (String, Vec<f64>) {
+    let mut f = line.split_whitespace();
+    let t = f.next().unwrap().to_string();
+    (t, f.map(|v| v.parse().unwrap()).collect())
+}
+
+const ZEROS: &str = "0.000 0.000 0.000 0.000";
 
 /// This test is the robot: the model plant (with its friction scaled by `friction`), its
 /// encoders, gyro and pose sensor; the bridge process running `scenario` gets their readings
@@ -75,8 +90,9 @@ fn drive_the_circle(scenario: &str, friction: f64) -> (f64, f64) {
         };
         pending.clear();
         writeln!(stdin, "{t} {} {} {} {} {} {pose}", m.counts[0], m.counts[1], m.counts[2], m.counts[3], m.gyro_rad_s.unwrap()).unwrap();
-        let reply = rx.recv_timeout(Duration::from_secs(5)).expect("one line of voltages per line of measurements");
-        let u = volts(&reply);
+        let reply = next_answer(&rx);
+        let (echo, u) = answer(&reply);
+        assert_eq!(echo, t.to_string(), "the answer names its measurement: {reply}");
         assert_eq!(u.len(), 4, "{reply}");
         peak = peak.max(u.iter().fold(0.0, |a, b| a.max(b.abs())));
         let u = SVector::<f64, 4>::from_column_slice(&u);
@@ -129,12 +145,13 @@ fn malformed_lines_nan_and_wrong_column_counts_are_answered_with_zero_volts() {
     }
     writeln!(stdin, "0.003 1 -1 1 -1").unwrap();
     drop(stdin);
-    let replies: Vec<String> = (0..good.len() + bad.len() + 1).map(|_| rx.recv_timeout(Duration::from_secs(5)).unwrap()).collect();
+    let replies: Vec<String> = (0..good.len() + bad.len() + 1).map(|_| next_answer(&rx)).collect();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
+    let echoes = ["0.002", "0.002", "0.002", "0.002", "0.001", "nan", "0.002", "0.002"];
     for (i, r) in replies.iter().enumerate().skip(good.len()).take(bad.len()) {
-        assert_eq!(r, "0.000 0.000 0.000 0.000", "line {}: {r}", i + 1);
+        assert_eq!(*r, format!("{} {ZEROS}", echoes[i - good.len()]), "line {}: {r}", i + 1);
         assert!(stderr.contains(&format!("line {}:", i + 1)), "line {} reported: {stderr}", i + 1);
     }
     assert!(stderr.contains("4 columns, expected 5") && stderr.contains("6 columns, expected 5"), "{stderr}");
@@ -145,37 +162,111 @@ fn malformed_lines_nan_and_wrong_column_counts_are_answered_with_zero_volts() {
     // later answer with NaN)
     assert!(stderr.contains("wheel 1 speed") && stderr.contains("beyond the plausible"), "{stderr}");
     assert!(!stderr.contains("panicked"));
-    assert_ne!(replies.last().unwrap(), "0.000 0.000 0.000 0.000", "good lines are answered again");
+    assert_ne!(*replies.last().unwrap(), format!("0.003 {ZEROS}"), "good lines are answered again");
     assert!(replies.iter().all(|r| !r.contains("NaN")), "{replies:?}");
 }
 
 #[test]
-fn silence_trips_the_watchdog_and_measurements_resume_control() {
-    let mut child = spawn("fig5_fused.toml"); // watchdog_periods = 20 at 1 ms
+fn the_watchdog_speaks_in_comments_and_judges_gaps_by_measurement_time() {
+    let mut child = spawn("fig5_fused.toml"); // watchdog_periods = 20 at 1 ms: 20 ms
     let rx = lines_of(&mut child);
     let mut stdin = child.stdin.take().unwrap();
     writeln!(stdin, "0 0 0 0 0").unwrap();
     stdin.flush().unwrap();
-    let first = rx.recv_timeout(Duration::from_secs(5)).unwrap();
-    assert_ne!(first, "0.000 0.000 0.000 0.000", "the circle asks for motion at t = 0");
-    // say nothing: after 20 silent periods, 0 V every period
+    let first = next_answer(&rx);
+    assert_ne!(first, format!("0 {ZEROS}"), "the circle asks for motion at t = 0");
+    // say nothing for 300 ms: one `#` notice, and never an answer nobody asked for
     std::thread::sleep(Duration::from_millis(300));
-    let zeros: Vec<String> = rx.try_iter().collect();
-    assert!(zeros.len() >= 20, "{} zero lines", zeros.len());
-    assert!(zeros.iter().all(|l| l == "0.000 0.000 0.000 0.000"));
-    // measurements resume: so does control
+    let said: Vec<String> = rx.try_iter().collect();
+    assert_eq!(said.len(), 1, "{said:?}");
+    assert!(said[0].starts_with("# watchdog: no measurement for 0.020 s"), "{said:?}");
+    // measurements resume 0.3 s later in their own time: that gap is answered with 0 V...
     writeln!(stdin, "0.3 0 0 0 0").unwrap();
     stdin.flush().unwrap();
-    let resumed = loop {
-        let l = rx.recv_timeout(Duration::from_secs(5)).unwrap();
-        if l != "0.000 0.000 0.000 0.000" {
-            break l;
-        }
-    };
-    assert_eq!(volts(&resumed).len(), 4);
+    assert_eq!(next_answer(&rx), format!("0.3 {ZEROS}"));
+    // ... and control resumes with the next
+    writeln!(stdin, "0.301 0 0 0 0").unwrap();
+    stdin.flush().unwrap();
+    let (t, u) = answer(&next_answer(&rx));
+    assert!(t == "0.301" && u.iter().any(|v| v.abs() > 0.01), "{u:?}");
     drop(stdin);
     let out = child.wait_with_output().unwrap();
-    assert!(String::from_utf8_lossy(&out.stderr).contains("watchdog: no measurements for 20 control periods"));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("watchdog: 0.300 s since the previous measurement"), "{stderr}");
+}
+
+#[test]
+fn a_plant_slower_than_real_time_stays_in_step() {
+    // a simulator that takes 30 ms of wall time per 1 ms control period: every answer is
+    // the answer to its own measurement, whatever the watchdog says between them
+    let mut child = spawn("fig5_fused.toml");
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    for k in 0..8 {
+        let t = format!("{}", k as f64 * 1e-3);
+        writeln!(stdin, "{t} 0 0 0 0").unwrap();
+        stdin.flush().unwrap();
+        let (echo, u) = answer(&next_answer(&rx));
+        assert_eq!(echo, t);
+        assert!(u.iter().any(|v| v.abs() > 0.01), "line {k}: still controlling: {u:?}");
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    drop(stdin);
+    assert!(child.wait().unwrap().success());
+}
+
+#[test]
+fn a_clock_that_goes_back_restarts_the_bridge_instead_of_locking_it() {
+    let mut child = spawn("fig5_fused.toml");
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    for l in ["1000 0 0 0 0", "0.002 0 0 0 0", "0.003 0 0 0 0"] {
+        writeln!(stdin, "{l}").unwrap();
+    }
+    drop(stdin);
+    let answers: Vec<(String, Vec<f64>)> = (0..3).map(|_| answer(&next_answer(&rx))).collect();
+    for (t, u) in &answers[1..] {
+        assert!(u.iter().any(|v| v.abs() > 0.01), "t = {t}: controlling again, not locked at 0 V: {u:?}");
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("resync: t went back from 1000 s to 0.002 s"));
+}
+
+#[test]
+fn a_huge_line_is_skipped_without_being_held_and_a_session_can_be_recorded() {
+    let rec = std::env::temp_dir().join(format!("omnitrack-bridge-record-{}.csv", std::process::id()));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(["control", "--stdio"])
+        .arg(repo().join("configs/scenarios/fig5_fused.toml"))
+        .arg("--record")
+        .arg(&rec)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0 0 0 0 0").unwrap();
+    writeln!(stdin, "{}", "9".repeat(1 << 20)).unwrap();
+    writeln!(stdin, "0.001 1 1 1 1").unwrap();
+    drop(stdin);
+    let a: Vec<String> = (0..3).map(|_| next_answer(&rx)).collect();
+    assert_eq!(a[1], format!("nan {ZEROS}"));
+    assert!(a[2].starts_with("0.001 "));
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 2: longer than 65536 bytes"));
+    let csv = std::fs::read_to_string(&rec).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "t,w1,w2,w3,w4,u1,u2,u3,u4");
+    assert_eq!(lines.len(), 3, "{csv}");
+    let row: Vec<f64> = lines[2].split(',').map(|v| v.parse().unwrap()).collect();
+    assert_eq!(&row[..5], &[0.001, 1.0, 1.0, 1.0, 1.0]);
+    let (_, u) = answer(&a[2]);
+    for i in 0..4 {
+        assert!((row[5 + i] - u[i]).abs() < 5e-4, "recorded {} answered {}", row[5 + i], u[i]);
+    }
 }
 
 #[test]
@@ -185,6 +276,11 @@ fn a_bad_header_or_truth_feedback_is_refused_with_a_message() {
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 1: header: unknown column `banana`"));
+    let mut child = spawn("fig5_fused.toml");
+    writeln!(child.stdin.take().unwrap(), "# t w1 w1 w2 w3 w4").unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("column `w1` given twice"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = spawn("fig5.toml").wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("set feedback.kind = \"odometry\" or \"fused\""));

@@ -15,10 +15,21 @@
 //! | `x y theta` | m, m, rad | a pose measurement (optional; `nan` or `-` when none this period) |
 //! | `pose_t` | s | when that pose was taken (optional; default `t`) |
 //!
-//! Without a header the columns are `t w1..wN`. Output: one line of N voltages per input
-//! line, e.g. `-3.210 4.005 3.210 -4.005`. A line that cannot be read (too few or too many
-//! columns, text, NaN or infinity where a number belongs, time not increasing) is reported
-//! on stderr and answered with 0 V. The program never panics on input.
+//! Without a header the columns are `t w1..wN`.
+//!
+//! Output: exactly one answer per measurement line, in order: the measurement's time, then
+//! N voltages, e.g. `0.012 -3.210 4.005 3.210 -4.005`, so a client can tell which measurement
+//! an answer belongs to. A line that cannot be read (too few or too many columns, text, NaN or
+//! infinity where a number belongs, a wheel beyond any robot's speed) is answered with 0 V
+//! (and its time, or `nan` when that cannot be read). Everything else the bridge says (why a
+//! line was refused, the watchdog, a resynchronisation) is a line starting with `#`, which a
+//! client skips. The program never panics on input.
+//!
+//! Time is the measurements' own: a gap between two measurement times longer than the
+//! watchdog (`[bridge] watchdog_periods` control periods) is answered with 0 V and the
+//! estimate coasts over it; a time that goes back (a driver restarted) restarts the bridge's
+//! estimator and controller from that line. A plant slower than real time is never out of
+//! step.
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::Trajectory;
@@ -96,6 +107,17 @@ pub enum LineError {
     /// The controller's answer was not finite (its estimate had gone astray): 0 V is sent.
     #[error("the controller's voltages were not finite; answering 0 V")]
     NonFiniteCommand,
+    /// A gap in the measurements longer than the watchdog: answered with 0 V, the estimate
+    /// coasted over it.
+    #[error(
+        "watchdog: {gap_s:.3} s since the previous measurement (at most {max_s:.3} s); answering 0 V, the estimate coasts over the gap"
+    )]
+    Gap {
+        /// The gap, s.
+        gap_s: f64,
+        /// The watchdog's limit, s.
+        max_s: f64,
+    },
     /// Time did not increase.
     #[error("t = {t} s does not come after the previous t = {previous} s")]
     TimeNotIncreasing {
@@ -128,6 +150,9 @@ impl Columns {
         if let Some(bad) = names.iter().find(|s| !known(s)) {
             return Err(LineError::Header(format!("unknown column `{bad}`")));
         }
+        if let Some((i, dup)) = names.iter().enumerate().find(|(i, s)| names[..*i].contains(s)) {
+            return Err(LineError::Header(format!("column `{dup}` given twice (the second at column {})", i + 1)));
+        }
         let find = |name: &str| names.iter().position(|n| *n == name);
         let t = find("t").ok_or_else(|| LineError::Header("no `t` column".into()))?;
         let ws: Option<Vec<usize>> = (1..=n).map(|i| find(&format!("w{i}"))).collect();
@@ -144,6 +169,11 @@ impl Columns {
             _ => return Err(LineError::Header("a pose needs all of `x`, `y`, `theta`".into())),
         };
         Ok(Self { t, wheels, kind, gyro: find("gyro"), pose, pose_t: find("pose_t"), count: names.len() })
+    }
+
+    /// Every column's name, in order (the recording's header).
+    pub fn names(&self) -> Vec<String> {
+        (0..self.count).map(|i| self.name(i)).collect()
     }
 
     fn name(&self, i: usize) -> String {
@@ -186,15 +216,23 @@ pub struct Bridge<const N: usize> {
     feedback: Sensed<N>,
     controller: Box<dyn Controller<N> + Send>,
     rad_per_count: f64,
+    max_gap_s: f64,
     t_prev: Option<f64>,
     counts_prev: Option<[f64; N]>,
 }
 
 impl<const N: usize> Bridge<N> {
     /// A bridge with `feedback` (odometry or fused) and `controller`; `rad_per_count`
-    /// converts encoder counts to wheel radians.
-    pub fn new(columns: Columns, feedback: Sensed<N>, controller: Box<dyn Controller<N> + Send>, rad_per_count: f64) -> Self {
-        Self { columns, feedback, controller, rad_per_count, t_prev: None, counts_prev: None }
+    /// converts encoder counts to wheel radians; measurements further apart than `max_gap_s`
+    /// trip the watchdog.
+    pub fn new(
+        columns: Columns,
+        feedback: Sensed<N>,
+        controller: Box<dyn Controller<N> + Send>,
+        rad_per_count: f64,
+        max_gap_s: f64,
+    ) -> Self {
+        Self { columns, feedback, controller, rad_per_count, max_gap_s, t_prev: None, counts_prev: None }
     }
 
     /// The column layout.
@@ -205,6 +243,16 @@ impl<const N: usize> Bridge<N> {
     /// Replaces the layout (a header line).
     pub fn set_columns(&mut self, c: Columns) {
         self.columns = c;
+    }
+
+    /// A line's values by column, without the time check (the recording's row).
+    pub fn parse_values(&self, line: &str) -> Result<(f64, Vec<f64>), LineError> {
+        let fields: Vec<&str> = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
+        if fields.len() != self.columns.count {
+            return Err(LineError::Count { got: fields.len(), want: self.columns.count });
+        }
+        let v: Vec<f64> = fields.iter().map(|f| f.parse::<f64>().unwrap_or(f64::NAN)).collect();
+        Ok((v[self.columns.t], v))
     }
 
     /// Reads one line; the measurements or why not. Does not change the bridge.
@@ -235,9 +283,21 @@ impl<const N: usize> Bridge<N> {
         Ok((t, v))
     }
 
-    /// One control period from an input line: the voltages, or 0 V and why.
+    /// One control period from an input line: the voltages, or why not (then 0 V is sent).
     pub fn line(&mut self, trajectory: &impl Trajectory<f64>, line: &str) -> Result<(SVector<f64, N>, FeedbackInfo), LineError> {
         let (t, v) = self.parse(line)?;
+        if let Some(tp) = self.t_prev
+            && t - tp > self.max_gap_s
+        {
+            // nothing is known of the gap: the estimate coasts, the counts restart from here
+            self.feedback.coast_to(t);
+            self.feedback.applied(&SVector::zeros());
+            self.t_prev = Some(t);
+            if self.columns.kind == Wheels::Counts {
+                self.counts_prev = Some(core::array::from_fn(|i| v[self.columns.wheels[i]]));
+            }
+            return Err(LineError::Gap { gap_s: t - tp, max_s: self.max_gap_s });
+        }
         let c = &self.columns;
         let mut speeds = SVector::<f64, N>::zeros();
         let mut counts = [0i64; N];
@@ -304,15 +364,24 @@ impl<const N: usize> Bridge<N> {
     }
 }
 
-/// A line of N voltages, millivolt resolution.
-pub fn format_voltages<const N: usize>(u: &SVector<f64, N>) -> String {
-    let mut s = String::with_capacity(8 * N);
-    for (i, x) in u.iter().enumerate() {
-        if i > 0 {
-            s.push(' ');
-        }
-        use std::fmt::Write as _;
-        let _ = write!(s, "{x:.3}");
+/// An answer line: the measurement time `t` (as the client wrote it, `nan` if unreadable)
+/// and N voltages at millivolt resolution.
+pub fn format_answer<const N: usize>(t: &str, u: &SVector<f64, N>) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(8 * N + t.len() + 1);
+    s.push_str(t);
+    for x in u.iter() {
+        let _ = write!(s, " {x:.3}");
     }
     s
+}
+
+/// The time field of a measurement line as written (the first field, or the `t` column of
+/// `columns`), if it is a finite number; else `nan`.
+pub fn time_field<'a>(columns: &Columns, line: &'a str) -> &'a str {
+    let t = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).nth(columns.t);
+    match t {
+        Some(f) if f.parse::<f64>().is_ok_and(f64::is_finite) => f,
+        _ => "nan",
+    }
 }

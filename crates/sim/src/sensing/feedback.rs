@@ -196,6 +196,20 @@ impl<const N: usize> Sensed<N> {
         self.applied = *u_v;
     }
 
+    /// Advances to `t_s` with no measurements for the time between (a gap in a measurement
+    /// stream): the robot is taken to have stood still, and the estimate's uncertainty grows
+    /// over the gap as the filter's model says.
+    pub fn coast_to(&mut self, t_s: f64) {
+        let dt = self.t_last.map_or(0.0, |t0| t_s - t0);
+        if dt > 0.0 {
+            self.odometry.update(dt, &SVector::zeros());
+            if let Some(f) = self.ekf.as_mut() {
+                f.predict(dt, &Vector3::zeros(), false);
+            }
+        }
+        self.t_last = Some(t_s);
+    }
+
     /// One sample from measurements already taken (the bridge's path, too).
     pub fn step(&mut self, m: &Measurements<N>) -> (Estimate<f64>, FeedbackInfo) {
         let dt = self.t_last.map_or(0.0, |t0| m.t_s - t0);
