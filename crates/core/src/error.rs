@@ -71,7 +71,7 @@ impl fmt::Display for Domain {
             Domain::Positive => write!(f, "a finite number > 0, i.e. in (0, +inf)"),
             Domain::NonNegative => write!(f, "a finite number >= 0, i.e. in [0, +inf)"),
             Domain::Finite => write!(f, "a finite number"),
-            Domain::Closed { min, max } => write!(f, "a finite number in [{min}, {max}]"),
+            Domain::Closed { min, max } => write!(f, "a finite number in [{}, {}]", Short(*min), Short(*max)),
         }
     }
 }

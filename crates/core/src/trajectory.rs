@@ -48,15 +48,17 @@ pub struct Circle<T: Real> {
 }
 
 impl<T: Real> Circle<T> {
-    /// A circle of radius `radius_m` (0, +∞) about `center_m`, run at `angular_rate_rad_s`
-    /// (finite; negative runs clockwise).
+    /// A circle of radius `radius_m` (0, 1e4] about `center_m` (each in ±1e5 m), run at
+    /// `angular_rate_rad_s` ([−1e3, 1e3]; negative runs clockwise). The bounds are far past
+    /// any robot's and keep every sample finite.
     pub fn new(center_m: [T; 2], radius_m: T, angular_rate_rad_s: T, heading: HeadingMode<T>) -> Result<Self, ParamError> {
-        check("center_m[0]", center_m[0].as_f64(), "m", Domain::Finite)?;
-        check("center_m[1]", center_m[1].as_f64(), "m", Domain::Finite)?;
+        check("center_m[0]", center_m[0].as_f64(), "m", Domain::Closed { min: -1e5, max: 1e5 })?;
+        check("center_m[1]", center_m[1].as_f64(), "m", Domain::Closed { min: -1e5, max: 1e5 })?;
         check("radius_m", radius_m.as_f64(), "m", Domain::Positive)?;
-        check("angular_rate_rad_s", angular_rate_rad_s.as_f64(), "rad/s", Domain::Finite)?;
+        check("radius_m", radius_m.as_f64(), "m", Domain::Closed { min: 0.0, max: 1e4 })?;
+        check("angular_rate_rad_s", angular_rate_rad_s.as_f64(), "rad/s", Domain::Closed { min: -1e3, max: 1e3 })?;
         if let HeadingMode::Fixed(h) = heading {
-            check("heading_rad", h.as_f64(), "rad", Domain::Finite)?;
+            check("heading_rad", h.as_f64(), "rad", Domain::Closed { min: -1e4, max: 1e4 })?;
         }
         Ok(Self { center_m, radius_m, angular_rate_rad_s, heading })
     }
@@ -97,16 +99,17 @@ pub struct StraightLine<T: Real> {
 }
 
 impl<T: Real> StraightLine<T> {
-    /// A line from `start_pose` (x m, y m, θ rad; θ is kept throughout) along
-    /// `direction_rad` (world frame), reaching `speed_m_s` [0, +∞) after `ramp_s` [0, +∞)
+    /// A line from `start_pose` (x, y in ±1e5 m, θ in ±1e4 rad; θ is kept throughout) along
+    /// `direction_rad` (world frame), reaching `speed_m_s` [0, 100] after `ramp_s` [0, 1e4]
     /// seconds (0: a step in speed).
     pub fn new(start_pose: Vector3<T>, direction_rad: T, speed_m_s: T, ramp_s: T) -> Result<Self, ParamError> {
-        for (i, f) in ["start_pose[x]", "start_pose[y]", "start_pose[theta]"].into_iter().enumerate() {
-            check(f, start_pose[i].as_f64(), if i < 2 { "m" } else { "rad" }, Domain::Finite)?;
+        for (i, f) in ["start_pose[0]", "start_pose[1]", "start_pose[2]"].into_iter().enumerate() {
+            let max = if i < 2 { 1e5 } else { 1e4 };
+            check(f, start_pose[i].as_f64(), if i < 2 { "m" } else { "rad" }, Domain::Closed { min: -max, max })?;
         }
-        check("direction_rad", direction_rad.as_f64(), "rad", Domain::Finite)?;
-        check("speed_m_s", speed_m_s.as_f64(), "m/s", Domain::NonNegative)?;
-        check("ramp_s", ramp_s.as_f64(), "s", Domain::NonNegative)?;
+        check("direction_rad", direction_rad.as_f64(), "rad", Domain::Closed { min: -1e4, max: 1e4 })?;
+        check("speed_m_s", speed_m_s.as_f64(), "m/s", Domain::Closed { min: 0.0, max: 100.0 })?;
+        check("ramp_s", ramp_s.as_f64(), "s", Domain::Closed { min: 0.0, max: 1e4 })?;
         let (s, co) = direction_rad.sin_cos();
         Ok(Self { start_pose, direction: [co, s], speed_m_s, ramp_s })
     }

@@ -13,6 +13,7 @@
 //!   built into plant, controller and feedback), [`run::closed_loop`] (the sampled and the
 //!   continuous loop), [`run::log`], [`run::summary`], [`run::preflight`] (the supply check),
 //!   [`run::study`] and [`run::robustness`] (the studies), [`run::bridge`] (the stdio protocol).
+//! - [`de`]: deserializing helpers the config types share (arrays of exactly N numbers).
 //! - [`with_wheel_count!`]: the one place a runtime wheel count becomes the const generic.
 //!
 //! Everything here is `f64` and SI.
@@ -46,6 +47,7 @@ macro_rules! with_wheel_count {
     };
 }
 
+pub mod de;
 pub mod integrate;
 pub mod plant;
 pub mod run;

@@ -41,11 +41,11 @@ pub(super) struct ControllerFile {
     pub(super) kind: ControllerKind,
     #[serde(default)]
     pub(super) model: Option<ModelVariant>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     pub(super) kp: Option<[f64; 3]>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     pub(super) kv: Option<[f64; 3]>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     pub(super) ki: Option<[f64; 3]>,
     #[serde(default)]
     pub(super) observer_bandwidth_rad_s: Option<f64>,

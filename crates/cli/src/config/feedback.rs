@@ -41,9 +41,9 @@ pub(super) struct FeedbackFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct EstimatorFile {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     twist_sigma: Option<[f64; 3]>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     twist_sigma_per_speed: Option<[f64; 3]>,
     #[serde(default)]
     max_consecutive_rejections: Option<u32>,

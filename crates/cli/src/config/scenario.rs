@@ -79,20 +79,20 @@ struct PushFile {
     start_s: f64,
     #[serde(default)]
     duration_s: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     force_world_n: Option<[f64; 2]>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
     impulse_world_n_s: Option<[f64; 2]>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
     point_body_m: [f64; 2],
 }
 
 #[derive(Debug, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct InitialFile {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
     pose: [f64; 3],
-    #[serde(default)]
+    #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
     twist_body: [f64; 3],
 }
 
@@ -110,7 +110,7 @@ enum TrajectoryFile {
     Circle {
         radius_m: f64,
         angular_rate_rad_s: f64,
-        #[serde(default)]
+        #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
         center_m: [f64; 2],
         #[serde(default)]
         heading: HeadingKind,
@@ -118,7 +118,7 @@ enum TrajectoryFile {
         heading_rad: Option<f64>,
     },
     Line {
-        #[serde(default)]
+        #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
         start_pose: Option<[f64; 3]>,
         #[serde(default)]
         direction_rad: f64,
@@ -213,12 +213,12 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         None => None,
     };
     check("duration_s", sf.duration_s, "s", Domain::Positive).map_err(|e| range_err(f, "", e, 1.0, "s"))?;
-    for (i, v) in sf.initial.pose.iter().enumerate() {
-        check(["pose[0]", "pose[1]", "pose[2]"][i], *v, "", Domain::Finite).map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
-    }
-    for (i, v) in sf.initial.twist_body.iter().enumerate() {
-        check(["twist_body[0]", "twist_body[1]", "twist_body[2]"][i], *v, "", Domain::Finite)
-            .map_err(|e| range_err(f, "initial", e, 1.0, ""))?;
+    // a robot somewhere on Earth's floor plan, moving as robots do: 100 km, 100 m/s, 1000 rad/s
+    const POSE: [(&str, &str, f64); 3] = [("pose[0]", "m", 1e5), ("pose[1]", "m", 1e5), ("pose[2]", "rad", 1e4)];
+    const TWIST: [(&str, &str, f64); 3] =
+        [("twist_body[0]", "m/s", 100.0), ("twist_body[1]", "m/s", 100.0), ("twist_body[2]", "rad/s", 1e3)];
+    for (v, (k, unit, max)) in sf.initial.pose.iter().zip(POSE).chain(sf.initial.twist_body.iter().zip(TWIST)) {
+        check(k, *v, unit, Domain::Closed { min: -max, max }).map_err(|e| range_err(f, "initial", e, 1.0, unit))?;
     }
     let initial_pose = Vector3::from(sf.initial.pose);
     let trajectory = trajectory_from(&sf.trajectory, initial_pose, f)?;

@@ -86,26 +86,12 @@ fn a_folder_that_is_not_a_runs_output_is_refused_unless_forced() {
 }
 
 #[test]
-fn a_run_that_fails_midway_leaves_the_old_folder_as_it_was() {
-    let out = fresh("fails");
-    let inputs = fresh("fails-inputs");
+fn ctrl_c_stops_the_run_and_leaves_the_old_folder_as_it_was() {
+    let out = fresh("sigint");
+    let inputs = fresh("sigint-inputs");
     let good = scenario(&inputs, |t| t.replace("duration_s = 10.0", "duration_s = 0.5"));
     assert!(bin().arg("run").arg(&good).arg("--out").arg(&out).status().unwrap().success());
     let before = std::fs::read(out.join("log.csv")).unwrap();
-    // a control period far too long for the gains: the loop goes unstable and stops mid-run
-    let bad = scenario(&inputs, |t| t.replace("period_s = 0.001", "period_s = 0.2").replace("supply = \"error\"", "supply = \"off\""));
-    let o = bin().arg("run").arg(&bad).arg("--out").arg(&out).output().unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("no longer physical") || err.contains("diverged"), "{err}");
-    assert_eq!(std::fs::read(out.join("log.csv")).unwrap(), before, "the old run is untouched");
-    no_leftovers(&out);
-}
-
-#[test]
-fn ctrl_c_stops_the_run_and_writes_nothing() {
-    let out = fresh("sigint");
-    let inputs = fresh("sigint-inputs");
     // long enough that it is still running when interrupted
     let s = scenario(&inputs, |t| t.replace("duration_s = 10.0", "duration_s = 3000.0"));
     let child = bin().arg("run").arg(&s).arg("--out").arg(&out).stderr(std::process::Stdio::piped()).spawn().unwrap();
@@ -120,8 +106,9 @@ fn ctrl_c_stops_the_run_and_writes_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert!(err.contains("interrupted"), "{err}");
-    assert!(!out.exists(), "no output folder appears");
+    assert_eq!(std::fs::read(out.join("log.csv")).unwrap(), before, "the old run is untouched");
     assert!(!staging.exists(), "the staging folder is removed");
+    no_leftovers(&out);
 }
 
 #[test]

@@ -351,7 +351,7 @@ fn bad_disturbances_are_clear_errors() {
         "tall",
         "height_m = 0.01",
         "height_m = 0.2",
-        "obstacle[0].height_m = 0.2: must be a finite number in [0.000001, 0.072",
+        "obstacle[0].height_m = 0.2: must be a finite number in [1e-6, 0.04]",
     );
     bad_scenario_file("fig7.toml", "far", "center_m = [2.005, 0.150]", "center_m = [2.0e6, 0.150]", "obstacle[0].center_m = 2000000");
     bad_scenario_file(
@@ -386,11 +386,19 @@ fn bad_disturbances_are_clear_errors() {
 
 /// A shipped scenario with one edit, run through `omnitrack run`: must fail cleanly, naming `key`.
 fn bad_scenario_file(file: &str, name: &str, from: &str, to: &str, key: &str) {
-    let good = std::fs::read_to_string(repo().join("configs/scenarios").join(file)).unwrap();
-    assert!(good.contains(from), "test edit `{from}` must apply to {file}");
+    bad_scenario_edits(file, name, &[(from, to)], key);
+}
+
+/// [`bad_scenario_file`] with several edits.
+fn bad_scenario_edits(file: &str, name: &str, edits: &[(&str, &str)], key: &str) {
+    let mut edited = std::fs::read_to_string(repo().join("configs/scenarios").join(file)).unwrap();
+    for (from, to) in edits {
+        assert!(edited.contains(from), "test edit `{from}` must apply to {file}");
+        edited = edited.replacen(from, to, 1);
+    }
     let dir = tmp(&format!("bad-{name}"));
     let robots = repo().join("configs/robots").canonicalize().unwrap();
-    let edited = good.replacen(from, to, 1).replace("\"../robots/", &format!("\"{}/", robots.display()));
+    let edited = edited.replace("\"../robots/", &format!("\"{}/", robots.display()));
     let path = dir.join("scenario.toml");
     std::fs::write(&path, edited).unwrap();
     let o = bin().arg("run").arg(&path).arg("--out").arg(dir.join("out")).output().unwrap();
@@ -478,9 +486,21 @@ fn an_unlimited_supply_runs_and_plots_no_limit_line() {
 
 #[test]
 fn an_unstable_loop_stops_with_a_message_and_a_nonzero_exit() {
-    // a 4 s control period on Fig. 5: the sampled loop is unstable; it used to run to the end
-    // and report a 1.4e18 m error with exit 0
-    bad_scenario_file("fig5.toml", "period-4", "period_s = 0.001", "period_s = 4.0", "is no longer physical");
+    // a 4 s control period on Fig. 5 used to run to the end and report a 1.4e18 m error with
+    // exit 0. Its RK4 step is 220 times the plant's fastest time constant: refused before the run
+    bad_scenario_file("fig5.toml", "period-4", "period_s = 0.001", "period_s = 4.0", "is unstable on this plant");
+    // semi-implicit Euler takes the slipping plant's body explicitly: 50 ms steps against its
+    // 3.4 ms time constant are refused the same way
+    bad_scenario_edits(
+        "fig7.toml",
+        "semi-implicit-long",
+        &[
+            ("period_s = 0.001", "period_s = 0.05"),
+            ("integrator = \"dormand-prince\"", "integrator = \"semi-implicit-euler\""),
+            ("rtol", "# rtol"),
+        ],
+        "semi-implicit-euler with a step of 5e-2 s is unstable",
+    );
 }
 
 #[test]

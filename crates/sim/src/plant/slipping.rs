@@ -324,6 +324,14 @@ impl<const N: usize> SlipPlant<N> {
         self.wheel_inertia * self.slip.slip_speed_m_s / (r * r * mu.max(1e-9) * n_max)
     }
 
+    /// The body's time constant against the floor's traction, s: v_s / (μ g) with the
+    /// grippiest floor. Semi-implicit Euler takes the wheels implicitly but the body explicitly,
+    /// so its step must stay under twice this.
+    pub fn body_slip_time_constant_s(&self) -> f64 {
+        let mu = self.terrain.patches.iter().map(|q| q.mu).fold(self.slip.floor_mu, f64::max);
+        self.slip.slip_speed_m_s / (mu.max(1e-9) * self.slip.gravity_m_s2)
+    }
+
     /// Kinetic energy, J: body `½ m |v|² + ½ I_z ω²` plus wheels `½ n² J0 Σ ω_w²`.
     pub fn kinetic_energy(&self, s: &SlipState<N>) -> f64 {
         let v = s.body.fixed_rows::<3>(3);

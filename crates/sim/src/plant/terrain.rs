@@ -14,15 +14,28 @@ use nalgebra::{Matrix2, Vector2};
 use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
 
+/// The highest edge the obstacle model is trusted on, as a fraction of the wheel radius.
+///
+/// The model rides each wheel over the edge with its height quasi-static (no vertical degree of
+/// freedom). Coasting into an edge with the motors shorted, a robot must never end faster than
+/// √(v₀² + 2 g h); measured on the paper's robot (R = 80 mm, v₀ = 2 m/s) it obeys that up to
+/// 45 mm (0.56 R) and breaks it from 50 mm (2.79 m/s against 2.23; at 60 mm it reaches 433 m/s):
+/// the edge is then so steep at first contact (68°) that the lagged load transfer times the slope
+/// makes more work than the climb takes. Higher edges need the body's vertical motion as a state;
+/// until then they are refused. `crates/sim/tests/physics/slip_plant.rs` pins the bound.
+pub const MAX_OBSTACLE_HEIGHT_PER_RADIUS: f64 = 0.5;
+
 /// A box obstacle, axis-aligned in the world frame.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Obstacle {
     /// Centre of the footprint, world frame, m.
+    #[serde(deserialize_with = "crate::de::array")]
     pub center_m: [f64; 2],
     /// Footprint size along world x and y, m, each (0, 100].
+    #[serde(deserialize_with = "crate::de::array")]
     pub size_m: [f64; 2],
-    /// Height, m, (0, 0.9 R]: a wheel cannot climb an edge as high as its radius.
+    /// Height, m, (0, 0.5 R] ([`MAX_OBSTACLE_HEIGHT_PER_RADIUS`]).
     pub height_m: f64,
 }
 
@@ -31,8 +44,10 @@ pub struct Obstacle {
 #[serde(deny_unknown_fields)]
 pub struct Patch {
     /// Centre, world frame, m.
+    #[serde(deserialize_with = "crate::de::array")]
     pub center_m: [f64; 2],
     /// Size along world x and y, m, each (0, 1e4].
+    #[serde(deserialize_with = "crate::de::array")]
     pub size_m: [f64; 2],
     /// Friction coefficient there, [0, 10].
     pub mu: f64,
@@ -87,7 +102,12 @@ impl Terrain {
             check("obstacle.center_m", o.center_m[1], "m", far)?;
             check("obstacle.size_m", o.size_m[0], "m", Domain::Closed { min: 1e-3, max: 100.0 })?;
             check("obstacle.size_m", o.size_m[1], "m", Domain::Closed { min: 1e-3, max: 100.0 })?;
-            check("obstacle.height_m", o.height_m, "m", Domain::Closed { min: 1e-6, max: 0.9 * wheel_radius_m })?;
+            check(
+                "obstacle.height_m",
+                o.height_m,
+                "m",
+                Domain::Closed { min: 1e-6, max: MAX_OBSTACLE_HEIGHT_PER_RADIUS * wheel_radius_m },
+            )?;
         }
         for p in &self.patches {
             check("patch.center_m", p.center_m[0], "m", far)?;
@@ -233,7 +253,7 @@ mod tests {
     fn bad_terrain_is_refused() {
         let mut t = Terrain { obstacles: vec![Obstacle { height_m: -0.01, ..cube() }], ..Default::default() };
         assert_eq!(t.validate(R).unwrap_err().field, "obstacle.height_m");
-        t.obstacles[0].height_m = 0.08; // as high as the wheel radius: cannot be climbed
+        t.obstacles[0].height_m = 0.041; // past half the wheel radius: the model is not trusted there
         assert_eq!(t.validate(R).unwrap_err().field, "obstacle.height_m");
         t.obstacles[0] = Obstacle { center_m: [1e6, 0.0], ..cube() };
         assert_eq!(t.validate(R).unwrap_err().field, "obstacle.center_m");

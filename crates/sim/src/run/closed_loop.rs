@@ -186,7 +186,7 @@ pub enum SimError {
     /// 10⁴ rad/s or 1000 km away): the closed loop is unstable, most often a control period or
     /// integrator step too long for the gains or the plant.
     #[error(
-        "the run stopped at t = {t_s} s: {what} is no longer physical (the closed loop is unstable;          a shorter controller.period_s or more plant.substeps usually cure it)"
+        "the run stopped at t = {t_s} s: {what} is no longer physical (the closed loop is unstable; a shorter controller.period_s or more plant.substeps usually cure it)"
     )]
     Unphysical {
         /// When.

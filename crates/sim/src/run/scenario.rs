@@ -295,9 +295,11 @@ pub enum ScenarioError {
     /// A fixed explicit step too long for the slipping plant's wheels: the run would blow up
     /// or be garbage.
     #[error(
-        "plant: {integrator} with a step of {step_s:e} s is unstable on the slipping plant, whose wheel-slip time \
-         constant is about {tau_s:.2e} s (n^2 J0 v_s / (R^2 mu N)); use integrator = \"dormand-prince\" (the default \
-         for this plant), \"rosenbrock-w2\" or \"semi-implicit-euler\", or at least {substeps} substeps"
+        "plant: {integrator} with a step of {step_s:e} s is unstable on this plant, whose fastest time constant is \
+         about {tau_s:.2e} s (the slipping plant's wheel slip n^2 J0 v_s / (R^2 mu N), or its body against the traction \
+         v_s / (mu g) for semi-implicit Euler; the model plant's 1/|eig(G^-1 E)|); \
+         use at least {substeps} substeps (plant.substeps), or integrator = \"rosenbrock-w2\" (or \"dormand-prince\", \
+         the slipping plant's default)"
     )]
     StepTooLong {
         /// The integrator's name.
@@ -473,36 +475,52 @@ impl Scenario {
     }
 }
 
-/// Refuses fixed explicit steps the slipping plant's stiff wheels would make unstable.
-fn check_step<const N: usize>(s: &Scenario, plant: &SlipPlant<N>) -> Result<(), ScenarioError> {
+/// Refuses fixed explicit steps that are unstable on the plant's fastest mode. RK4 is stable
+/// for h|λ| ≤ 2.785 on the negative real axis, explicit Euler for h|λ| ≤ 2. `rk4_tau_s`: the
+/// fastest time constant (the slipping plant's wheel slip, the model plant's G⁻¹E);
+/// `euler_tau_s`: the fastest one semi-implicit Euler takes explicitly (the slipping plant's
+/// body against the traction, the model plant's G⁻¹E). Rosenbrock and the adaptive
+/// integrators need no check.
+fn check_step(s: &Scenario, rk4_tau_s: f64, euler_tau_s: f64) -> Result<(), ScenarioError> {
     let ControlTiming::Sampled { period_s, substeps, integrator } = s.timing else { return Ok(()) };
-    let name = match integrator {
-        crate::Integrator::Rk4 => "rk4",
+    let (name, limit, tau_s) = match integrator {
+        crate::Integrator::Rk4 => ("rk4", 2.785, rk4_tau_s),
+        crate::Integrator::SemiImplicitEuler => ("semi-implicit-euler", 2.0, euler_tau_s),
         _ => return Ok(()),
     };
-    let tau = plant.wheel_slip_time_constant_s();
     let h = period_s / substeps as f64;
-    // RK4's stability limit on the negative real axis is h |λ| = 2.785; past it the wheels
-    // chatter between grip and spin instead of settling
-    if h > 2.785 * tau {
+    // past the limit the state grows by orders of magnitude per step instead of settling
+    if h > limit * tau_s {
         return Err(ScenarioError::StepTooLong {
             integrator: name,
             step_s: h,
-            tau_s: tau,
-            substeps: (period_s / (2.785 * tau)).ceil() as usize,
+            tau_s,
+            substeps: (period_s / (limit * tau_s)).ceil() as usize,
         });
     }
     Ok(())
+}
+
+/// The model plant's fastest time constant, s: 1 / the spectral radius of G⁻¹E.
+fn model_time_constant_s<const N: usize>(m: &omnitrack_core::DynamicModel<f64, N>) -> f64 {
+    let Some(g_inv) = m.g().try_inverse() else { return f64::INFINITY };
+    let rho = (g_inv * m.e()).complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max);
+    if rho > 0.0 { 1.0 / rho } else { f64::INFINITY }
 }
 
 type Parts<const N: usize> = (AnyPlant<N>, Box<dyn Controller<N> + Send>);
 
 fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
     let plant = match &s.plant {
-        PlantSpec::Model { variant } => AnyPlant::Model(Box::new(ModelPlant::new(s.robot.model::<N>(*variant)?))),
+        PlantSpec::Model { variant } => {
+            let model = s.robot.model::<N>(*variant)?;
+            let tau = model_time_constant_s(&model);
+            check_step(s, tau, tau)?;
+            AnyPlant::Model(Box::new(ModelPlant::new(model)))
+        }
         PlantSpec::Slipping { slip, terrain } => {
             let plant = SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?;
-            check_step(s, &plant)?;
+            check_step(s, plant.wheel_slip_time_constant_s(), plant.body_slip_time_constant_s())?;
             AnyPlant::Slip(Box::new(plant))
         }
     };

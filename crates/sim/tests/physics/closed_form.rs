@@ -127,3 +127,18 @@ fn printed_eq_18_leaves_a_steady_error_of_about_9_mm_when_turning() {
     eprintln!("steady position error with eq. (18) as printed: {:.2} to {:.2} mm", lo * 1e3, hi * 1e3);
     assert!(lo > 7.0e-3 && hi < 10.0e-3, "{lo} .. {hi}");
 }
+
+/// The last line of defence: a loop driven past every physical range (here RK4 at 4 s steps,
+/// which scenarios refuse before the run) stops with `Unphysical` instead of running to the end
+/// and reporting a 1e18 m error.
+#[test]
+fn a_loop_that_leaves_every_physical_range_stops_there() {
+    let model = DynamicModel::new(&RobotParams::paper(), &paper_layout(), ModelVariant::Consistent).unwrap();
+    let mut ctlc = Ctlc::new(model.clone(), CtlcGains::paper(), VoltageLimit::unlimited()).unwrap();
+    let plant = ModelPlant::new(model);
+    let traj = Circle::paper(HeadingMode::Fixed(0.0));
+    let timing = ControlTiming::Sampled { period_s: 4.0, substeps: 1, integrator: omnitrack_sim::Integrator::Rk4 };
+    let err = simulate(&plant, &mut ctlc, &traj, Vector6::from(FIG5_START), 40.0, timing, &mut ()).unwrap_err();
+    assert!(matches!(err, omnitrack_sim::SimError::Unphysical { .. }), "{err}");
+    assert!(err.to_string().contains("is no longer physical"), "{err}");
+}

@@ -285,3 +285,38 @@ fn wheel_slip_time_constant_is_the_hand_formula() {
     .unwrap();
     assert!((q.wheel_slip_time_constant_s() - want / 2.0).abs() < 1e-12 * want);
 }
+
+/// Coasting (motors shorted) into an edge as high as the model is trusted on, the robot never
+/// ends up faster than the energy it had and the height it can fall allow: √(v₀² + 2 g h).
+/// Past the bound it would (MAX_OBSTACLE_HEIGHT_PER_RADIUS's docs), so such edges are refused.
+#[test]
+fn coasting_over_the_highest_allowed_edge_creates_no_energy() {
+    use omnitrack_sim::plant::terrain::MAX_OBSTACLE_HEIGHT_PER_RADIUS;
+    use omnitrack_sim::{ControlLaw, PlantSpec, RunOptions};
+    let base = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
+    let r = base.robot.params.wheel_radius;
+    for (h, v0) in [(MAX_OBSTACLE_HEIGHT_PER_RADIUS * r, 2.0), (MAX_OBSTACLE_HEIGHT_PER_RADIUS * r, 1.0), (0.3 * r, 2.0)] {
+        let mut s = base.clone();
+        s.controller.law = ControlLaw::OpenLoop { segments: vec![] };
+        s.supply_check = omnitrack_sim::SupplyCheck::Off;
+        s.initial_pose_world = Vector3::zeros();
+        s.initial_twist_body = Vector3::new(v0, 0.0, 0.0);
+        s.duration_s = 0.5;
+        let slip = omnitrack_sim::SlipParams::default();
+        let terrain =
+            Terrain { obstacles: vec![Obstacle { center_m: [0.25, 0.0], size_m: [0.1, 2.0], height_m: h }], ..Default::default() };
+        s.plant = PlantSpec::Slipping { slip, terrain };
+        let log = s.run(RunOptions { record_log: true, ..Default::default() }).unwrap().log;
+        let (vx, vy) = (log.column("vx").unwrap(), log.column("vy").unwrap());
+        let fastest = vx.iter().zip(&vy).map(|(a, b)| a.hypot(*b)).fold(0.0, f64::max);
+        let bound = (v0 * v0 + 2.0 * 9.81 * h).sqrt();
+        assert!(fastest <= bound + 1e-3, "h = {:.1} mm, v0 = {v0}: {fastest:.3} m/s > {bound:.3}", h * 1e3);
+        // the edge was met: the wheels rode up it
+        assert!(log.column("z1").unwrap().iter().any(|z| *z > 0.5 * h), "h = {h}: never climbed");
+    }
+    let too_high = Terrain {
+        obstacles: vec![Obstacle { center_m: [0.25, 0.0], size_m: [0.1, 2.0], height_m: 0.51 * MAX_OBSTACLE_HEIGHT_PER_RADIUS * 2.0 * r }],
+        ..Default::default()
+    };
+    assert_eq!(too_high.validate(r).unwrap_err().field, "obstacle.height_m");
+}
