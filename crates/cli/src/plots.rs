@@ -56,6 +56,34 @@ pub struct Plot {
     pub series: Vec<Series>,
     /// Same scale on both axes (an X–Y path).
     pub equal_aspect: bool,
+    /// Vertical marks at these x values, with a legend text (the first obstacle contact).
+    pub marks: Vec<(f64, String)>,
+}
+
+/// A tick label: as many decimals as the axis span needs, and never `-0`.
+pub fn tick(v: f64, span: f64) -> String {
+    let decimals = if span > 0.0 { (2.0 - span.log10().floor()).clamp(0.0, 9.0) as usize } else { 3 };
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') { s.trim_start_matches('-').to_string() } else { s }
+}
+
+/// The corner of the plot area with the fewest data points in it, for the legend.
+fn legend_corner(plot: &Plot, (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> SeriesLabelPosition {
+    // the legend box covers about a third of the width and (per entry) a twelfth of the height
+    let entries = plot.series.iter().filter(|s| !s.name.is_empty()).count().max(1) as f64;
+    let (w, h) = (0.35 * (x1 - x0), (0.06 * entries + 0.04).min(0.6) * (y1 - y0));
+    let corners = [
+        (SeriesLabelPosition::UpperRight, x1 - w, x1, y1 - h, y1),
+        (SeriesLabelPosition::UpperLeft, x0, x0 + w, y1 - h, y1),
+        (SeriesLabelPosition::LowerRight, x1 - w, x1, y0, y0 + h),
+        (SeriesLabelPosition::LowerLeft, x0, x0 + w, y0, y0 + h),
+    ];
+    let count = |&(_, ax, bx, ay, by): &(SeriesLabelPosition, f64, f64, f64, f64)| {
+        plot.series.iter().flat_map(|s| &s.points).filter(|(x, y)| *x >= ax && *x <= bx && *y >= ay && *y <= by).count()
+    };
+    // the first corner with the fewest points: upper right when it is as clear as any
+    let best = corners.iter().min_by_key(|c| count(c)).map(|c| c.0.clone());
+    best.unwrap_or(SeriesLabelPosition::UpperRight)
 }
 
 fn bounds(plot: &Plot) -> ((f64, f64), (f64, f64)) {
@@ -100,8 +128,11 @@ where
         .y_label_area_size(72)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(e)?;
+    let (xs, ys) = (x1 - x0, y1 - y0);
     chart
         .configure_mesh()
+        .x_label_formatter(&|v| tick(*v, xs))
+        .y_label_formatter(&|v| tick(*v, ys))
         .x_desc(&plot.x_label)
         .y_desc(&plot.y_label)
         .label_style(("sans-serif", 14))
@@ -122,12 +153,21 @@ where
             anno.label(s.name.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], color.stroke_width(2)));
         }
     }
+    for (x, label) in &plot.marks {
+        let grey = RGBColor(90, 90, 90);
+        let style = grey.stroke_width(1);
+        chart
+            .draw_series(DashedLineSeries::new([(*x, y0), (*x, y1)], 4, 4, style))
+            .map_err(e)?
+            .label(label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], grey.stroke_width(1)));
+    }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend_corner(plot, (x0, x1), (y0, y1)))
         .draw()
         .map_err(e)?;
     root.present().map_err(e)?;
@@ -175,7 +215,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
     let mut plots = Vec::new();
     plots.push(Plot {
         stem: "velocity_errors".into(),
-        title: format!("{scenario}: velocity errors, body frame (cf. Fig. 5a)"),
+        title: format!("{scenario}: velocity errors, body frame{}", if scenario.starts_with("fig5") { " (cf. Fig. 5a)" } else { "" }),
         x_label: "time t (s)".into(),
         y_label: "V - V_d  (m/s; rad/s for omega)".into(),
         series: vec![
@@ -184,6 +224,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
             Series { name: "omega - omega_d (rad/s)".into(), points: against(&t, &diff("omega", "omega_d")?), dashed: false, color: 2 },
         ],
         equal_aspect: false,
+        marks: vec![],
     });
     plots.push(Plot {
         stem: "path".into(),
@@ -195,6 +236,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
             Series { name: "desired".into(), points: against(&col(log, "x_d")?, &col(log, "y_d")?), dashed: true, color: 1 },
         ],
         equal_aspect: true,
+        marks: vec![],
     });
     plots.push(Plot {
         stem: "tracking_errors".into(),
@@ -207,6 +249,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
             Series { name: "e_theta (rad)".into(), points: against(&t, &col(log, "etheta")?), dashed: false, color: 2 },
         ],
         equal_aspect: false,
+        marks: vec![],
     });
     let mut series: Vec<Series> = (1..=wheels)
         .map(|i| Ok(Series { name: format!("u{i}"), points: against(&t, &col(log, &format!("u{i}"))?), dashed: false, color: i - 1 }))
@@ -223,6 +266,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         y_label: "armature voltage u (V)".into(),
         series,
         equal_aspect: false,
+        marks: vec![],
     });
     if log.column("x_hat").is_some() {
         plots.push(Plot {
@@ -241,6 +285,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
                 },
             ],
             equal_aspect: false,
+            marks: vec![],
         });
         plots.push(Plot {
             stem: "slip_signal".into(),
@@ -249,6 +294,7 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
             y_label: "residual |V_w - J J+ V_w| (m/s)".into(),
             series: vec![Series { name: "slip signal".into(), points: against(&t, &col(log, "slip_signal")?), dashed: false, color: 0 }],
             equal_aspect: false,
+            marks: vec![],
         });
     }
     if log.column("slip1").is_some() {
@@ -276,7 +322,14 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
                 y_label: label.into(),
                 series: per_wheel(prefix)?,
                 equal_aspect: false,
+                marks: vec![],
             });
+        }
+    }
+    // where a wheel first meets an obstacle, on every plot against time
+    if let Some(t_hit) = omnitrack_sim::first_obstacle_contact(log, wheels) {
+        for p in plots.iter_mut().filter(|p| p.x_label.starts_with("time")) {
+            p.marks.push((t_hit, format!("a wheel meets the obstacle ({t_hit:.3} s)")));
         }
     }
     Ok(plots)
@@ -307,6 +360,7 @@ pub fn comparison(runs: &[(String, &Log)], scenario: &str) -> Result<Vec<Plot>> 
             y_label: format!("{col_name} ({unit})"),
             series,
             equal_aspect: false,
+            marks: vec![],
         });
     }
     Ok(plots)

@@ -12,8 +12,12 @@ use crate::plots::{self, Plot, Series};
 /// Runs the study, writes `integrators.csv`, `integrators.md` and the plot, prints the table.
 pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: usize) -> Result<()> {
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let (rows, gap) =
-        omnitrack_sim::run::study::integrators(s, reference_substeps, repeat.max(1)).with_context(|| format!("scenario `{}`", s.name))?;
+    let progress = crate::progress::Progress::new();
+    let (rows, gap) = omnitrack_sim::run::study::integrators(s, reference_substeps, repeat.max(1), &mut |k, n, what| {
+        progress.stage(&format!("[{k}/{n}] {what}"));
+    })
+    .with_context(|| format!("scenario `{}`", s.name))?;
+    progress.finish();
     let mut csv = String::from("method,setting,max_position_error_m,final_position_error_m,median_run_s\n");
     let mut md = format!(
         "Scenario `{}`, {} s simulated, control period {} s. Reference: Dormand-Prince at rtol 1e-10 \
@@ -35,7 +39,7 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
         };
         let _ = writeln!(csv, "{},{},{},{},{}", r.method, r.setting, r.max_position_error_m, r.final_position_error_m, r.median_run_s);
         if r.median_run_s.is_nan() {
-            let _ = writeln!(md, "| {} | {} | refused: unstable on the wheels' slip time constant | | |", r.method, setting);
+            let _ = writeln!(md, "| {} | {} | refused: the step is unstable on the plant's fastest mode | | |", r.method, setting);
         } else {
             let _ = writeln!(
                 md,
@@ -69,6 +73,7 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
         y_label: "log10(max position error / m)".into(),
         series,
         equal_aspect: false,
+        marks: vec![],
     };
     plots::write(&plot, out)?;
     print!("{md}");
@@ -81,7 +86,10 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
 pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
     use omnitrack_sim::run::robustness::{Candidate, robustness};
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let rows = robustness(s, &mut |k, n, what| eprintln!("[{k}/{n}] {what}")).with_context(|| format!("scenario `{}`", s.name))?;
+    let progress = crate::progress::Progress::new();
+    let rows =
+        robustness(s, &mut |k, n, what| progress.stage(&format!("[{k}/{n}] {what}"))).with_context(|| format!("scenario `{}`", s.name))?;
+    progress.finish();
     let mm = |e: f64| if e.is_finite() { format!("{:.2}", e * 1e3) } else { "diverged".into() };
     let mut csv =
         String::from("variation,controller,max_error_after_settling_m,max_heading_error_rad,saturated_fraction,plant_needs_v,supply_v\n");
@@ -148,6 +156,7 @@ pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
         y_label: "log10(max position error / mm)".into(),
         series,
         equal_aspect: false,
+        marks: vec![],
     };
     let (_, svg) = plots::write(&plot, out)?;
     let html = format!(

@@ -266,8 +266,12 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
         for c in ["w1", "slip4", "load2", "traction_use3", "i1", "z1"] {
             assert!(header.split(',').any(|h| h == c), "{run}: log.csv has {c}");
         }
-        for stem in ["wheel_slip", "traction_use", "wheel_loads"] {
+        for stem in ["wheel_slip", "traction_use", "wheel_loads", "tracking_errors", "velocity_errors"] {
             assert!(out.join(run).join(format!("{stem}.png")).exists(), "{run}: {stem}.png");
+            // where the wheel meets the obstacle is marked; no axis reads -0; Fig. 5's caption is Fig. 5's
+            let svg = std::fs::read_to_string(out.join(run).join(format!("{stem}.svg"))).unwrap();
+            assert!(svg.contains("a wheel meets the obstacle"), "{run}: {stem}.svg marks the obstacle");
+            assert!(!svg.contains(">-0<") && !svg.contains(">-0.0") && !svg.contains("cf. Fig. 5"), "{run}: {stem}.svg");
         }
         let a = &s["after_obstacle"];
         // the robot meets the obstacle, recovers and goes on
@@ -514,4 +518,15 @@ fn a_scenario_given_for_a_robot_and_a_robot_for_a_scenario_are_named_as_such() {
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{se}");
     assert!(se.contains("this is a robot file") && se.contains("a scenario file is expected"), "{se}");
+}
+
+#[test]
+fn tick_labels_never_read_minus_zero_and_fit_the_span() {
+    use omnitrack_cli::plots::tick;
+    assert_eq!(tick(-0.0, 1.0), "0.00");
+    assert_eq!(tick(-1e-17, 1.0), "0.00");
+    assert_eq!(tick(-0.25, 1.0), "-0.25");
+    assert_eq!(tick(0.3, 0.48), "0.300");
+    assert_eq!(tick(1500.0, 4000.0), "1500");
+    assert_eq!(tick(2e-4, 1e-3), "0.00020");
 }

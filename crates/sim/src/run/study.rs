@@ -35,9 +35,16 @@ fn path(s: &Scenario) -> Result<(Vec<f64>, Vec<f64>), ScenarioError> {
 /// Runs every candidate on `scenario` (sampled control) and compares each path with a
 /// reference: Dormand–Prince at rtol 1e-10. Returns the rows and the reference's distance
 /// from a second, independent one (RK4 with `reference_substeps` steps per period).
-/// `repeat` runs for the timing.
-pub fn integrators(scenario: &Scenario, reference_substeps: usize, repeat: usize) -> Result<(Vec<StudyRow>, f64), ScenarioError> {
+/// `repeat` runs for the timing. `progress(k, n, what)` hears of each of the n runs.
+pub fn integrators(
+    scenario: &Scenario,
+    reference_substeps: usize,
+    repeat: usize,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<(Vec<StudyRow>, f64), ScenarioError> {
+    progress(0, 1, "the reference: Dormand-Prince at rtol 1e-10");
     let (rx, ry) = path(&with(scenario, Integrator::DormandPrince45 { rtol: 1e-10 }, 1))?;
+    progress(0, 1, &format!("the second reference: RK4 at {reference_substeps} steps per period"));
     let (ax, ay) = path(&with(scenario, Integrator::Rk4, reference_substeps))?;
     let reference_gap = rx.iter().zip(&ry).zip(ax.iter().zip(&ay)).map(|((x, y), (a, b))| (x - a).hypot(y - b)).fold(0.0, f64::max);
     let mut rows = Vec::new();
@@ -57,7 +64,9 @@ pub fn integrators(scenario: &Scenario, reference_substeps: usize, repeat: usize
     for rtol in [1e-1, 3e-2, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6] {
         candidates.push(("dormand-prince", rtol, Integrator::DormandPrince45 { rtol }, 1));
     }
-    for (method, setting, integ, k) in candidates {
+    let n = candidates.len();
+    for (i, (method, setting, integ, k)) in candidates.into_iter().enumerate() {
+        progress(i + 1, n, &format!("{method} at {setting}"));
         let s = with(scenario, integ, k);
         let (x, y) = match path(&s) {
             Ok(p) => p,
