@@ -291,8 +291,8 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
     let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
     let peak = |i: usize| c[i]["after_obstacle"]["peak_lateral_deviation_m"].as_f64().unwrap();
     assert_eq!(c[0]["run"], "no-slip");
-    assert!((peak(0) - 0.00964040314115635).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
-    assert!((peak(1) - 0.014817271998837969).abs() < 1e-9, "consistent peak |y| {}", peak(1));
+    assert!((peak(0) - 0.00954129635865836).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
+    assert!((peak(1) - 0.014734767988031363).abs() < 1e-9, "consistent peak |y| {}", peak(1));
     // the slip-aware controller beside them, with the true state and with the fused sensors
     let run =
         |name: &str| c.as_array().unwrap().iter().find(|r| r["run"] == name).unwrap_or_else(|| panic!("{name} in comparison.json")).clone();

@@ -17,7 +17,7 @@
 
 use core::ops::{Add, Mul};
 
-use nalgebra::{Matrix2, SVector, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3, SVector, Vector2, Vector3};
 pub use omnitrack_core::contact::SlipLaw;
 use omnitrack_core::error::{Domain, check};
 use omnitrack_core::{Drive, LoadSplit, ParamError, RobotParams, WheelLayout};
@@ -372,6 +372,7 @@ impl<const N: usize> SlipPlant<N> {
         let rot = |q: Vector2<f64>| Vector2::new(c_th * q.x - s_th * q.y, s_th * q.x + c_th * q.y);
         let unrot = |q: Vector2<f64>| Vector2::new(c_th * q.x + s_th * q.y, -s_th * q.x + c_th * q.y);
         let mut loads = self.static_loads(&a_lt);
+        let mut edge_static = loads;
         let features = self.terrain.has_floor_features();
         let mut ride = [RideHeight::FLAT; N];
         let mut mu = [sp.floor_mu; N];
@@ -383,10 +384,12 @@ impl<const N: usize> SlipPlant<N> {
                 if !self.terrain.obstacles.is_empty() {
                     ride[i] = self.terrain.ride_height(&pw, r, sp.edge_smoothing_m);
                     if ride[i].grad != Vector2::zeros() || ride[i].hess != Matrix2::zeros() {
-                        // the corner's vertical acceleration along the ride height
+                        // the corner's vertical acceleration along the ride height, for the
+                        // traction limit (with the lagged acceleration, as the load transfer)
                         let vp = rot(Vector2::new(v.x - v.z * ri.y, v.y + v.z * ri.x));
                         let ap = rot(a_lt - ri * (v.z * v.z));
                         let zdd = vp.dot(&(ride[i].hess * vp)) + ride[i].grad.dot(&ap);
+                        edge_static[i] = self.static_loads(&Vector2::zeros())[i];
                         loads[i] = (loads[i] + self.corner_mass * zdd).max(0.0);
                     }
                 }
@@ -467,27 +470,76 @@ impl<const N: usize> SlipPlant<N> {
                 pw.magnetic_rate += sp.armature_inductance_h * cur * didt;
             }
         }
-        // terrain: the normal force's horizontal part, −N ∇z, at each climbing wheel
-        if !self.terrain.obstacles.is_empty() {
-            for i in 0..N {
-                if ride[i].grad != Vector2::zeros() {
-                    let fw = -ride[i].grad * loads[i];
-                    let fb = unrot(fw);
-                    let ri = self.layout.positions()[i];
-                    let tq = ri.x * fb.y - ri.y * fb.x;
-                    force += Vector3::new(fb.x, fb.y, tq);
-                    pw.terrain += fb.x * (v.x - v.z * ri.y) + fb.y * (v.y + v.z * ri.x);
-                }
-            }
-        }
         for push in self.terrain.pushes_at(t) {
             let fb = unrot(Vector2::from(push.force_world_n));
             let pt = Vector2::from(push.point_body_m);
             force += Vector3::new(fb.x, fb.y, pt.x * fb.y - pt.y * fb.x);
             pw.push += fb.x * (v.x - v.z * pt.y) + fb.y * (v.y + v.z * pt.x);
         }
-        // body: A V̇ + m ω (−V_y, V_x, 0) = force
+        // terrain: the normal force's horizontal part, −N ∇z, at each climbing wheel. Its
+        // N = N_static + m_c z̈ holds the corner's vertical acceleration z̈ = k + Gᵀ q, which
+        // depends on the body's acceleration q = (a_x, a_y, α) itself: solved together,
+        // (M + Σ m_c G Gᵀ) q = F − Σ (N_static + m_c k) G, an added mass that is symmetric and
+        // positive, so climbing an edge stores and returns energy and never makes any. (With
+        // the lagged acceleration in its place the edge force fed back 20 ms late, and past
+        // m_c |∇z|² ≈ m, a 50 mm edge, it drove the robot to hundreds of m/s.)
+        let mut added = Matrix3::<f64>::zeros();
+        let mut edge_force = Vector3::zeros();
+        let mut active = [false; N];
+        let mut edge_terms = [(Vector3::zeros(), 0.0); N];
+        if !self.terrain.obstacles.is_empty() {
+            for i in 0..N {
+                if ride[i].grad != Vector2::zeros() {
+                    let ri = self.layout.positions()[i];
+                    let gb = unrot(ride[i].grad);
+                    let g = Vector3::new(gb.x, gb.y, ri.x * gb.y - ri.y * gb.x);
+                    let vp = rot(Vector2::new(v.x - v.z * ri.y, v.y + v.z * ri.x));
+                    let k = vp.dot(&(ride[i].hess * vp)) - v.z * v.z * gb.dot(&ri);
+                    edge_terms[i] = (g, edge_static[i] + self.corner_mass * k);
+                    active[i] = true;
+                }
+            }
+        }
         let m = p.mass;
+        let inertia = Matrix3::from_diagonal(&Vector3::new(m, m, p.inertia_z));
+        let mut q = Vector3::new(force.x / m, force.y / m, force.z / p.inertia_z);
+        // a wheel whose normal force would pull (N < 0) has lifted off its edge: drop it, solve again
+        for _ in 0..=N {
+            added.fill(0.0);
+            edge_force.fill(0.0);
+            for i in 0..N {
+                if active[i] {
+                    let (g, n0) = edge_terms[i];
+                    added += self.corner_mass * g * g.transpose();
+                    edge_force -= n0 * g;
+                }
+            }
+            q = (inertia + added).lu().solve(&(force + edge_force)).unwrap_or(q);
+            let mut changed = false;
+            for i in 0..N {
+                if active[i] {
+                    let (g, n0) = edge_terms[i];
+                    if n0 + self.corner_mass * g.dot(&q) < 0.0 {
+                        active[i] = false;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        for i in 0..N {
+            if active[i] {
+                let (g, n0) = edge_terms[i];
+                let fb = -(n0 + self.corner_mass * g.dot(&q)) * g;
+                let ri = self.layout.positions()[i];
+                pw.terrain += fb.x * (v.x - v.z * ri.y) + fb.y * (v.y + v.z * ri.x);
+            }
+        }
+        let force_terrain = inertia * q - force;
+        // body: A V̇ + m ω (−V_y, V_x, 0) = force (the edges' part solved with q above)
+        let force = force + force_terrain;
         let acc_cog = Vector2::new(force.x / m, force.y / m);
         let vdot = Vector3::new(acc_cog.x + v.z * v.y, acc_cog.y - v.z * v.x, force.z / p.inertia_z);
         let xy = rot(Vector2::new(v.x, v.y));

@@ -14,15 +14,25 @@ use nalgebra::{Matrix2, Vector2};
 use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
 
-/// The highest edge the obstacle model is trusted on, as a fraction of the wheel radius.
+/// The highest edge allowed, as a fraction of the wheel radius.
 ///
-/// The model rides each wheel over the edge with its height quasi-static (no vertical degree of
-/// freedom). Coasting into an edge with the motors shorted, a robot must never end faster than
-/// √(v₀² + 2 g h); measured on the paper's robot (R = 80 mm, v₀ = 2 m/s) it obeys that up to
-/// 45 mm (0.56 R) and breaks it from 50 mm (2.79 m/s against 2.23; at 60 mm it reaches 433 m/s):
-/// the edge is then so steep at first contact (68°) that the lagged load transfer times the slope
-/// makes more work than the climb takes. Higher edges need the body's vertical motion as a state;
-/// until then they are refused. `crates/sim/tests/physics/slip_plant.rs` pins the bound.
+/// The model rides each wheel over the edge with its height quasi-static: the corner's
+/// vertical acceleration is solved with the body's (an added mass, energy-consistent), but there
+/// is no bounce. Coasting into an edge with the motors shorted, a robot must never end faster
+/// than √(v₀² + 2 g h). Measured on the paper's robot (R = 80 mm):
+///
+/// | start speed | holds up to | first height that gains energy |
+/// | --- | --- | --- |
+/// | 2 m/s | 65 mm | 70 mm (9.01 m/s out of 2) |
+/// | 3 m/s | 30 mm | 40 mm (3.51 m/s out of 3) |
+/// | 4 m/s | 20 mm | 30 mm (4.54 m/s out of 4) |
+/// | 6 m/s | 10 mm | 20 mm (6.55 m/s out of 6) |
+///
+/// Beyond, the edge is met so fast that the wheel would leave the floor (its normal force would
+/// have to pull), which a quasi-static height cannot represent; it takes the body's vertical
+/// motion as a state. Edges past half the radius are refused, and a run that gets faster than
+/// its motors and edges allow is stopped with a message (`ScenarioError::ObstacleModel`).
+/// `crates/sim/tests/physics/slip_plant.rs` pins both.
 pub const MAX_OBSTACLE_HEIGHT_PER_RADIUS: f64 = 0.5;
 
 /// A box obstacle, axis-aligned in the world frame.

@@ -327,6 +327,22 @@ pub enum ScenarioError {
     /// Slip compensation without a contact model.
     #[error("feedback.compensate_slip needs a [contact] table (floor_mu, slip_speed_m_s) in the robot file")]
     NoContactForCompensation,
+    /// The robot went faster than its motors and the edges it can fall from allow: the obstacle
+    /// model left the range it holds in (an edge met so fast the wheel would bounce).
+    #[error(
+        "the run stopped at t = {t_s:.3} s: the robot reached {speed_m_s:.2} m/s, more than the {bound_m_s:.2} m/s its motors \
+         (no-load rim speed at the voltage limit), its start and the highest edge allow; the obstacle model (a wheel riding \
+         the edge's rim, its height quasi-static) does not hold for an edge met this fast (it would take a bounce: the body's \
+         vertical motion as a state). Lower the speed or the edge"
+    )]
+    ObstacleModel {
+        /// When.
+        t_s: f64,
+        /// The speed reached, m/s.
+        speed_m_s: f64,
+        /// The most physics allows, m/s.
+        bound_m_s: f64,
+    },
     /// The streamed log could not be written (the run was stopped there).
     #[error("writing the log: {0}")]
     LogWrite(String),
@@ -559,6 +575,45 @@ impl<const N: usize> Observer<N> for Progress<'_, '_> {
     }
 }
 
+/// Stops a run whose robot goes faster than energy allows (see [`ScenarioError::ObstacleModel`]).
+struct SpeedGuard {
+    bound_m_s: f64,
+    tripped: Option<(f64, f64)>,
+}
+
+impl SpeedGuard {
+    /// The fastest a robot of `s` can go: its motors' no-load rim speed at the voltage limit (or
+    /// its start, if faster), plus the fall from the highest edge, plus every push's impulse;
+    /// with 2 % and 5 cm/s to spare. Infinite (no guard) without obstacles or voltage limit.
+    fn for_scenario(s: &Scenario, limit_v: f64) -> Self {
+        let PlantSpec::Slipping { slip, terrain } = &s.plant else { return Self { bound_m_s: f64::INFINITY, tripped: None } };
+        if terrain.obstacles.is_empty() || !limit_v.is_finite() {
+            return Self { bound_m_s: f64::INFINITY, tripped: None };
+        }
+        let p = &s.robot.params;
+        let rim = limit_v / (p.back_emf_constant * p.gear_ratio) * p.wheel_radius;
+        let v0 = s.initial_twist_body.x.hypot(s.initial_twist_body.y);
+        let h = terrain.obstacles.iter().map(|o| o.height_m).fold(0.0, f64::max);
+        let pushes: f64 = terrain.pushes.iter().map(|q| q.duration_s * q.force_world_n[0].hypot(q.force_world_n[1])).sum::<f64>() / p.mass;
+        let v = rim.max(v0);
+        Self { bound_m_s: 1.02 * (v * v + 2.0 * slip.gravity_m_s2 * h).sqrt() + pushes + 0.05, tripped: None }
+    }
+}
+
+impl<const N: usize> Observer<N> for SpeedGuard {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        let v = s.twist_body.x.hypot(s.twist_body.y);
+        if v > self.bound_m_s && self.tripped.is_none() {
+            self.tripped = Some((s.t_s, v));
+        }
+    }
+
+    fn stop(&self) -> bool {
+        self.tripped.is_some()
+    }
+}
+
 /// Runs `$body` with the concrete plant of a scenario bound to `$p`.
 macro_rules! with_plant {
     ($plant:expr, |$p:ident| $body:expr) => {
@@ -619,6 +674,12 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
     let estimates = !feedback.is_truth();
     let c = &mut *controller;
     let keep = options.record_log.then_some(options.log_stride.max(1));
+    let guard = SpeedGuard::for_scenario(s, limit);
+    let bound_m_s = guard.bound_m_s;
+    let tripped = |guard: &SpeedGuard, stopped: bool| match guard.tripped {
+        Some((t_s, speed_m_s)) if stopped => Some(ScenarioError::ObstacleModel { t_s, speed_m_s, bound_m_s }),
+        _ => None,
+    };
     let (summary, log) = with_plant!(&plant, |p| {
         let x0 = initial(p, s);
         if keep.is_some() || options.stream_csv.is_some() {
@@ -626,15 +687,23 @@ fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<Ru
             if let Some(w) = options.stream_csv.take() {
                 rec = rec.streaming(w);
             }
-            let mut obs = (SummaryAccumulator::new(), rec, progress);
+            let mut obs = (SummaryAccumulator::new(), rec, (progress, guard));
             let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
-            let (log, written) = obs.1.finish();
+            let (summary, rec, (_, guard)) = obs;
+            let (log, written) = rec.finish();
             written.map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            if let Some(e) = tripped(&guard, matches!(ran, Err(SimError::Stopped { .. }))) {
+                return Err(e);
+            }
             ran?;
-            (obs.0.summary(), log)
+            (summary.summary(), log)
         } else {
-            let mut obs = (SummaryAccumulator::new(), progress);
-            simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs)?;
+            let mut obs = (SummaryAccumulator::new(), (progress, guard));
+            let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
+            if let Some(e) = tripped(&obs.1.1, matches!(ran, Err(SimError::Stopped { .. }))) {
+                return Err(e);
+            }
+            ran?;
             (obs.0.summary(), Log::default())
         }
     });

@@ -241,32 +241,41 @@ fn with_roller_drag_the_steady_slip_is_what_the_traction_law_needs() {
 }
 
 #[test]
-fn climbing_an_edge_costs_the_impulse_its_geometry_says() {
-    // a robot driven at constant speed v past a box: the horizontal impulse of the climbing
-    // wheel's normal force is the work of lifting its share of the weight, m g h / N, over v
-    // (the lifting's own vertical kinetic energy comes back as the wheel crests)
+fn climbing_an_edge_costs_the_energy_of_lifting_its_wheels_share() {
+    // a robot with its motors open (no current), no hub or roller friction and no load
+    // transfer, coasting at 0.4 m/s: its two front wheels climb onto a 10 mm plateau together
+    // (no yaw) and stay there.
+    // The edge stores m g h / N in its normal force (the lifting's own vertical kinetic
+    // energy comes back as the wheel crests), so the kinetic energy falls by just that, less
+    // only what the wheels' slip dissipates while their spin follows the body's speed
     let (v, h) = (0.4, 0.01);
-    let terrain = Terrain { obstacles: vec![Obstacle { center_m: [0.5, 0.15], size_m: [0.2, 0.05], height_m: h }], ..Default::default() };
-    let p = SlipPlant::new(
-        RobotParams::paper(),
-        layout(),
-        SlipParams { cog_height_m: 0.0, edge_smoothing_m: 2e-4, ..SlipParams::default() },
-        terrain,
-    )
-    .unwrap();
-    let mut impulse = 0.0;
-    let dt = 2e-6;
-    let mut t = 0.0;
-    // wheel 1 sits at (0.150, 0.150): it meets the box edge at x = 0.4 near t = 0.625 s
-    while t < 1.0 {
-        let x = p.state(Vector3::new(v * t, 0.0, 0.0), Vector3::new(v, 0.0, 0.0));
-        let ev = p.evaluate(t, &x, &SVector::zeros());
-        impulse += ev.powers.terrain / v * dt;
-        t += dt;
-    }
-    let want = -(20.0 / 4.0) * 9.81 * h / v;
-    eprintln!("horizontal impulse {impulse:.6} N s, m g h / (N v) = {want:.6} N s");
-    assert!((impulse - want).abs() < 2e-3 * want.abs(), "{impulse} vs {want}");
+    let terrain = Terrain { obstacles: vec![Obstacle { center_m: [0.9, 0.0], size_m: [1.0, 1.0], height_m: h }], ..Default::default() };
+    let params = RobotParams { armature_resistance: 1e9, hub_friction: 0.0, roller_friction: 0.0, ..RobotParams::paper() };
+    let p = SlipPlant::new(params, layout(), SlipParams { cog_height_m: 0.0, edge_smoothing_m: 2e-4, ..SlipParams::default() }, terrain)
+        .unwrap();
+    let x0 = p.state(Vector3::zeros(), Vector3::new(v, 0.0, 0.0));
+    let (mut slip_loss, mut t_prev) = (0.0, 0.0);
+    let dt = 1e-5;
+    // wheels 1 and 4 sit at x = 0.150: they meet the edge at x = 0.4, near t = 0.53 s; the rear
+    // wheels have not reached it by 1.2 s
+    let x = run(
+        &p,
+        x0,
+        |_| SVector::zeros(),
+        1.2,
+        dt,
+        |t, x| {
+            slip_loss += p.evaluate(t, x, &SVector::zeros()).powers.slip * (t - t_prev);
+            t_prev = t;
+        },
+    );
+    let z = p.evaluate(1.2, &x, &SVector::zeros()).wheels.ride_height_m;
+    assert!((z[0] - h).abs() < 1e-9 && (z[3] - h).abs() < 1e-9 && z[1] == 0.0 && z[2] == 0.0, "the front wheels are on the plateau: {z:?}");
+    assert!(x.body[2].abs() < 1e-6, "no yaw: {}", x.body[2]);
+    let lost = p.kinetic_energy(&x0) - p.kinetic_energy(&x);
+    let lift = 2.0 * (20.0 / 4.0) * 9.81 * h;
+    eprintln!("kinetic energy lost {lost:.5} J = lift {lift:.5} J + slip {slip_loss:.5} J?");
+    assert!((lost - lift - slip_loss).abs() < 5e-3 * lift, "lost {lost} J, lift {lift} J, slip {slip_loss} J");
 }
 
 #[test]
@@ -314,6 +323,19 @@ fn coasting_over_the_highest_allowed_edge_creates_no_energy() {
         // the edge was met: the wheels rode up it
         assert!(log.column("z1").unwrap().iter().any(|z| *z > 0.5 * h), "h = {h}: never climbed");
     }
+    // met at 6 m/s (the motors' no-load speed is 3.8 m/s), a 30 mm edge is past what the model
+    // holds: the run stops, saying so, instead of reporting a robot launched by the edge
+    let mut s = base.clone();
+    s.controller.law = ControlLaw::OpenLoop { segments: vec![] };
+    s.supply_check = omnitrack_sim::SupplyCheck::Off;
+    s.initial_pose_world = Vector3::zeros();
+    s.initial_twist_body = Vector3::new(6.0, 0.0, 0.0);
+    s.duration_s = 0.5;
+    let terrain = Terrain { obstacles: vec![Obstacle { center_m: [0.25, 0.0], size_m: [0.1, 2.0], height_m: 0.03 }], ..Default::default() };
+    s.plant = PlantSpec::Slipping { slip: omnitrack_sim::SlipParams::default(), terrain };
+    let err = s.run(RunOptions::default()).unwrap_err();
+    assert!(matches!(err, omnitrack_sim::ScenarioError::ObstacleModel { .. }), "{err}");
+    assert!(err.to_string().contains("does not hold for an edge met this fast"), "{err}");
     let too_high = Terrain {
         obstacles: vec![Obstacle { center_m: [0.25, 0.0], size_m: [0.1, 2.0], height_m: 0.51 * MAX_OBSTACLE_HEIGHT_PER_RADIUS * 2.0 * r }],
         ..Default::default()
