@@ -107,9 +107,11 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
     let period_s = s.timing.sample_period_s();
     let max_gap_s = period_s * f64::from(settings.watchdog_periods);
     let fresh = |columns: Columns| -> Result<Bridge<N>> {
-        Ok(Bridge::new(columns, s.sensed::<N>()?, s.controller.build::<N>(&s.robot)?, rad_per_count, max_gap_s))
+        Ok(Bridge::new(columns, s.sensed::<N>()?, s.controller.build::<N>(&s.robot)?, rad_per_count, max_gap_s)
+            .with_limits(settings.max_wheel_speed_rad_s, settings.max_gyro_rad_s))
     };
     let mut bridge = fresh(Columns::default_for(N))?;
+    let limit_v = s.controller.limit.max_abs_v();
     let mut recorder: Option<CsvRows<std::io::BufWriter<std::fs::File>>> = None;
     let open_record = |columns: &Columns| -> Result<Option<CsvRows<std::io::BufWriter<std::fs::File>>>> {
         let Some(path) = record else { return Ok(None) };
@@ -189,7 +191,24 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
             answer = bridge.line(&s.trajectory, line);
         }
         let u = match answer {
-            Ok((u, _)) => u,
+            Ok((u, _)) if u.iter().all(|v| v.is_finite() && v.abs() <= limit_v) => u,
+            Ok((u, _)) => {
+                // never reached with the controllers here (they clip or scale); checked anyway,
+                // as the last thing before the voltages leave
+                say(&mut out, &format!("line {lineno}: voltages {u:?} beyond the {limit_v} V limit; answering 0 V"))?;
+                zeros
+            }
+            Err(LineError::NonFiniteCommand) => {
+                // the estimate has gone astray: start the estimator and controller again
+                say(
+                    &mut out,
+                    &format!(
+                        "line {lineno}: the controller's voltages were not finite; answering 0 V; the estimator and controller restart"
+                    ),
+                )?;
+                bridge = fresh(bridge.columns().clone())?;
+                zeros
+            }
             Err(e) => {
                 say(&mut out, &format!("line {lineno}: {e}; answering 0 V"))?;
                 zeros

@@ -100,6 +100,11 @@ enum Command {
     },
     /// Print every number a robot file takes: key, unit, allowed range, meaning (Markdown).
     Keys,
+    /// Print a shell completion script, e.g. `omnitrack completions bash > ~/.local/share/bash-completion/completions/omnitrack`.
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -230,6 +235,10 @@ fn dispatch(cmd: Command) -> Result<()> {
             bridge::run(&s, settings, record.as_deref())
         }
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
+        Command::Completions { shell } => {
+            clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "omnitrack", &mut std::io::stdout());
+            Ok(())
+        }
         Command::Keys => {
             print!("{}", config::robot::key_table());
             Ok(())

@@ -65,9 +65,15 @@ impl<T: Real> VoltageLimit<T> {
         Ok(Self { max_abs_v, policy })
     }
 
-    /// No limit at all (for tests of the ideal closed loop).
+    /// No limit at all: `max_abs_v` is +∞ (not the largest float), so every check of it
+    /// (`is_unlimited`, `is_finite`) says so plainly.
     pub fn unlimited() -> Self {
-        Self { max_abs_v: T::max_value().unwrap_or_else(T::one), policy: SaturationPolicy::Clip }
+        Self { max_abs_v: T::lit(f64::INFINITY), policy: SaturationPolicy::Clip }
+    }
+
+    /// Whether this is [`VoltageLimit::unlimited`].
+    pub fn is_unlimited(&self) -> bool {
+        !self.max_abs_v.as_f64().is_finite()
     }
 
     /// The limit, V.

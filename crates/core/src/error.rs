@@ -56,12 +56,13 @@ impl fmt::Display for Interval {
     }
 }
 
-/// A bound as a person writes it: `1e-6`, not `0.000001`.
-struct Short(f64);
+/// A number as a person writes it: `1e-6`, not `0.000001`; `1e300`, not 301 digits.
+pub struct Short(pub f64);
 
 impl fmt::Display for Short {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.0 != 0.0 && self.0.abs() < 1e-3 { write!(f, "{:e}", self.0) } else { write!(f, "{}", self.0) }
+        let a = self.0.abs();
+        if self.0 != 0.0 && !(1e-3..1e5).contains(&a) { write!(f, "{:e}", self.0) } else { write!(f, "{}", self.0) }
     }
 }
 

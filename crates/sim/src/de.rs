@@ -13,7 +13,7 @@ pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N]
     v.try_into().map_err(|_| D::Error::invalid_length(n, &format!("an array of {N} numbers").as_str()))
 }
 
-/// [`array`] for an `Option<[f64; N]>` field (give it `#[serde(default)]` too).
+/// [`array()`] for an `Option<[f64; N]>` field (give it `#[serde(default)]` too).
 pub fn option_array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<Option<[f64; N]>, D::Error> {
     match Option::<Vec<f64>>::deserialize(d)? {
         None => Ok(None),

@@ -54,7 +54,7 @@ pub enum ConfigError {
         message: String,
     },
     /// A value outside its range.
-    #[error("{file}: {key} = {value}: must be {domain}{unit}")]
+    #[error("{file}: {key} = {}: must be {domain}{unit}", omnitrack_core::error::Short(*.value))]
     Range {
         /// The file.
         file: String,

@@ -300,13 +300,16 @@ pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> 
     }
     let (positions, dirs) = wheel_geometry(&rf.wheels, file)?;
     let contact = rf.contact;
-    Ok(RobotSpec {
+    let spec = RobotSpec {
         contact,
         name: rf.name.unwrap_or_else(|| Path::new(file).file_stem().map_or("robot".into(), |s| s.to_string_lossy().into_owned())),
         params,
         wheel_positions_m: positions,
         drive_directions: dirs,
-    })
+    };
+    // a layout that cannot move the robot in x, y and rotation, said with the file's name
+    spec.check_layout().map_err(|e| invalid(file, e.to_string()))?;
+    Ok(spec)
 }
 
 type Geometry = (Vec<[f64; 2]>, Vec<[f64; 2]>);

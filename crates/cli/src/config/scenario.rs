@@ -46,19 +46,8 @@ struct ScenarioFile {
     push: Vec<PushFile>,
 }
 
-/// `omnitrack control --stdio`'s settings.
-#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct BridgeFile {
-    /// Control periods without a measurement line before the bridge answers 0 V, [1, 1e6].
-    pub watchdog_periods: u32,
-}
-
-impl Default for BridgeFile {
-    fn default() -> Self {
-        Self { watchdog_periods: 50 }
-    }
-}
+/// `omnitrack control --stdio`'s settings: the runtime type, read straight from `[bridge]`.
+pub use omnitrack_sim::run::bridge::BridgeSettings as BridgeFile;
 
 /// A scenario file read for the bridge: the scenario and its `[bridge]` settings.
 pub fn load_bridge(path: &Path) -> Result<(Scenario, BridgeFile), ConfigError> {
@@ -67,9 +56,7 @@ pub fn load_bridge(path: &Path) -> Result<(Scenario, BridgeFile), ConfigError> {
     let text = read_text(path, &name)?;
     let sf: ScenarioFile = parse(&text, &name)?;
     let b = sf.bridge.unwrap_or_default();
-    if !(1..=1_000_000).contains(&b.watchdog_periods) {
-        return Err(invalid(&name, format!("bridge.watchdog_periods = {}: must be an integer in [1, 1000000]", b.watchdog_periods)));
-    }
+    b.validate().map_err(|e| range_err(&name, "bridge", e, 1.0, e.unit))?;
     Ok((s, b))
 }
 

@@ -285,3 +285,40 @@ fn a_bad_header_or_truth_feedback_is_refused_with_a_message() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("set feedback.kind = \"odometry\" or \"fused\""));
 }
+
+#[test]
+fn the_plausible_ranges_are_the_scenarios_to_set() {
+    // a robot whose wheels never turn faster than 50 rad/s: 60 rad/s is a corrupted line
+    let dir = std::env::temp_dir().join(format!("omnitrack-bridge-ranges-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let robots = repo().join("configs/robots").canonicalize().unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/scenarios/fig5_fused.toml")).unwrap();
+    let text = text.replace("\"../robots/", &format!("\"{}/", robots.display()));
+    let edited = text.replacen("watchdog_periods = 20", "watchdog_periods = 20\nmax_wheel_speed_rad_s = 50.0", 1);
+    assert_ne!(edited, text, "fig5_fused.toml has a [bridge] table");
+    let path = dir.join("s.toml");
+    std::fs::write(&path, edited).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(["control", "--stdio"])
+        .arg(&path)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0 40 0 0 0").unwrap();
+    writeln!(stdin, "0.001 60 0 0 0").unwrap();
+    drop(stdin);
+    let (a, b) = (next_answer(&rx), next_answer(&rx));
+    assert!(a.starts_with("0 ") && a != format!("0 {ZEROS}"), "{a}");
+    assert_eq!(b, format!("0.001 {ZEROS}"));
+    let out = child.wait_with_output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("beyond the plausible ±50 rad/s"));
+    // and a range that is not one is refused before anything runs
+    std::fs::write(&path, text.replacen("watchdog_periods = 20", "watchdog_periods = 20\nmax_gyro_rad_s = -1.0", 1)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack")).args(["control", "--stdio"]).arg(&path).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bridge.max_gyro_rad_s = -1"), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -207,8 +207,9 @@ fn degenerate_layout_is_a_clear_error() {
     let o = bin().arg("model").arg(&path).output().unwrap();
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{se}");
-    assert!(se.contains("wheels: wheel layout cannot produce all three motions"), "{se}");
+    assert!(se.contains("robot.toml: wheels: wheel layout cannot produce all three motions"), "names the file: {se}");
     assert!(se.contains("(0.000, 0.000, 1.000)"), "names rotation as the missing motion: {se}");
+    assert_eq!(se.matches("cannot produce all three motions").count(), 1, "said once: {se}");
 }
 
 /// The shipped Fig. 5 scenario with one edit, run through `omnitrack run`.
@@ -227,6 +228,42 @@ fn bad_scenarios_are_clear_errors() {
     bad_scenario("duration", "duration_s = 10.0", "duration_s = nan", "duration_s = NaN");
     bad_scenario("limit", "voltage_limit_v = 24.0", "voltage_limit_v = -24.0", "controller.voltage_limit_v = -24");
     bad_scenario("supply", "angular_rate_rad_s = 0.8", "angular_rate_rad_s = 4.0", "cannot be followed");
+    // arrays are exactly as long as they should be, numbers all through
+    bad_scenario(
+        "kp-long",
+        "kp = [42.5, 36.3, 28.7]",
+        "kp = [42.5, 36.3, 28.7, 5.0]",
+        "controller.kp: invalid length 4, expected an array of 3 numbers",
+    );
+    bad_scenario(
+        "kp-banana",
+        "kp = [42.5, 36.3, 28.7]",
+        "kp = [42.5, 36.3, 28.7, \"banana\", {x = 1}]",
+        "controller.kp[3]: invalid type: string \"banana\"",
+    );
+    // a robot somewhere on a floor, moving as robots move
+    bad_scenario(
+        "pose-far",
+        "pose = [0.0, -0.5, 0.0]",
+        "pose = [1e300, -0.5, 0.0]",
+        "initial.pose[0] = 1e300: must be a finite number in [-1e5, 1e5] (m)",
+    );
+    bad_scenario(
+        "twist-fast",
+        "twist_body = [0.0, 0.0, 0.0]",
+        "twist_body = [0.0, 0.0, 1e4]",
+        "initial.twist_body[2] = 10000: must be a finite number in [-1000, 1000] (rad/s)",
+    );
+}
+
+#[test]
+fn shell_completions_know_every_command() {
+    let o = bin().args(["completions", "bash"]).output().unwrap();
+    assert!(o.status.success());
+    let script = String::from_utf8_lossy(&o.stdout);
+    for word in ["reproduce", "control", "keys", "--force", "--record"] {
+        assert!(script.contains(word), "{word} in the bash completions");
+    }
 }
 
 #[test]
@@ -357,7 +394,7 @@ fn bad_disturbances_are_clear_errors() {
         "height_m = 0.2",
         "obstacle[0].height_m = 0.2: must be a finite number in [1e-6, 0.04]",
     );
-    bad_scenario_file("fig7.toml", "far", "center_m = [2.005, 0.150]", "center_m = [2.0e6, 0.150]", "obstacle[0].center_m = 2000000");
+    bad_scenario_file("fig7.toml", "far", "center_m = [2.005, 0.150]", "center_m = [2.0e6, 0.150]", "obstacle[0].center_m = 2e6");
     bad_scenario_file(
         "line_push.toml",
         "patch-mu",

@@ -204,8 +204,38 @@ impl Columns {
     }
 }
 
-/// Wheel speeds beyond this are refused as corrupted, rad/s (80 m/s at an 8 cm wheel).
+/// Wheel speeds beyond this are refused as corrupted by default, rad/s (80 m/s at an 8 cm wheel).
 pub const MAX_WHEEL_SPEED_RAD_S: f64 = 1e3;
+
+/// A scenario's `[bridge]` table: the watchdog and the measurement ranges beyond which a line
+/// is refused as corrupted.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BridgeSettings {
+    /// Control periods of measurement time between two lines that trip the watchdog, [1, 1e6].
+    pub watchdog_periods: u32,
+    /// Wheel speeds beyond this are refused, rad/s, (0, 1e5].
+    pub max_wheel_speed_rad_s: f64,
+    /// Yaw rates beyond this are refused, rad/s, (0, 1e4].
+    pub max_gyro_rad_s: f64,
+}
+
+impl Default for BridgeSettings {
+    fn default() -> Self {
+        Self { watchdog_periods: 50, max_wheel_speed_rad_s: MAX_WHEEL_SPEED_RAD_S, max_gyro_rad_s: MAX_GYRO_RAD_S }
+    }
+}
+
+impl BridgeSettings {
+    /// Every field in its range.
+    pub fn validate(&self) -> Result<(), omnitrack_core::ParamError> {
+        use omnitrack_core::error::{Domain, check};
+        check("watchdog_periods", f64::from(self.watchdog_periods), "", Domain::Closed { min: 1.0, max: 1e6 })?;
+        check("max_wheel_speed_rad_s", self.max_wheel_speed_rad_s, "rad/s", Domain::Closed { min: 1e-6, max: 1e5 })?;
+        check("max_gyro_rad_s", self.max_gyro_rad_s, "rad/s", Domain::Closed { min: 1e-6, max: 1e4 })?;
+        Ok(())
+    }
+}
 
 /// Yaw rates beyond this are refused as corrupted, rad/s.
 pub const MAX_GYRO_RAD_S: f64 = 100.0;
@@ -217,6 +247,8 @@ pub struct Bridge<const N: usize> {
     controller: Box<dyn Controller<N> + Send>,
     rad_per_count: f64,
     max_gap_s: f64,
+    max_wheel_rad_s: f64,
+    max_gyro_rad_s: f64,
     t_prev: Option<f64>,
     counts_prev: Option<[f64; N]>,
 }
@@ -232,7 +264,25 @@ impl<const N: usize> Bridge<N> {
         rad_per_count: f64,
         max_gap_s: f64,
     ) -> Self {
-        Self { columns, feedback, controller, rad_per_count, max_gap_s, t_prev: None, counts_prev: None }
+        Self {
+            columns,
+            feedback,
+            controller,
+            rad_per_count,
+            max_gap_s,
+            max_wheel_rad_s: MAX_WHEEL_SPEED_RAD_S,
+            max_gyro_rad_s: MAX_GYRO_RAD_S,
+            t_prev: None,
+            counts_prev: None,
+        }
+    }
+
+    /// The same bridge refusing wheel speeds beyond `max_wheel_rad_s` and yaw rates beyond
+    /// `max_gyro_rad_s`.
+    pub fn with_limits(mut self, max_wheel_rad_s: f64, max_gyro_rad_s: f64) -> Self {
+        self.max_wheel_rad_s = max_wheel_rad_s;
+        self.max_gyro_rad_s = max_gyro_rad_s;
+        self
     }
 
     /// The column layout.
@@ -323,19 +373,19 @@ impl<const N: usize> Bridge<N> {
         }
         // refused like a malformed line, before anything is remembered of it
         for (i, w) in speeds.iter().enumerate() {
-            if !w.is_finite() || w.abs() > MAX_WHEEL_SPEED_RAD_S {
+            if !w.is_finite() || w.abs() > self.max_wheel_rad_s {
                 return Err(LineError::Implausible {
                     name: format!("wheel {} speed", i + 1),
                     value: *w,
-                    limit: MAX_WHEEL_SPEED_RAD_S,
+                    limit: self.max_wheel_rad_s,
                     unit: "rad/s",
                 });
             }
         }
         if let Some(g) = c.gyro.map(|i| v[i])
-            && (!g.is_finite() || g.abs() > MAX_GYRO_RAD_S)
+            && (!g.is_finite() || g.abs() > self.max_gyro_rad_s)
         {
-            return Err(LineError::Implausible { name: "gyro".into(), value: g, limit: MAX_GYRO_RAD_S, unit: "rad/s" });
+            return Err(LineError::Implausible { name: "gyro".into(), value: g, limit: self.max_gyro_rad_s, unit: "rad/s" });
         }
         if let Some(now) = counts_now {
             self.counts_prev = Some(now);

@@ -39,11 +39,10 @@ pub trait Controller<const N: usize> {
     }
 }
 
-/// A limit's volts for reports: infinite for [`VoltageLimit::unlimited`] (which stores the
-/// largest float so that the no_std core needs no infinity), so that plots and messages see
-/// "no limit" rather than 1.8e308 V.
+/// A limit's volts for reports: infinite for [`VoltageLimit::unlimited`], so plots and
+/// messages see "no limit".
 pub fn limit_v(limit: &VoltageLimit<f64>) -> f64 {
-    if limit.max_abs_v() >= f64::MAX { f64::INFINITY } else { limit.max_abs_v() }
+    limit.max_abs_v()
 }
 
 impl<const N: usize> Controller<N> for Ctlc<f64, N> {

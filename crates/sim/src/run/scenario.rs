@@ -44,6 +44,13 @@ pub struct RobotSpec {
     pub contact: Option<SlipParams>,
 }
 
+impl From<LayoutError> for ScenarioError {
+    // not a `#[from]` source: the message already says it, and a source would be printed twice
+    fn from(e: LayoutError) -> Self {
+        ScenarioError::Layout(e)
+    }
+}
+
 impl RobotSpec {
     /// The paper's robot: 4 wheels at 45° + 90°(i−1), L = 0.2125 m.
     pub fn paper() -> Self {
@@ -67,6 +74,14 @@ impl RobotSpec {
         let pos: [[f64; 2]; N] = self.wheel_positions_m.as_slice().try_into().map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
         let dir: [[f64; 2]; N] = self.drive_directions.as_slice().try_into().map_err(|_| ScenarioError::WheelCount(self.wheel_count()))?;
         Ok(WheelLayout::new(pos, dir)?)
+    }
+
+    /// Whether the wheel layout can move the robot in x, y and rotation (any wheel count).
+    pub fn check_layout(&self) -> Result<(), ScenarioError> {
+        fn at<const N: usize>(r: &RobotSpec) -> Result<(), ScenarioError> {
+            r.layout::<N>().map(|_| ())
+        }
+        crate::with_wheel_count!(self.wheel_count(), at(self), n => Err(ScenarioError::WheelCount(n)))
     }
 
     /// The dynamic model of this robot under `variant`.
@@ -273,7 +288,7 @@ pub struct Scenario {
 pub enum ScenarioError {
     /// The wheel layout is unusable.
     #[error("wheels: {0}")]
-    Layout(#[from] LayoutError),
+    Layout(LayoutError),
     /// The model could not be built.
     #[error(transparent)]
     Model(#[from] ModelError),
