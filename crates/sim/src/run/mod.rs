@@ -8,6 +8,7 @@ pub mod log;
 pub mod preflight;
 pub mod presets;
 pub mod robustness;
+mod runner;
 pub mod scenario;
 pub mod study;
 pub mod summary;

@@ -35,15 +35,16 @@
 //!    μ is estimated from each slipping wheel's hub force (the drive law) with the traction law
 //!    and the friction ellipse inverted; it then sets the grip the allocation plans with.
 //!
-//! No heap, `no_std`, generic over the float and the wheel count.
+//! No heap, `no_std`, generic over the float and the wheel count. The gains and the traction
+//! model are in `params.rs`, the traction-aware allocation in `allocation.rs`.
 
 use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::allocation::VoltageLimit;
-use crate::contact::{LoadSplit, SlipLaw};
+use crate::contact::LoadSplit;
 use crate::ctlc::{Command, Estimate, tracking_error};
 use crate::drive::Drive;
-use crate::error::{Domain, ParamError, check};
+use crate::error::ParamError;
 use crate::geometry::WheelLayout;
 use crate::model::{DynamicModel, ModelError, ModelVariant};
 use crate::params::RobotParams;
@@ -51,88 +52,12 @@ use crate::real::Real;
 use crate::rotate;
 use crate::trajectory::Reference;
 
-/// The slip-aware controller's gains.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SlipAwareGains<T: Real> {
-    /// Proportional gain per world axis (x, y, θ), 1/s², each (0, +∞).
-    pub kp: Vector3<T>,
-    /// Derivative gain per world axis, 1/s, each (0, +∞).
-    pub kv: Vector3<T>,
-    /// Integral gain per world axis, 1/s³, each [0, +∞) (0: none; the observer already removes
-    /// constant disturbances).
-    pub ki: Vector3<T>,
-    /// Disturbance-observer bandwidth β, rad/s, [0, 0.5 / period] (0: no observer).
-    pub observer_bandwidth_rad_s: T,
-    /// Memory of the online damping estimate, s, [0, +∞) (0: no adaptation).
-    pub damping_memory_s: T,
-}
+mod allocation;
+mod params;
+#[cfg(test)]
+mod tests;
 
-impl<T: Real> SlipAwareGains<T> {
-    /// The defaults: the paper's stiffness `K_p` (the same bandwidth as the CTLC it is compared
-    /// with) and more damping `K_v = (15, 15, 25)` (ζ ≈ 1.2 in x and y, 2.3 in yaw, where the
-    /// paper's 2.7 gives ζ = 0.25: velocity feedback damps a kick — an obstacle's edge — while
-    /// the stiffness that amplifies a camera's noise stays the paper's; a gyro measures the yaw
-    /// rate well), no integral, a 60 rad/s observer, 2 s of damping memory (README, "Tuning
-    /// the slip-aware controller").
-    pub fn default_gains() -> Self {
-        Self {
-            kp: Vector3::new(T::lit(42.5), T::lit(36.3), T::lit(28.7)),
-            kv: Vector3::new(T::lit(15.0), T::lit(15.0), T::lit(25.0)),
-            ki: Vector3::zeros(),
-            observer_bandwidth_rad_s: T::lit(60.0),
-            damping_memory_s: T::lit(2.0),
-        }
-    }
-
-    /// Every gain in its range.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        const KP: [&str; 3] = ["kp[0]", "kp[1]", "kp[2]"]; // x, y, θ: the file's array index
-        const KV: [&str; 3] = ["kv[0]", "kv[1]", "kv[2]"]; // x, y, θ: the file's array index
-        const KI: [&str; 3] = ["ki[0]", "ki[1]", "ki[2]"]; // x, y, θ: the file's array index
-        for i in 0..3 {
-            check(KP[i], self.kp[i].as_f64(), "1/s^2", Domain::Positive)?;
-            check(KV[i], self.kv[i].as_f64(), "1/s", Domain::Positive)?;
-            check(KI[i], self.ki[i].as_f64(), "1/s^3", Domain::NonNegative)?;
-        }
-        check("observer_bandwidth_rad_s", self.observer_bandwidth_rad_s.as_f64(), "rad/s", Domain::Closed { min: 0.0, max: 1e5 })?;
-        check("damping_memory_s", self.damping_memory_s.as_f64(), "s", Domain::Closed { min: 0.0, max: 1e6 })?;
-        Ok(())
-    }
-}
-
-/// What the controller believes about the floor and the contact.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TractionModel<T: Real> {
-    /// The floor's friction coefficient μ to start from, (0, 10]; estimated online after.
-    pub floor_mu: T,
-    /// Height of the centre of gravity, m, [0, 10].
-    pub cog_height_m: T,
-    /// Gravity, m/s², (0, 100].
-    pub gravity_m_s2: T,
-    /// Ratio of the friction ellipse's roller axis to its hub axis, (0, 10].
-    pub roller_grip_ratio: T,
-    /// Rim speed minus hub speed beyond which a wheel counts as slipping, m/s, (0, 10].
-    pub slip_threshold_m_s: T,
-    /// The traction law's slip speed v_s, m/s, (0, 10] (the robot's `[contact]` table).
-    pub slip_speed_m_s: T,
-    /// The traction law's shape.
-    pub slip_law: SlipLaw,
-    /// Whether μ is estimated online.
-    pub estimate_mu: bool,
-}
-
-impl<T: Real> TractionModel<T> {
-    /// Every field in its range.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        check("floor_mu", self.floor_mu.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
-        check("cog_height_m", self.cog_height_m.as_f64(), "m", Domain::Closed { min: 0.0, max: 10.0 })?;
-        check("gravity_m_s2", self.gravity_m_s2.as_f64(), "m/s^2", Domain::Closed { min: 1e-3, max: 100.0 })?;
-        check("roller_grip_ratio", self.roller_grip_ratio.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
-        check("slip_threshold_m_s", self.slip_threshold_m_s.as_f64(), "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
-        check("slip_speed_m_s", self.slip_speed_m_s.as_f64(), "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
-        Ok(())
-    }
-}
+pub use params::{SlipAwareGains, TractionModel};
 
 /// The controller's internal state: everything an update changes. `Copy`, so a caller can
 /// save and restore it (the stability test linearises the loop through it).
@@ -221,50 +146,6 @@ fn median_abs<T: Real, const N: usize>(x: &SVector<T, N>) -> T {
     let mut m: [T; N] = core::array::from_fn(|i| x[i].abs());
     m.sort_unstable_by(|a, b| a.partial_cmp(b).unwrap_or(core::cmp::Ordering::Equal));
     if N % 2 == 1 { m[N / 2] } else { (m[N / 2 - 1] + m[N / 2]) * T::lit(0.5) }
-}
-
-/// The largest value of `max_i |a_i + b_i λ| / w_i` and its minimiser over `[lo, hi]`: the
-/// exact minimum of a convex piecewise-linear function, found among the interval's ends and
-/// the crossings of a rising with a falling piece.
-fn minimax<T: Real, const N: usize>(a: &[T; N], b: &[T; N], w: &[T; N], lo: T, hi: T) -> (T, T) {
-    let eval = |l: T| {
-        let mut m = T::zero();
-        for i in 0..N {
-            let v = ((a[i] + b[i] * l) / w[i]).abs();
-            if v > m {
-                m = v;
-            }
-        }
-        m
-    };
-    let mut best = (eval(lo), lo);
-    let consider = |l: T, best: &mut (T, T)| {
-        if l > lo && l < hi {
-            let v = eval(l);
-            if v < best.0 {
-                *best = (v, l);
-            }
-        }
-    };
-    consider(hi, &mut best);
-    let v_hi = eval(hi);
-    if v_hi < best.0 {
-        best = (v_hi, hi);
-    }
-    // pieces: s (a_i + b_i λ) / w_i for s = ±1
-    for i in 0..N {
-        for j in 0..N {
-            for (si, sj) in [(T::one(), T::one()), (T::one(), -T::one())] {
-                let (ai, bi) = (si * a[i] / w[i], si * b[i] / w[i]);
-                let (aj, bj) = (sj * a[j] / w[j], sj * b[j] / w[j]);
-                let db = bi - bj;
-                if (i < j || si != sj) && db != T::zero() && (bi > T::zero()) != (bj > T::zero()) {
-                    consider((aj - ai) / db, &mut best);
-                }
-            }
-        }
-    }
-    best
 }
 
 impl<T: Real, const N: usize> SlipAware<T, N> {
@@ -630,258 +511,5 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             error_world: e,
             error_rate_world: edot,
         }
-    }
-
-    /// Voltages for the generalised force `k · inertial + rest` (`inertial` the translation's
-    /// share, `acc` its acceleration; the turn's, `acc_turn`, is in `rest`), with the largest `k ∈ [0, 1]`
-    /// whose best null-space choice keeps every wheel within its predicted grip. The null-space
-    /// choice minimises the largest traction use inside the voltage limit, or, when no choice
-    /// is inside it, the largest voltage. Returns the voltages and `k`.
-    fn allocate(
-        &mut self,
-        inertial: &Vector3<T>,
-        rest: &Vector3<T>,
-        acc: &Vector3<T>,
-        acc_turn: &Vector3<T>,
-        a_cog: &Vector2<T>,
-        v: &Vector3<T>,
-    ) -> (SVector<T, N>, T) {
-        let zero = T::zero();
-        let one = T::one();
-        let Some(tr) = self.traction else {
-            return (self.model.allocate(&(inertial + rest)), one);
-        };
-        let roller = self.h_f * v;
-        let mu = self.state.mu;
-        let floor = T::lit(1e-3) * self.model.mass() * tr.gravity_m_s2;
-        // each wheel's load (with the transfer of the acceleration scaled by k) and the grip
-        // its hub direction has left beside the rollers' share of the friction ellipse
-        // (loads, the grip each wheel has left, that grip weighted by the wheel's share)
-        let grip = |k: T| -> ([T; N], [T; N], [T; N]) {
-            let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &(a_cog * k));
-            let left: [T; N] = core::array::from_fn(|i| {
-                let cap = mu * loads[i];
-                let fa = self.drive.roller_force(roller[i]) / tr.roller_grip_ratio;
-                if cap > zero { ((one - (fa / cap) * (fa / cap)).max(zero).sqrt() * cap).max(floor) } else { floor }
-            });
-            let shared = core::array::from_fn(|i| (self.state.share[i] * left[i]).max(floor));
-            (loads, left, shared)
-        };
-        let u_of = |k: T| self.model.allocate(&(inertial * k + rest));
-        // the hub forces the floor must give: the body's own inertia and velocity products
-        // less the rollers' drag, split least-squares (a friction mismatch in the motors does
-        // not change them; the observer's estimate, of unknown origin, is left out)
-        let coriolis = self.model.coriolis(v);
-        let roller_body = self.h_f.transpose() * SVector::<T, N>::from_fn(|i, _| self.drive.roller_force(roller[i]));
-        let turn = self.body_inertia.component_mul(acc_turn);
-        let floor_force = |k: T| self.hub_split * (self.body_inertia.component_mul(acc) * k + turn + coriolis - roller_body);
-        // the best null-space voltages for scale k: (voltages, largest traction use, within the limit)
-        let solve = |k: T| -> (SVector<T, N>, T, [T; N]) {
-            // the null space spreads the force by the shared grip (a slipping wheel gets less);
-            // whether the acceleration must be scaled is judged on the floor's grip alone
-            let (loads, left, budget) = grip(k);
-            let mut u = u_of(k);
-            let umax = self.limit.max_abs_v();
-            let mut f = floor_force(k);
-            for q in self.null.iter().take(self.null_count) {
-                let f0: [T; N] = core::array::from_fn(|i| f[i]);
-                let b: [T; N] = core::array::from_fn(|i| self.drive.force_per_volt * q[i]);
-                let (mut lo, mut hi) = (-T::lit(1e9), T::lit(1e9));
-                for i in 0..N {
-                    if q[i].abs() > T::lit(1e-12) {
-                        let (l1, l2) = ((-umax - u[i]) / q[i], (umax - u[i]) / q[i]);
-                        let (l1, l2) = if l1 < l2 { (l1, l2) } else { (l2, l1) };
-                        lo = lo.max(l1);
-                        hi = hi.min(l2);
-                    }
-                }
-                let lam = if lo <= hi {
-                    minimax(&f0, &b, &budget, lo, hi).1
-                } else {
-                    // no choice within the limit: the smallest peak voltage (scaled afterwards)
-                    let uu: [T; N] = core::array::from_fn(|i| u[i]);
-                    let qq: [T; N] = core::array::from_fn(|i| q[i]);
-                    minimax(&uu, &qq, &[one; N], -T::lit(1e9), T::lit(1e9)).1
-                };
-                u += q * lam;
-                f += q * (self.drive.force_per_volt * lam);
-            }
-            let mut use_ = zero;
-            for i in 0..N {
-                use_ = use_.max((f[i] / left[i]).abs());
-            }
-            (u, use_, loads)
-        };
-        let (u, k, use_, loads) = 'found: {
-            let (u1, use1, l1) = solve(one);
-            if use1 <= one {
-                break 'found (u1, one, use1, l1);
-            }
-            // scale the acceleration demand down (direction kept) until the predicted grip
-            // suffices; if even no acceleration is within it, the prediction is off (an
-            // obstacle, a wrong μ) and the command stands
-            let (u0, use0, l0) = solve(zero);
-            if use0 > one {
-                break 'found (u1, one, use1, l1);
-            }
-            // the largest use grows with k, nearly linearly (the floor's forces are affine in
-            // k): false position on [feasible, infeasible], two steps, the feasible end kept
-            let (mut lo, mut hi) = ((zero, use0), (one, use1));
-            let mut best = (u0, use0, l0);
-            for _ in 0..2 {
-                let k = lo.0 + (hi.0 - lo.0) * (one - lo.1) / (hi.1 - lo.1).max(T::lit(1e-12));
-                let (u, use_, l) = solve(k);
-                if use_ <= one {
-                    lo = (k, use_);
-                    best = (u, use_, l);
-                } else {
-                    hi = (k, use_);
-                }
-            }
-            let lo = lo.0;
-            (best.0, lo, best.1, best.2)
-        };
-        self.state.loads = loads;
-        self.state.traction_use = use_;
-        (u, k)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::allocation::SaturationPolicy;
-    use std::vec::Vec;
-
-    fn layout() -> WheelLayout<f64, 4> {
-        WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap()
-    }
-
-    fn traction() -> TractionModel<f64> {
-        TractionModel {
-            floor_mu: 1.5,
-            cog_height_m: 0.12,
-            gravity_m_s2: 9.81,
-            roller_grip_ratio: 1.0,
-            slip_threshold_m_s: 0.05,
-            slip_speed_m_s: 0.05,
-            slip_law: SlipLaw::Tanh,
-            estimate_mu: true,
-        }
-    }
-
-    fn controller(traction: Option<TractionModel<f64>>) -> SlipAware<f64, 4> {
-        SlipAware::new(
-            &RobotParams::paper(),
-            &layout(),
-            ModelVariant::Consistent,
-            SlipAwareGains::default_gains(),
-            VoltageLimit::new(24.0, SaturationPolicy::Clip).unwrap(),
-            traction,
-        )
-        .unwrap()
-    }
-
-    #[test]
-    fn minimax_is_the_exact_minimum() {
-        let a = [3.0, -1.0, 2.0, 0.5];
-        let b = [1.0, 1.0, -2.0, 0.3];
-        let w = [1.0, 2.0, 1.0, 0.5];
-        let (best, arg) = minimax(&a, &b, &w, -10.0, 10.0);
-        // dense search for the same minimum
-        let f = |l: f64| (0..4).map(|i| ((a[i] + b[i] * l) / w[i]).abs()).fold(0.0, f64::max);
-        let dense = (0..200_001).map(|k| -10.0 + k as f64 * 1e-4).map(f).fold(f64::INFINITY, f64::min);
-        // the grid's 1e-4 steps on slopes up to 4 miss the kink by at most 4e-4
-        assert!(best <= dense + 1e-12 && dense - best < 4e-4, "{best} vs {dense}");
-        assert!((f(arg) - best).abs() < 1e-12);
-        // the end of the interval when the minimum lies beyond it
-        let (_, arg) = minimax(&a, &b, &w, 5.0, 10.0);
-        assert_eq!(arg, 5.0);
-    }
-
-    #[test]
-    fn without_traction_and_disturbance_it_is_the_ctlc_at_the_reference() {
-        // at the reference state (zero error), first update: the voltages are the
-        // feedforward the supply check uses
-        let mut c = controller(None);
-        let r = Reference::<f64> {
-            pose_world: Vector3::new(0.1, 0.2, 0.3),
-            velocity_world: Vector3::new(0.4, -0.1, 0.2),
-            accel_world: Vector3::new(0.3, 0.1, 0.0),
-        };
-        let (s, co) = r.pose_world.z.sin_cos();
-        let est = Estimate { pose_world: r.pose_world, twist_body: rotate(co, -s, &r.velocity_world) };
-        let cmd = c.update(0.0, &est, &r, None);
-        assert!((cmd.u - c.required_voltages(&r)).norm() < 1e-12);
-        assert!(cmd.u_feedback.norm() < 1e-12);
-    }
-
-    #[test]
-    fn the_allocation_gives_the_asked_force_and_balances_grip() {
-        // a robot accelerating hard forward: load moves to the rear wheels (2, 3 at 135°, 225°);
-        // the null space shifts force to them, the body force stays what the law asks
-        let mut with = controller(Some(traction()));
-        let mut without = controller(None);
-        let r = Reference {
-            pose_world: Vector3::zeros(),
-            velocity_world: Vector3::new(0.5, 0.0, 0.0),
-            accel_world: Vector3::new(4.0, 0.0, 0.0),
-        };
-        let est = Estimate { pose_world: Vector3::zeros(), twist_body: Vector3::new(0.5, 0.0, 0.0) };
-        let a = with.update(0.0, &est, &r, None);
-        let b = without.update(0.0, &est, &r, None);
-        let hp = *with.model().h_prime();
-        assert!((hp * a.u - hp * b.u).norm() < 1e-9, "body force changed");
-        let loads = with.state().loads;
-        assert!(loads[1] > loads[0] && loads[2] > loads[3], "{loads:?}");
-        // traction use evened out: the worst wheel uses less grip than min-norm gives it
-        let d = Drive::new(&RobotParams::paper());
-        let hub = layout().j() * est.twist_body;
-        let acc = Vector3::new(4.0, 0.0, 0.0);
-        let hub_acc = layout().j() * acc;
-        let use_of =
-            |u: &SVector<f64, 4>| (0..4).map(|i| (d.hub_force(u[i], hub[i], hub_acc[i]) / (1.5 * loads[i])).abs()).fold(0.0, f64::max);
-        assert!(use_of(&a.u) < use_of(&b.u) - 1e-3, "{} vs {}", use_of(&a.u), use_of(&b.u));
-        assert!(a.u.amax() <= 24.0);
-    }
-
-    #[test]
-    fn beyond_grip_the_acceleration_is_scaled_and_its_direction_kept() {
-        let mut t = traction();
-        t.floor_mu = 0.2; // 1.96 m/s² of grip at most
-        let mut c = controller(Some(t));
-        let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::zeros(), accel_world: Vector3::new(3.0, 3.0, 0.0) };
-        let est = Estimate { pose_world: Vector3::zeros(), twist_body: Vector3::zeros() };
-        let cmd = c.update(0.0, &est, &r, None);
-        let k = c.state().accel_scale;
-        assert!(k > 0.2 && k < 0.9, "{k}");
-        assert!(c.state().traction_use <= 1.0 + 1e-9);
-        let f = c.model().h_prime() * cmd.u;
-        assert!((f.x / f.y - 1.0).abs() < 1e-6, "direction {f}");
-    }
-
-    #[test]
-    fn the_observer_finds_a_constant_force() {
-        // a model plant pushed by a constant 30 N along x: the observer's ŵ, the force the
-        // plant has beyond the model, goes to +30 N and the robot back to its place
-        let mut c = controller(None);
-        let m = c.model().clone();
-        let mut v = Vector3::zeros();
-        let mut pose = Vector3::zeros();
-        let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::zeros(), accel_world: Vector3::zeros() };
-        let push = Vector3::new(30.0, 0.0, 0.0);
-        let dt = 1e-3;
-        let mut errs = Vec::new();
-        for k in 0..3000 {
-            let cmd = c.update(if k == 0 { 0.0 } else { dt }, &Estimate { pose_world: pose, twist_body: v }, &r, None);
-            for _ in 0..10 {
-                let a = m.body_acceleration(&v, &cmd.u) + m.g_inv() * push;
-                v += a * (dt / 10.0);
-                pose += v * (dt / 10.0);
-            }
-            errs.push(pose.x.abs());
-        }
-        assert!((c.state().disturbance.x - 30.0).abs() < 0.5, "{}", c.state().disturbance);
-        assert!(errs[2999] < 1e-5, "{}", errs[2999]);
     }
 }

@@ -1,0 +1,316 @@
+//! Building a [`Scenario`] into its plant, controller and feedback, and running it: the
+//! step-stability check, the speed guard, progress, the log and the summary.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+
+use crate::plant::ModelPlant;
+use crate::plant::Plant;
+use crate::plant::slipping::SlipPlant;
+use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulate_with};
+use crate::run::controller::Controller;
+use crate::run::log::{Log, LogRecorder};
+use crate::run::preflight::check_supply;
+use crate::run::scenario::{PlantSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck};
+use crate::run::summary::SummaryAccumulator;
+use crate::sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+use omnitrack_core::{Estimate, Trajectory};
+
+enum AnyPlant<const N: usize> {
+    Model(Box<ModelPlant<N>>),
+    Slip(Box<SlipPlant<N>>),
+}
+
+enum AnyFeedback<const N: usize> {
+    Truth,
+    Sensed(Box<Sensed<N>>),
+}
+
+impl<const N: usize> Feedback<N> for AnyFeedback<N> {
+    #[inline]
+    fn estimate<P: Plant<N>>(&mut self, t: f64, plant: &P, s: &P::State) -> (Estimate<f64>, FeedbackInfo) {
+        match self {
+            AnyFeedback::Truth => Truth.estimate(t, plant, s),
+            AnyFeedback::Sensed(f) => f.estimate(t, plant, s),
+        }
+    }
+
+    fn is_truth(&self) -> bool {
+        matches!(self, AnyFeedback::Truth)
+    }
+
+    fn measured_wheel_speeds(&self) -> Option<nalgebra::SVector<f64, N>> {
+        match self {
+            AnyFeedback::Truth => None,
+            AnyFeedback::Sensed(f) => f.measured_wheel_speeds(),
+        }
+    }
+
+    fn applied(&mut self, u_v: &nalgebra::SVector<f64, N>) {
+        if let AnyFeedback::Sensed(f) = self {
+            f.applied(u_v);
+        }
+    }
+}
+
+fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback<N>, ScenarioError> {
+    Ok(match &s.feedback {
+        FeedbackSpec::Truth => AnyFeedback::Truth,
+        _ => AnyFeedback::Sensed(Box::new(s.sensed::<N>()?)),
+    })
+}
+
+/// Refuses fixed explicit steps that are unstable on the plant's fastest mode. RK4 is stable
+/// for h|λ| ≤ 2.785 on the negative real axis, explicit Euler for h|λ| ≤ 2. `rk4_tau_s`: the
+/// fastest time constant (the slipping plant's wheel slip, the model plant's G⁻¹E);
+/// `euler_tau_s`: the fastest one semi-implicit Euler takes explicitly (the slipping plant's
+/// body against the traction, the model plant's G⁻¹E). Rosenbrock and the adaptive
+/// integrators need no check.
+fn check_step(s: &Scenario, rk4_tau_s: f64, euler_tau_s: f64) -> Result<(), ScenarioError> {
+    let ControlTiming::Sampled { period_s, substeps, integrator } = s.timing else { return Ok(()) };
+    let (name, limit, tau_s) = match integrator {
+        crate::Integrator::Rk4 => ("rk4", 2.785, rk4_tau_s),
+        crate::Integrator::SemiImplicitEuler => ("semi-implicit-euler", 2.0, euler_tau_s),
+        _ => return Ok(()),
+    };
+    let h = period_s / substeps as f64;
+    // past the limit the state grows by orders of magnitude per step instead of settling
+    if h > limit * tau_s {
+        return Err(ScenarioError::StepTooLong {
+            integrator: name,
+            step_s: h,
+            tau_s,
+            substeps: (period_s / (limit * tau_s)).ceil() as usize,
+        });
+    }
+    Ok(())
+}
+
+/// The model plant's fastest time constant, s: 1 / the spectral radius of G⁻¹E.
+fn model_time_constant_s<const N: usize>(m: &omnitrack_core::DynamicModel<f64, N>) -> f64 {
+    let Some(g_inv) = m.g().try_inverse() else { return f64::INFINITY };
+    let rho = (g_inv * m.e()).complex_eigenvalues().iter().map(|l| l.norm()).fold(0.0, f64::max);
+    if rho > 0.0 { 1.0 / rho } else { f64::INFINITY }
+}
+
+type Parts<const N: usize> = (AnyPlant<N>, Box<dyn Controller<N> + Send>);
+
+fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
+    let plant = match &s.plant {
+        PlantSpec::Model { variant } => {
+            let model = s.robot.model::<N>(*variant)?;
+            let tau = model_time_constant_s(&model);
+            check_step(s, tau, tau)?;
+            AnyPlant::Model(Box::new(ModelPlant::new(model)))
+        }
+        PlantSpec::Slipping { slip, terrain } => {
+            let plant = SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?;
+            check_step(s, plant.wheel_slip_time_constant_s(), plant.body_slip_time_constant_s())?;
+            AnyPlant::Slip(Box::new(plant))
+        }
+    };
+    let controller = s.controller.build::<N>(&s.robot)?;
+    if controller.is_stateful() && matches!(s.timing, ControlTiming::Continuous { .. }) {
+        return Err(ScenarioError::Sim(SimError::BadTiming {
+            field: "controller.timing",
+            value: 0.0,
+            why: "the slip-aware controller keeps state between periods: it runs sampled, not continuous",
+        }));
+    }
+    Ok((plant, controller))
+}
+
+struct Progress<'a, 'b> {
+    report: &'a mut Option<&'b mut dyn FnMut(f64)>,
+    cancel: Option<&'b std::sync::atomic::AtomicBool>,
+    every: usize,
+    count: usize,
+    duration_s: f64,
+}
+
+impl<const N: usize> Observer<N> for Progress<'_, '_> {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        self.count += 1;
+        if self.count.is_multiple_of(self.every)
+            && let Some(f) = self.report.as_mut()
+        {
+            f(s.t_s / self.duration_s);
+        }
+    }
+
+    fn stop(&self) -> bool {
+        self.cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    }
+}
+
+/// Stops a run whose robot goes faster than energy allows (see [`ScenarioError::ObstacleModel`]).
+struct SpeedGuard {
+    bound_m_s: f64,
+    tripped: Option<(f64, f64)>,
+}
+
+impl SpeedGuard {
+    /// The fastest a robot of `s` can go: its motors' no-load rim speed at the voltage limit (or
+    /// its start, if faster), plus the fall from the highest edge, plus every push's impulse;
+    /// with 2 % and 5 cm/s to spare. Infinite (no guard) without obstacles or voltage limit.
+    fn for_scenario(s: &Scenario, limit_v: f64) -> Self {
+        let PlantSpec::Slipping { slip, terrain } = &s.plant else { return Self { bound_m_s: f64::INFINITY, tripped: None } };
+        if terrain.obstacles.is_empty() || !limit_v.is_finite() {
+            return Self { bound_m_s: f64::INFINITY, tripped: None };
+        }
+        let p = &s.robot.params;
+        let rim = limit_v / (p.back_emf_constant * p.gear_ratio) * p.wheel_radius;
+        let v0 = s.initial_twist_body.x.hypot(s.initial_twist_body.y);
+        let h = terrain.obstacles.iter().map(|o| o.height_m).fold(0.0, f64::max);
+        let pushes: f64 = terrain.pushes.iter().map(|q| q.duration_s * q.force_world_n[0].hypot(q.force_world_n[1])).sum::<f64>() / p.mass;
+        let v = rim.max(v0);
+        Self { bound_m_s: 1.02 * (v * v + 2.0 * slip.gravity_m_s2 * h).sqrt() + pushes + 0.05, tripped: None }
+    }
+}
+
+impl<const N: usize> Observer<N> for SpeedGuard {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        let v = s.twist_body.x.hypot(s.twist_body.y);
+        if v > self.bound_m_s && self.tripped.is_none() {
+            self.tripped = Some((s.t_s, v));
+        }
+    }
+
+    fn stop(&self) -> bool {
+        self.tripped.is_some()
+    }
+}
+
+/// Runs `$body` with the concrete plant of a scenario bound to `$p`.
+macro_rules! with_plant {
+    ($plant:expr, |$p:ident| $body:expr) => {
+        match $plant {
+            AnyPlant::Model($p) => {
+                let $p = &**$p;
+                $body
+            }
+            AnyPlant::Slip($p) => {
+                let $p = &**$p;
+                $body
+            }
+        }
+    };
+}
+
+fn initial<const N: usize, P: InitialState<N>>(plant: &P, s: &Scenario) -> P::State {
+    plant.initial_state(s.initial_pose_world, s.initial_twist_body)
+}
+
+/// How a plant makes its start state from a pose and a body twist.
+pub trait InitialState<const N: usize>: Plant<N> {
+    /// The state at rest-relative start: pose, twist, everything else consistent with them.
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State;
+}
+
+impl<const N: usize> InitialState<N> for ModelPlant<N> {
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State {
+        ModelPlant::<N>::state(pose_world, twist_body)
+    }
+}
+
+impl<const N: usize> InitialState<N> for SlipPlant<N> {
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State {
+        self.state(pose_world, twist_body)
+    }
+}
+
+pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
+    let (plant, mut controller) = build::<N>(s)?;
+    let mut warnings = Vec::new();
+    let preflight = match s.supply_check {
+        SupplyCheck::Off => None,
+        _ if controller.required_voltages(&s.trajectory.sample(0.0)).is_none() => None,
+        mode => match check_supply(&*controller, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
+            Ok(r) => Some(r),
+            Err(e) if mode == SupplyCheck::Warn => {
+                warnings.push(e.to_string());
+                Some(e.report)
+            }
+            Err(e) => return Err(e.into()),
+        },
+    };
+    let limit = controller.voltage_limit_v();
+    let progress = Progress { report: &mut options.progress, cancel: options.cancel, every: 1000, count: 0, duration_s: s.duration_s };
+    let wheels = matches!(plant, AnyPlant::Slip(_));
+    let mut feedback = build_feedback::<N>(s)?;
+    let estimates = !feedback.is_truth();
+    let c = &mut *controller;
+    let keep = options.record_log.then_some(options.log_stride.max(1));
+    let guard = SpeedGuard::for_scenario(s, limit);
+    let bound_m_s = guard.bound_m_s;
+    let tripped = |guard: &SpeedGuard, stopped: bool| match guard.tripped {
+        Some((t_s, speed_m_s)) if stopped => Some(ScenarioError::ObstacleModel { t_s, speed_m_s, bound_m_s }),
+        _ => None,
+    };
+    let (summary, log) = with_plant!(&plant, |p| {
+        let x0 = initial(p, s);
+        if keep.is_some() || options.stream_csv.is_some() {
+            let mut rec = LogRecorder::<N>::new(wheels, estimates).keep_every(keep);
+            if let Some(w) = options.stream_csv.take() {
+                rec = rec.streaming(w);
+            }
+            let mut obs = (SummaryAccumulator::new(), rec, (progress, guard));
+            let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
+            let (summary, rec, (_, guard)) = obs;
+            let (log, written) = rec.finish();
+            written.map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            if let Some(e) = tripped(&guard, matches!(ran, Err(SimError::Stopped { .. }))) {
+                return Err(e);
+            }
+            ran?;
+            (summary.summary(), log)
+        } else {
+            let mut obs = (SummaryAccumulator::new(), (progress, guard));
+            let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
+            if let Some(e) = tripped(&obs.1.1, matches!(ran, Err(SimError::Stopped { .. }))) {
+                return Err(e);
+            }
+            ran?;
+            (obs.0.summary(), Log::default())
+        }
+    });
+    if summary.saturated_fraction > 0.0 {
+        warnings.push(format!(
+            "the voltage limit of {limit} V was active in {:.1}% of the control periods",
+            100.0 * summary.saturated_fraction
+        ));
+    }
+    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit })
+}
+
+pub(super) fn peak_n<const N: usize>(s: &Scenario) -> Result<Option<f64>, ScenarioError> {
+    let c = s.controller.build::<N>(&s.robot)?;
+    if c.required_voltages(&s.trajectory.sample(0.0)).is_none() {
+        return Ok(None);
+    }
+    Ok(Some(match check_supply(&*c, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
+        Ok(r) => r.peak_required_v,
+        Err(e) => e.report.peak_required_v,
+    }))
+}
+
+pub(super) fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
+    let (plant, _) = build::<N>(s)?;
+    let mut times = Vec::with_capacity(repeat);
+    with_plant!(&plant, |p| {
+        let x0 = initial(p, s);
+        for _ in 0..repeat {
+            let mut controller = s.controller.build::<N>(&s.robot)?;
+            let mut summary = SummaryAccumulator::new();
+            let mut feedback = build_feedback::<N>(s)?;
+            let t0 = Instant::now();
+            let out = simulate_with(p, &mut *controller, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut summary)?;
+            times.push(t0.elapsed().as_secs_f64());
+            std::hint::black_box((out.samples, summary.summary()));
+        }
+    });
+    Ok(times)
+}
