@@ -20,6 +20,9 @@ use crate::config::BridgeFile;
 /// The longest input line read, bytes; a longer one is refused (and not kept in memory).
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
 
+/// Position uncertainty of the fused estimate, m, past which the bridge says it is lost.
+pub const LOST_SIGMA_M: f64 = 0.5;
+
 /// Input lines read ahead of the controller at most; the reader waits beyond that, so bulk
 /// input never fills memory.
 const READ_AHEAD_LINES: usize = 256;
@@ -130,7 +133,7 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         out.flush().context("writing to stdout")
     };
     let zeros = SVector::<f64, N>::zeros();
-    let (mut lineno, mut data_seen, mut silent_notice) = (0usize, false, false);
+    let (mut lineno, mut data_seen, mut silent_notice, mut estimate_lost) = (0usize, false, false, false);
     let wall_watchdog = Duration::from_secs_f64(max_gap_s);
     loop {
         let line = match rx.recv_timeout(wall_watchdog) {
@@ -216,6 +219,22 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         };
         writeln!(out, "{}", format_answer(t, &u)).context("writing to stdout")?;
         out.flush().context("writing to stdout")?;
+        // the estimator's health, said when it changes: past LOST_SIGMA_M of position
+        // uncertainty (no pose measurement for long) the estimate is no longer worth steering by
+        if let Some(sigma) = bridge.position_sigma_m() {
+            let lost = sigma > LOST_SIGMA_M;
+            if lost != estimate_lost {
+                estimate_lost = lost;
+                let text = if lost {
+                    format!(
+                        "line {lineno}: estimator: position uncertainty {sigma:.3} m (over {LOST_SIGMA_M} m): no pose measurement has reached it for long; the estimate drifts"
+                    )
+                } else {
+                    format!("line {lineno}: estimator: position uncertainty back to {sigma:.3} m")
+                };
+                say(&mut out, &text)?;
+            }
+        }
         if let Some(r) = recorder.as_mut()
             && let Ok((_, mut values)) = bridge.parse_values(line)
         {

@@ -322,3 +322,25 @@ fn the_plausible_ranges_are_the_scenarios_to_set() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bridge.max_gyro_rad_s = -1"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn the_estimator_says_when_it_is_lost_and_when_it_is_back() {
+    // 100 s without a measurement: the fused estimate coasts, its uncertainty past 0.5 m
+    let mut child = spawn("fig5_fused.toml");
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    for l in ["# t w1 w2 w3 w4 x y theta", "0 0 0 0 0 0 -0.5 0", "100 0 0 0 0 - - -"] {
+        writeln!(stdin, "{l}").unwrap();
+    }
+    // then the camera sees the robot again, every 33 ms for a second
+    for k in 1..=1000 {
+        let t = 100.0 + k as f64 * 1e-3;
+        let pose = if k % 33 == 0 { "0 -0.5 0" } else { "- - -" };
+        writeln!(stdin, "{t} 0 0 0 0 {pose}").unwrap();
+    }
+    drop(stdin);
+    let said: Vec<String> = rx.iter().filter(|l| l.starts_with('#')).collect();
+    assert!(child.wait().unwrap().success());
+    let lost = said.iter().position(|l| l.contains("estimator: position uncertainty") && l.contains("over 0.5 m")).expect("lost is said");
+    assert!(said[lost..].iter().any(|l| l.contains("position uncertainty back to")), "{said:?}");
+}

@@ -285,6 +285,12 @@ impl<const N: usize> Bridge<N> {
         self
     }
 
+    /// The estimate's position uncertainty, m (one standard deviation along its worse axis);
+    /// `None` for odometry, which has no covariance.
+    pub fn position_sigma_m(&self) -> Option<f64> {
+        self.feedback.covariance().map(|p| p[(0, 0)].max(p[(1, 1)]).max(0.0).sqrt())
+    }
+
     /// The column layout.
     pub fn columns(&self) -> &Columns {
         &self.columns
