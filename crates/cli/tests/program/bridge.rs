@@ -16,9 +16,15 @@ fn repo() -> PathBuf {
 }
 
 fn spawn(scenario: &str) -> Child {
+    spawn_with(&repo().join("configs/scenarios").join(scenario), &[])
+}
+
+/// The bridge on the scenario file `path`, with `extra` arguments, its three pipes open.
+fn spawn_with(path: &Path, extra: &[&std::ffi::OsStr]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_omnitrack"))
         .args(["control", "--stdio"])
-        .arg(repo().join("configs/scenarios").join(scenario))
+        .arg(path)
+        .args(extra)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -235,16 +241,7 @@ fn a_clock_that_goes_back_restarts_the_bridge_instead_of_locking_it() {
 #[test]
 fn a_huge_line_is_skipped_without_being_held_and_a_session_can_be_recorded() {
     let rec = std::env::temp_dir().join(format!("omnitrack-bridge-record-{}.csv", std::process::id()));
-    let mut child = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(["control", "--stdio"])
-        .arg(repo().join("configs/scenarios/fig5_fused.toml"))
-        .arg("--record")
-        .arg(&rec)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_with(&repo().join("configs/scenarios/fig5_fused.toml"), &["--record".as_ref(), rec.as_os_str()]);
     let rx = lines_of(&mut child);
     let mut stdin = child.stdin.take().unwrap();
     writeln!(stdin, "0 0 0 0 0").unwrap();
@@ -298,14 +295,7 @@ fn the_plausible_ranges_are_the_scenarios_to_set() {
     assert_ne!(edited, text, "fig5_fused.toml has a [bridge] table");
     let path = dir.join("s.toml");
     std::fs::write(&path, edited).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(["control", "--stdio"])
-        .arg(&path)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_with(&path, &[]);
     let rx = lines_of(&mut child);
     let mut stdin = child.stdin.take().unwrap();
     writeln!(stdin, "0 40 0 0 0").unwrap();
