@@ -503,8 +503,13 @@ impl<const N: usize> SlipPlant<N> {
         let m = p.mass;
         let inertia = Matrix3::from_diagonal(&Vector3::new(m, m, p.inertia_z));
         let mut q = Vector3::new(force.x / m, force.y / m, force.z / p.inertia_z);
-        // a wheel whose normal force would pull (N < 0) has lifted off its edge: drop it, solve again
+        // a wheel whose normal force would pull (N < 0) has lifted off its edge: drop it, solve
+        // again (on a flat floor, or off every edge, there is nothing to solve)
         for _ in 0..=N {
+            if !active.iter().any(|a| *a) {
+                q = Vector3::new(force.x / m, force.y / m, force.z / p.inertia_z);
+                break;
+            }
             added.fill(0.0);
             edge_force.fill(0.0);
             for i in 0..N {
@@ -537,11 +542,9 @@ impl<const N: usize> SlipPlant<N> {
                 pw.terrain += fb.x * (v.x - v.z * ri.y) + fb.y * (v.y + v.z * ri.x);
             }
         }
-        let force_terrain = inertia * q - force;
-        // body: A V̇ + m ω (−V_y, V_x, 0) = force (the edges' part solved with q above)
-        let force = force + force_terrain;
-        let acc_cog = Vector2::new(force.x / m, force.y / m);
-        let vdot = Vector3::new(acc_cog.x + v.z * v.y, acc_cog.y - v.z * v.x, force.z / p.inertia_z);
+        // body: A V̇ + m ω (−V_y, V_x, 0) = force, with the edges' part: q = (a_cog, α)
+        let acc_cog = Vector2::new(q.x, q.y);
+        let vdot = Vector3::new(acc_cog.x + v.z * v.y, acc_cog.y - v.z * v.x, q.z);
         let xy = rot(Vector2::new(v.x, v.y));
         d.body = SVector::<f64, 8>::from([
             xy.x,
