@@ -112,6 +112,17 @@ enum TrajectoryFile {
         speed_m_s: f64,
         ramp_s: f64,
     },
+    PointToPoint {
+        #[serde(deserialize_with = "omnitrack_sim::de::array")]
+        goal_m: [f64; 2],
+        #[serde(default = "default_margin")]
+        margin: f64,
+    },
+}
+
+/// The share of the voltage and the grip a planned move leaves for feedback.
+fn default_margin() -> f64 {
+    0.15
 }
 
 #[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
@@ -208,11 +219,13 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         check(k, *v, unit, Domain::Closed { min: -max, max }).map_err(|e| range_err(f, "initial", e, 1.0, unit))?;
     }
     let initial_pose = Vector3::from(sf.initial.pose);
-    let trajectory = trajectory_from(&sf.trajectory, initial_pose, f)?;
     let c = &sf.controller;
     check("period_s", c.period_s, "s", Domain::Closed { min: 1e-7, max: sf.duration_s })
         .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
     let limit = controller::limit_from(c, f)?;
+    // a planned move is planned with what the controller knows of the robot
+    let planner = controller_robot.as_ref().unwrap_or(&robot);
+    let trajectory = trajectory_from(&sf.trajectory, initial_pose, f, planner, limit.max_abs_v())?;
     let timing = timing_from(&sf, f)?;
     let steps = sf.duration_s / c.period_s;
     if steps > 1e8 {
@@ -246,7 +259,14 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
 }
 
 /// The `[trajectory]` table; a line starts at the initial pose unless it says otherwise.
-fn trajectory_from(t: &TrajectoryFile, initial_pose: Vector3<f64>, f: &str) -> Result<TrajectorySpec, ConfigError> {
+/// `planner` and `limit_v`: the robot and the supply a point-to-point move is planned for.
+fn trajectory_from(
+    t: &TrajectoryFile,
+    initial_pose: Vector3<f64>,
+    f: &str,
+    planner: &RobotSpec,
+    limit_v: f64,
+) -> Result<TrajectorySpec, ConfigError> {
     Ok(match *t {
         TrajectoryFile::Circle { radius_m, angular_rate_rad_s, center_m, heading, heading_rad } => {
             let mode = match (heading, heading_rad) {
@@ -267,6 +287,21 @@ fn trajectory_from(t: &TrajectoryFile, initial_pose: Vector3<f64>, f: &str) -> R
             let start = start_pose.map(Vector3::from).unwrap_or(initial_pose);
             TrajectorySpec::Line(
                 StraightLine::new(start, direction_rad, speed_m_s, ramp_s).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+            )
+        }
+        TrajectoryFile::PointToPoint { goal_m, margin } => {
+            for (k, v) in [("goal_m[0]", goal_m[0]), ("goal_m[1]", goal_m[1])] {
+                check(k, v, "m", Domain::Closed { min: -1e5, max: 1e5 }).map_err(|e| range_err(f, "trajectory", e, 1.0, "m"))?;
+            }
+            check("margin", margin, "", Domain::Closed { min: 0.0, max: 0.9 }).map_err(|e| range_err(f, "trajectory", e, 1.0, ""))?;
+            if !limit_v.is_finite() {
+                return Err(invalid(
+                    f,
+                    "trajectory: kind = \"point-to-point\" plans against the voltage limit; give controller.voltage_limit_v",
+                ));
+            }
+            TrajectorySpec::PointToPoint(
+                planner.plan_point_to_point(initial_pose, goal_m, limit_v, margin).map_err(|e| invalid(f, e.to_string()))?,
             )
         }
     })
