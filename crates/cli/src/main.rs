@@ -182,7 +182,11 @@ fn shipped(file: &str, inputs: &mut Inputs) -> Result<Scenario> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    omnitrack_cli::output::install_interrupt_handler();
+    // runs that write an output folder stop cleanly on Ctrl-C; the bridge and the printing
+    // commands keep the default (Ctrl-C ends them at once)
+    if matches!(cli.command, Command::Run { .. } | Command::Reproduce { .. }) {
+        omnitrack_cli::output::install_interrupt_handler();
+    }
     match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(_) if omnitrack_cli::output::cancelled() => {

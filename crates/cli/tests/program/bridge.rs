@@ -334,3 +334,25 @@ fn the_estimator_says_when_it_is_lost_and_when_it_is_back() {
     let lost = said.iter().position(|l| l.contains("estimator: position uncertainty") && l.contains("over 0.5 m")).expect("lost is said");
     assert!(said[lost..].iter().any(|l| l.contains("position uncertainty back to")), "{said:?}");
 }
+
+#[test]
+fn ctrl_c_ends_the_bridge_at_once() {
+    // the bridge keeps the default Ctrl-C: a robot's operator stops it with one press
+    let mut child = spawn("fig5_fused.toml");
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0 0 0 0 0").unwrap();
+    stdin.flush().unwrap();
+    next_answer(&rx);
+    assert!(Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap().success());
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(!status.success(), "ended by the signal");
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(5), "still running 5 s after Ctrl-C");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    drop(stdin);
+}
