@@ -9,6 +9,9 @@ use std::process::Command;
 
 const TARGET: &str = "thumbv7em-none-eabihf";
 
+/// The core as the robot builds it: no std, with the optional serde feature (config types).
+const NO_STD: [&str; 3] = ["--no-default-features", "--features", "serde"];
+
 /// Crates the core may depend on (normal dependencies, as `cargo tree` lists them). Each
 /// builds without `std`. Add one only after checking that it does, and that it is small.
 const ALLOWED: &[&str] = &[
@@ -60,18 +63,9 @@ fn ensure_target() {
 fn core_builds_without_std_for_a_cortex_m4() {
     ensure_target();
     let out = cargo()
-        .args([
-            "build",
-            "--quiet",
-            "-p",
-            "omnitrack-core",
-            "--no-default-features",
-            "--features",
-            "serde",
-            "--target",
-            TARGET,
-            "--target-dir",
-        ])
+        .args(["build", "--quiet", "-p", "omnitrack-core"])
+        .args(NO_STD)
+        .args(["--target", TARGET, "--target-dir"])
         .arg(target_dir())
         .output()
         .expect("cargo runs");
@@ -82,21 +76,9 @@ fn core_builds_without_std_for_a_cortex_m4() {
 fn core_depends_only_on_allowed_no_std_crates() {
     ensure_target();
     let out = cargo()
-        .args([
-            "tree",
-            "--quiet",
-            "-p",
-            "omnitrack-core",
-            "--no-default-features",
-            "--features",
-            "serde",
-            "-e",
-            "normal",
-            "--prefix",
-            "none",
-            "--target",
-            TARGET,
-        ])
+        .args(["tree", "--quiet", "-p", "omnitrack-core"])
+        .args(NO_STD)
+        .args(["-e", "normal", "--prefix", "none", "--target", TARGET])
         .output()
         .expect("cargo runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

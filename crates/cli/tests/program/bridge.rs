@@ -2,7 +2,9 @@
 //! the way a robot's driver would drive it.
 
 use std::io::{BufRead, BufReader, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use crate::repo;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
@@ -10,10 +12,6 @@ use std::time::Duration;
 use omnitrack_core::nalgebra::{SVector, Vector3};
 use omnitrack_core::{ModelVariant, Trajectory};
 use omnitrack_sim::{ModelPlant, Plant, RobotSpec, SensorSuite};
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 fn spawn(scenario: &str) -> Child {
     spawn_with(&repo().join("configs/scenarios").join(scenario), &[])

@@ -1,5 +1,18 @@
 //! The `omnitrack` program driven as a user drives it, one binary (linking once).
 
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The program under test.
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+}
+
+/// The repository's root (configs/, README.md).
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
 mod bridge;
 mod config;
 mod output;

@@ -3,15 +3,9 @@
 //! omnitrack run's is refused unless `--force`; `summary.json` says what made it.
 
 use std::path::{Path, PathBuf};
+
+use crate::{bin, repo};
 use std::process::Command;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// A fresh, absent path under the temp folder.
 fn fresh(name: &str) -> PathBuf {
