@@ -122,7 +122,7 @@ pub(crate) fn invalid(file: &str, message: impl Into<String>) -> ConfigError {
 
 /// Which kind of file `text` is, if it is plainly the other kind: a scenario has a
 /// `[controller]` or `[trajectory]` table (or a `robot` key), a robot a `[motor]` table.
-pub(crate) fn looks_like(text: &str) -> Option<&'static str> {
+fn looks_like(text: &str) -> Option<&'static str> {
     let t: toml::Table = text.parse().ok()?;
     if t.contains_key("controller") || t.contains_key("trajectory") || t.get("robot").is_some_and(|v| v.is_str()) {
         Some("scenario")
@@ -131,6 +131,19 @@ pub(crate) fn looks_like(text: &str) -> Option<&'static str> {
     } else {
         None
     }
+}
+
+/// Refuses `text` when it is plainly the other kind of file than `expected` ("robot" or
+/// "scenario"), saying so and naming an example of the right one.
+pub(crate) fn expect_kind(text: &str, file: &str, expected: &str) -> Result<(), ConfigError> {
+    let (other, has, example) = match expected {
+        "robot" => ("scenario", "a [controller], [trajectory] or `robot` entry", "configs/robots/paper.toml"),
+        _ => ("robot", "[motor] and [wheels] tables", "configs/scenarios/fig5.toml"),
+    };
+    if looks_like(text) == Some(other) {
+        return Err(invalid(file, format!("this is a {other} file (it has {has}); a {expected} file is expected here (e.g. {example})")));
+    }
+    Ok(())
 }
 
 /// Where a scenario's robot files come from: the file system, or (for the shipped

@@ -8,7 +8,7 @@ use omnitrack_sim::run::scenario::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{RobotSpec, SlipParams};
 use serde::Deserialize;
 
-use super::{ConfigError, invalid, looks_like, parse, range_err, range_err_key, read_text};
+use super::{ConfigError, invalid, parse, range_err, range_err_key, read_text};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -264,12 +264,7 @@ fn one_of(file: &str, a: (Option<f64>, &'static str), b: (Option<f64>, &'static 
 
 /// Parses a robot file's text. `file` names it in errors.
 pub fn robot_from_str(text: &str, file: &str) -> Result<RobotSpec, ConfigError> {
-    if looks_like(text) == Some("scenario") {
-        return Err(invalid(
-            file,
-            "this is a scenario file (it has a [controller], [trajectory] or `robot` entry); a robot file is expected here (e.g. configs/robots/paper.toml)",
-        ));
-    }
+    super::expect_kind(text, file, "robot")?;
     let rf: RobotFile = parse(text, file)?;
     super::check_name(file, "name", rf.name.as_deref())?;
     let m = &rf.motor;

@@ -16,7 +16,7 @@ use serde::Deserialize;
 use super::controller::{self, TimingName};
 use super::feedback;
 use super::robot::robot_from_str;
-use super::{ConfigError, Folder, Source, invalid, looks_like, parse, range_err, range_err_key, read_text};
+use super::{ConfigError, Folder, Source, invalid, parse, range_err, range_err_key, read_text};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -191,12 +191,7 @@ pub fn load_scenario_with_inputs(path: &Path) -> Result<(Scenario, Vec<(String, 
 
 /// Parses a scenario's text. `file` names it in errors; `source` gives its robot files.
 pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<Scenario, ConfigError> {
-    if looks_like(text) == Some("robot") {
-        return Err(invalid(
-            file,
-            "this is a robot file (it has [motor] and [wheels] tables); a scenario file is expected here (e.g. configs/scenarios/fig5.toml)",
-        ));
-    }
+    super::expect_kind(text, file, "scenario")?;
     let sf: ScenarioFile = parse(text, file)?;
     super::check_name(file, "name", sf.name.as_deref())?;
     super::check_name(file, "description", sf.description.as_deref())?;

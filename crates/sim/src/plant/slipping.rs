@@ -65,27 +65,24 @@ pub struct SlipParams {
 /// Serde's defaults for [`SlipParams`]'s optional keys: [`SlipParams::default`]'s values.
 mod defaults {
     use super::{SlipLaw, SlipParams};
-    pub fn slip_law() -> SlipLaw {
-        SlipParams::default().slip_law
+
+    macro_rules! from_default {
+        ($($field:ident: $ty:ty),* $(,)?) => {
+            $(pub fn $field() -> $ty {
+                SlipParams::default().$field
+            })*
+        };
     }
-    pub fn load_transfer_time_constant_s() -> f64 {
-        SlipParams::default().load_transfer_time_constant_s
-    }
-    pub fn roller_grip_ratio() -> f64 {
-        SlipParams::default().roller_grip_ratio
-    }
-    pub fn armature_inductance_h() -> f64 {
-        SlipParams::default().armature_inductance_h
-    }
-    pub fn current_limit_a() -> f64 {
-        SlipParams::default().current_limit_a
-    }
-    pub fn gravity_m_s2() -> f64 {
-        SlipParams::default().gravity_m_s2
-    }
-    pub fn edge_smoothing_m() -> f64 {
-        SlipParams::default().edge_smoothing_m
-    }
+
+    from_default!(
+        slip_law: SlipLaw,
+        load_transfer_time_constant_s: f64,
+        roller_grip_ratio: f64,
+        armature_inductance_h: f64,
+        current_limit_a: f64,
+        gravity_m_s2: f64,
+        edge_smoothing_m: f64,
+    );
 }
 
 /// The values of `configs/robots/paper.toml`'s `[contact]` table (not the paper's: it has none).
