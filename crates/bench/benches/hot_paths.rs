@@ -243,24 +243,6 @@ fn bridge_round_trip(b: Bencher) {
     });
 }
 
-#[divan::bench(sample_count = 20, sample_size = 1)]
-fn point_to_point_plan(b: Bencher) {
-    // planning the shipped point-to-point move (1.5 m, 256 steps, bisections on the feasible set)
-    let p = RobotParams::paper();
-    let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-    let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-    let limits = omnitrack_core::MotionLimits {
-        voltage_limit_v: 24.0,
-        floor_mu: 1.5,
-        cog_height_m: 0.12,
-        gravity_m_s2: 9.81,
-        roller_grip_ratio: 1.0,
-        margin: 0.15,
-    };
-    let set = omnitrack_core::FeasibleSet::new(model, omnitrack_core::Drive::new(&p), layout, limits).unwrap();
-    b.bench_local(|| black_box(omnitrack_core::PointToPoint::plan(&set, Vector3::zeros(), black_box([1.2, 0.9])).unwrap().duration_s()));
-}
-
 #[divan::bench(sample_count = 100, sample_size = 5000)]
 fn tanh_f64(b: Bencher) {
     // the traction law's libm call, four per slipping-plant evaluation

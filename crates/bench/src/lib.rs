@@ -1,1 +1,4 @@
-//! Nothing but a home for `benches/hot_paths.rs`: `cargo bench -p omnitrack-bench`.
+//! A home for the benchmarks (`cargo bench -p omnitrack-bench`) and the baselines they are
+//! measured against in the same run.
+
+pub mod tigers;

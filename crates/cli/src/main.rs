@@ -47,6 +47,21 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Plan a scenario's trajectory (kind = "point-to-point" or "path") and check it against the
+    /// robot's voltage and grip limits; write plan.csv, plan.json and plots into DIR.
+    Plan {
+        /// The scenario (TOML), e.g. configs/scenarios/p2p.toml.
+        scenario: PathBuf,
+        /// Output folder (optional): created, or replaced whole.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace --out even if it holds files that are not an omnitrack run's.
+        #[arg(long)]
+        force: bool,
+        /// Print JSON: {"duration_s": .., "peak_speed_m_s": .., "max_voltage_use": .., ..}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
         /// The robot (TOML), e.g. configs/robots/paper.toml.
@@ -230,6 +245,9 @@ fn dispatch(cmd: Command) -> Result<()> {
             study::integrators(&s, &out, reference_substeps, repeat)
         }
         Command::Study { what: Study::Robustness, scenario, out, .. } => study::robustness(&config::load_scenario(&scenario)?, &out),
+        Command::Plan { scenario, out, force, json } => {
+            omnitrack_cli::plan::run(&config::load_scenario(&scenario)?, out.as_deref(), force, json)
+        }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Control { stdio, scenario, record } => {
             if !stdio {

@@ -33,7 +33,7 @@ pub fn cancelled() -> bool {
 }
 
 /// Files that mark a folder as an omnitrack run's output.
-const MARKERS: [&str; 2] = ["summary.json", "comparison.json"];
+const MARKERS: [&str; 3] = ["summary.json", "comparison.json", "plan.json"];
 
 /// A folder being written; [`Staging::commit`] puts it in place.
 pub struct Staging {

@@ -142,6 +142,14 @@ impl<T: Real, const N: usize> LoadSplit<T, N> {
         a
     }
 
+    /// The loads of [`LoadSplit::loads`] with every wheel standing (no active set): affine in
+    /// the acceleration, negative where a wheel would have to pull. Where all are ≥ 0 they
+    /// are the loads.
+    pub fn loads_standing(&self, mass_kg: T, gravity_m_s2: T, cog_height_m: T, accel_body: &Vector2<T>) -> SVector<T, N> {
+        let m = mass_kg;
+        self.split * Vector3::new(m * gravity_m_s2, -m * cog_height_m * accel_body.x, -m * cog_height_m * accel_body.y)
+    }
+
     /// Normal loads, N, of a robot of `mass_kg` whose centre of gravity sits `cog_height_m`
     /// above the floor and accelerates at `accel_body` (m/s², body frame), under gravity
     /// `gravity_m_s2`: the minimum-norm split that carries m g and balances the moment

@@ -63,6 +63,11 @@ impl<T: Real> Circle<T> {
         Ok(Self { center_m, radius_m, angular_rate_rad_s, heading })
     }
 
+    /// Centre, m; radius, m; angular rate, rad/s; heading.
+    pub fn parts(&self) -> ([T; 2], T, T, HeadingMode<T>) {
+        (self.center_m, self.radius_m, self.angular_rate_rad_s, self.heading)
+    }
+
     /// The paper's Fig. 5 circle: r = 0.5 m, ω = 0.8 rad/s about the origin.
     pub fn paper(heading: HeadingMode<T>) -> Self {
         Self { center_m: [T::zero(); 2], radius_m: c(0.5), angular_rate_rad_s: c(0.8), heading }
@@ -99,6 +104,11 @@ pub struct StraightLine<T: Real> {
 }
 
 impl<T: Real> StraightLine<T> {
+    /// The cruise speed, m/s.
+    pub fn speed_m_s(&self) -> T {
+        self.speed_m_s
+    }
+
     /// A line from `start_pose` (x, y in ±1e5 m, θ in ±1e4 rad; θ is kept throughout) along
     /// `direction_rad` (world frame), reaching `speed_m_s` [0, 100] after `ramp_s` [0, 1e4]
     /// seconds (0: a step in speed).

@@ -26,6 +26,7 @@ pub mod controller;
 pub mod feedback;
 pub mod robot;
 pub mod scenario;
+mod trajectory;
 
 pub use robot::load_robot;
 pub use scenario::{BridgeFile, load_bridge, load_scenario, load_scenario_with_inputs, scenario_from_str};

@@ -3,19 +3,19 @@
 
 use std::path::Path;
 
+use omnitrack_core::ModelVariant;
 use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
 use omnitrack_core::nalgebra::Vector3;
-use omnitrack_core::{Circle, HeadingMode, ModelVariant, StraightLine};
 use omnitrack_sim::{
     ControlTiming, ControllerSpec, FeedbackSpec, Integrator, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SupplyCheck, Terrain,
-    TrajectorySpec,
 };
 use serde::Deserialize;
 
 use super::controller::{self, TimingName};
 use super::feedback;
 use super::robot::robot_from_str;
+use super::trajectory::{TrajectoryFile, trajectory_from};
 use super::{ConfigError, Folder, Source, invalid, parse, range_err, range_err_key, read_text};
 
 #[derive(Debug, Deserialize)]
@@ -81,48 +81,6 @@ struct InitialFile {
     pose: [f64; 3],
     #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
     twist_body: [f64; 3],
-}
-
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
-#[serde(rename_all = "kebab-case")]
-enum HeadingKind {
-    #[default]
-    Fixed,
-    AlongPath,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-enum TrajectoryFile {
-    Circle {
-        radius_m: f64,
-        angular_rate_rad_s: f64,
-        #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
-        center_m: [f64; 2],
-        #[serde(default)]
-        heading: HeadingKind,
-        #[serde(default)]
-        heading_rad: Option<f64>,
-    },
-    Line {
-        #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
-        start_pose: Option<[f64; 3]>,
-        #[serde(default)]
-        direction_rad: f64,
-        speed_m_s: f64,
-        ramp_s: f64,
-    },
-    PointToPoint {
-        #[serde(deserialize_with = "omnitrack_sim::de::array")]
-        goal_m: [f64; 2],
-        #[serde(default = "default_margin")]
-        margin: f64,
-    },
-}
-
-/// The share of the voltage and the grip a planned move leaves for feedback.
-fn default_margin() -> f64 {
-    0.15
 }
 
 #[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
@@ -220,7 +178,8 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
     let limit = controller::limit_from(c, f)?;
     // a planned move is planned with what the controller knows of the robot
     let planner = controller_robot.as_ref().unwrap_or(&robot);
-    let trajectory = trajectory_from(&sf.trajectory, initial_pose, f, planner, limit.max_abs_v())?;
+    let initial_twist = Vector3::from(sf.initial.twist_body);
+    let trajectory = trajectory_from(&sf.trajectory, (initial_pose, initial_twist), f, planner, limit.max_abs_v())?;
     let timing = timing_from(&sf, f)?;
     let steps = sf.duration_s / c.period_s;
     if steps > 1e8 {
@@ -251,55 +210,6 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         supply_check: sf.preflight.supply,
     };
     Ok(scenario)
-}
-
-/// The `[trajectory]` table; a line starts at the initial pose unless it says otherwise.
-/// `planner` and `limit_v`: the robot and the supply a point-to-point move is planned for.
-fn trajectory_from(
-    t: &TrajectoryFile,
-    initial_pose: Vector3<f64>,
-    f: &str,
-    planner: &RobotSpec,
-    limit_v: f64,
-) -> Result<TrajectorySpec, ConfigError> {
-    Ok(match *t {
-        TrajectoryFile::Circle { radius_m, angular_rate_rad_s, center_m, heading, heading_rad } => {
-            let mode = match (heading, heading_rad) {
-                (HeadingKind::Fixed, h) => HeadingMode::Fixed(h.unwrap_or(0.0)),
-                (HeadingKind::AlongPath, None) => HeadingMode::AlongPath,
-                (HeadingKind::AlongPath, Some(_)) => {
-                    return Err(invalid(
-                        f,
-                        "trajectory: heading_rad goes with heading = \"fixed\"; along-path sets the heading to omega*t",
-                    ));
-                }
-            };
-            TrajectorySpec::Circle(
-                Circle::new(center_m, radius_m, angular_rate_rad_s, mode).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
-            )
-        }
-        TrajectoryFile::Line { start_pose, direction_rad, speed_m_s, ramp_s } => {
-            let start = start_pose.map(Vector3::from).unwrap_or(initial_pose);
-            TrajectorySpec::Line(
-                StraightLine::new(start, direction_rad, speed_m_s, ramp_s).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
-            )
-        }
-        TrajectoryFile::PointToPoint { goal_m, margin } => {
-            for (k, v) in [("goal_m[0]", goal_m[0]), ("goal_m[1]", goal_m[1])] {
-                check(k, v, "m", Domain::Closed { min: -1e5, max: 1e5 }).map_err(|e| range_err(f, "trajectory", e, 1.0, "m"))?;
-            }
-            check("margin", margin, "", Domain::Closed { min: 0.0, max: 0.9 }).map_err(|e| range_err(f, "trajectory", e, 1.0, ""))?;
-            if !limit_v.is_finite() {
-                return Err(invalid(
-                    f,
-                    "trajectory: kind = \"point-to-point\" plans against the voltage limit; give controller.voltage_limit_v",
-                ));
-            }
-            TrajectorySpec::PointToPoint(
-                planner.plan_point_to_point(initial_pose, goal_m, limit_v, margin).map_err(|e| invalid(f, e.to_string()))?,
-            )
-        }
-    })
 }
 
 /// When the controller runs and how the plant is integrated between its samples.

@@ -16,4 +16,5 @@ fn repo() -> PathBuf {
 mod bridge;
 mod config;
 mod output;
+mod plan;
 mod runs;

@@ -5,18 +5,18 @@ use std::path::{Path, PathBuf};
 use crate::{bin, repo};
 use std::process::Output;
 
-fn tmp(name: &str) -> PathBuf {
+pub(crate) fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("omnitrack-test-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn text(o: &Output) -> (String, String) {
+pub(crate) fn text(o: &Output) -> (String, String) {
     (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
-fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
+pub(crate) fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
     for stem in ["velocity_errors", "path", "tracking_errors", "voltages"] {
         let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
@@ -420,12 +420,12 @@ fn bad_disturbances_are_clear_errors() {
 }
 
 /// A shipped scenario with one edit, run through `omnitrack run`: must fail cleanly, naming `key`.
-fn bad_scenario_file(file: &str, name: &str, from: &str, to: &str, key: &str) {
+pub(crate) fn bad_scenario_file(file: &str, name: &str, from: &str, to: &str, key: &str) {
     bad_scenario_edits(file, name, &[(from, to)], key);
 }
 
 /// [`bad_scenario_file`] with several edits.
-fn bad_scenario_edits(file: &str, name: &str, edits: &[(&str, &str)], key: &str) {
+pub(crate) fn bad_scenario_edits(file: &str, name: &str, edits: &[(&str, &str)], key: &str) {
     let mut edited = std::fs::read_to_string(repo().join("configs/scenarios").join(file)).unwrap();
     for (from, to) in edits {
         assert!(edited.contains(from), "test edit `{from}` must apply to {file}");
@@ -560,41 +560,4 @@ fn tick_labels_never_read_minus_zero_and_fit_the_span() {
     assert_eq!(tick(0.3, 0.48), "0.300");
     assert_eq!(tick(1500.0, 4000.0), "1500");
     assert_eq!(tick(2e-4, 1e-3), "0.00020");
-}
-
-#[test]
-fn a_point_to_point_move_is_planned_within_the_limits_and_ends_at_the_goal() {
-    let out = tmp("p2p");
-    let o = bin().arg("run").arg(repo().join("configs/scenarios/point_to_point.toml")).arg("--out").arg(&out).output().unwrap();
-    let (_, se) = text(&o);
-    assert!(o.status.success(), "{se}");
-    let s = check_outputs(&out, 4);
-    // planned with 15 % of the 24 V kept back: the reference never needs more
-    let need = s["preflight_peak_required_voltage_v"].as_f64().unwrap();
-    assert!(need <= 0.85 * 24.0 + 1e-6 && need > 0.85 * 24.0 - 0.05, "it uses what it was given: {s}");
-    assert!(s["final_position_error_m"].as_f64().unwrap() < 1e-3, "{s}");
-    let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
-    let last: Vec<f64> = csv.lines().last().unwrap().split(',').take(7).map(|v| v.parse().unwrap()).collect();
-    assert!((last[1] - 1.2).abs() < 1e-3 && (last[2] - 0.9).abs() < 1e-3, "ends at the goal: {last:?}");
-    bad_scenario_file(
-        "point_to_point.toml",
-        "p2p-margin",
-        "margin = 0.15 ",
-        "margin = 1.5 ",
-        "trajectory.margin = 1.5: must be a finite number in [0, 0.9]",
-    );
-    bad_scenario_file(
-        "point_to_point.toml",
-        "p2p-here",
-        "goal_m = [1.2, 0.9]",
-        "goal_m = [0.0, 0.0]",
-        "the goal must be a finite point away from the start",
-    );
-    bad_scenario_file(
-        "point_to_point.toml",
-        "p2p-short",
-        "goal_m = [1.2, 0.9]",
-        "goal_m = [1.2]",
-        "trajectory: invalid length 1, expected an array of 2 numbers",
-    );
 }

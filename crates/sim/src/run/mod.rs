@@ -5,6 +5,7 @@ pub mod bridge;
 pub mod closed_loop;
 pub mod controller;
 pub mod log;
+pub mod planned;
 pub mod preflight;
 pub mod presets;
 pub mod robustness;

@@ -29,8 +29,9 @@ pub struct PreflightReport {
      (desired speed {speed_m_s:.3} m/s, acceleration {accel_m_s2:.3} m/s^2) but the supply gives \
      {:.2} V; under the controller's `{variant}` model the robot tops out at {top_speed_m_s:.3} m/s \
      in that direction at {:.2} V. Lower the speed or acceleration, or raise the voltage limit to at \
-     least {:.2} V",
-    report.at_t_s, report.peak_required_v, report.wheel, report.limit_v, report.limit_v, report.peak_required_v
+     least {:.2} V{}",
+    report.at_t_s, report.peak_required_v, report.wheel, report.limit_v, report.limit_v, report.peak_required_v,
+    proposal.as_ref().map(|p| format!("; or plan it: {p}")).unwrap_or_default()
 )]
 pub struct Infeasible {
     /// Where it fails.
@@ -43,6 +44,9 @@ pub struct Infeasible {
     pub top_speed_m_s: f64,
     /// The controller model's variant name.
     pub variant: &'static str,
+    /// The fastest feasible time-scaling of the same path, as a `[trajectory]` table, when
+    /// there is one ([`crate::run::planned::proposal`]).
+    pub proposal: Option<String>,
 }
 
 /// Samples `trajectory` every `period_s` over `[0, duration_s]` and compares the voltages it
@@ -90,5 +94,6 @@ pub fn check_supply<const N: usize, C: Controller<N> + ?Sized, Tr: Trajectory<f6
         accel_m_s2: (acc.x * acc.x + acc.y * acc.y).sqrt(),
         top_speed_m_s: top_speed,
         variant: controller.model_name(),
+        proposal: None,
     })
 }

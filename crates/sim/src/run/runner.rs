@@ -230,11 +230,25 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
         _ if controller.required_voltages(&s.trajectory.sample(0.0)).is_none() => None,
         mode => match check_supply(&*controller, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
             Ok(r) => Some(r),
-            Err(e) if mode == SupplyCheck::Warn => {
+            Err(mut e) if mode == SupplyCheck::Warn => {
+                e.proposal = crate::run::planned::proposal(
+                    s.controller.own_robot().unwrap_or(&s.robot),
+                    &s.trajectory,
+                    s.duration_s,
+                    e.report.limit_v,
+                );
                 warnings.push(e.to_string());
                 Some(e.report)
             }
-            Err(e) => return Err(e.into()),
+            Err(mut e) => {
+                e.proposal = crate::run::planned::proposal(
+                    s.controller.own_robot().unwrap_or(&s.robot),
+                    &s.trajectory,
+                    s.duration_s,
+                    e.report.limit_v,
+                );
+                return Err(e.into());
+            }
         },
     };
     let limit = controller.voltage_limit_v();

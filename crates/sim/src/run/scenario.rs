@@ -72,40 +72,6 @@ impl RobotSpec {
         Ok(WheelLayout::new(pos, dir)?)
     }
 
-    /// The fastest straight move from `start_pose` to `goal_m` this robot can follow: its
-    /// `consistent` model, its `[contact]` table's grip (none known without one), `limit_v`
-    /// volts, `margin` of both kept for feedback.
-    pub fn plan_point_to_point(
-        &self,
-        start_pose: Vector3<f64>,
-        goal_m: [f64; 2],
-        limit_v: f64,
-        margin: f64,
-    ) -> Result<omnitrack_core::PointToPoint<f64>, ScenarioError> {
-        fn at<const N: usize>(
-            r: &RobotSpec,
-            start: Vector3<f64>,
-            goal: [f64; 2],
-            limits: omnitrack_core::MotionLimits<f64>,
-        ) -> Result<omnitrack_core::PointToPoint<f64>, ScenarioError> {
-            let layout = r.layout::<N>()?;
-            let model = r.model::<N>(ModelVariant::Consistent)?;
-            let set = omnitrack_core::FeasibleSet::new(model, omnitrack_core::Drive::new(&r.params), layout, limits)
-                .map_err(|e| ScenarioError::Plan(e.to_string()))?;
-            omnitrack_core::PointToPoint::plan(&set, start, goal).map_err(|e| ScenarioError::Plan(e.to_string()))
-        }
-        let c = self.contact.unwrap_or(SlipParams { floor_mu: 10.0, cog_height_m: 0.0, ..SlipParams::default() });
-        let limits = omnitrack_core::MotionLimits {
-            voltage_limit_v: limit_v,
-            floor_mu: c.floor_mu.max(1e-6),
-            cog_height_m: c.cog_height_m,
-            gravity_m_s2: c.gravity_m_s2,
-            roller_grip_ratio: c.roller_grip_ratio,
-            margin,
-        };
-        crate::with_wheel_count!(self.wheel_count(), at(self, start_pose, goal_m, limits), n => Err(ScenarioError::WheelCount(n)))
-    }
-
     /// Whether the wheel layout can move the robot in x, y and rotation (any wheel count).
     pub fn check_layout(&self) -> Result<(), ScenarioError> {
         fn at<const N: usize>(r: &RobotSpec) -> Result<(), ScenarioError> {
@@ -121,17 +87,14 @@ impl RobotSpec {
 }
 
 /// A desired motion a scenario can name.
-// a planned move carries its profile (4 KB, no heap, as on the robot); built once per run
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum TrajectorySpec {
     /// The circle of eq. (21).
     Circle(Circle<f64>),
     /// A straight line with a smooth ramp-up.
     Line(StraightLine<f64>),
-    /// A straight move from rest to rest, as fast as the robot's limits allow
-    /// ([`RobotSpec::plan_point_to_point`]).
-    PointToPoint(omnitrack_core::PointToPoint<f64>),
+    /// A move or a path planned within the robot's limits ([`crate::run::planned`]).
+    Planned(crate::run::planned::Planned),
 }
 
 impl Trajectory<f64> for TrajectorySpec {
@@ -140,7 +103,7 @@ impl Trajectory<f64> for TrajectorySpec {
         match self {
             TrajectorySpec::Circle(c) => c.sample(t),
             TrajectorySpec::Line(l) => l.sample(t),
-            TrajectorySpec::PointToPoint(p) => p.sample(t),
+            TrajectorySpec::Planned(p) => p.sample(t),
         }
     }
 }

@@ -1,0 +1,62 @@
+//! Planning: the point-to-point planner and the path time-scaling of `omnitrack_core::plan`,
+//! beside the TIGERs 2-D bang-bang baseline (`omnitrack_bench::tigers`) in the same run.
+//! `cargo bench -p omnitrack-bench --bench planning`.
+
+use divan::{Bencher, black_box};
+use nalgebra::Vector3;
+use omnitrack_bench::tigers;
+use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
+use omnitrack_core::plan::point_to_point::State;
+use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, PointToPoint, Timed};
+use omnitrack_core::{Drive, DynamicModel, ModelVariant, RobotParams, WheelLayout};
+
+fn main() {
+    divan::main();
+}
+
+fn set() -> FeasibleSet<f64, 4> {
+    let p = RobotParams::paper();
+    let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+    let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
+    let limits =
+        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+    FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
+}
+
+#[divan::bench(sample_count = 2000, sample_size = 20)]
+fn tigers_bang_bang_2d(b: Bencher) {
+    // the shipped p2p's distance from a moving start; 1.17 m/s and 5 m/s² as box limits
+    b.bench_local(|| black_box(tigers::bang_bang_2d(black_box([0.0, 0.0]), [0.3, -0.4], [1.2, 0.9], 1.17, 5.0, 1e-3)));
+}
+
+#[divan::bench(sample_count = 100, sample_size = 1)]
+fn point_to_point_from_rest(b: Bencher) {
+    // the shipped p2p: (1.2 m, 0.9 m) with a quarter turn, x, y and θ coupled, 96 grid points
+    let s = set();
+    let (start, goal) = (State::at_rest(Vector3::zeros()), State::at_rest(Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2)));
+    b.bench_local(|| black_box(PointToPoint::plan(&s, black_box(&start), &goal).unwrap().duration_s()));
+}
+
+#[divan::bench(sample_count = 30, sample_size = 1)]
+fn point_to_point_from_a_moving_start(b: Bencher) {
+    // the same goal from 0.5 m/s across it: the path's start speed is searched (16 plans)
+    let s = set();
+    let start = State { pose: Vector3::zeros(), twist: Vector3::new(0.3, -0.4, 0.0) };
+    let goal = State::at_rest(Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2));
+    b.bench_local(|| black_box(PointToPoint::plan(&s, black_box(&start), &goal).unwrap().duration_s()));
+}
+
+#[divan::bench(sample_count = 100, sample_size = 1)]
+fn time_scaling_a_100_point_circle(b: Bencher) {
+    let s = set();
+    let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    b.bench_local(|| black_box(Timed::<_, f64, 100>::fastest(&s, black_box(c), Ends::rest_to_rest()).unwrap().duration_s()));
+}
+
+#[divan::bench(sample_count = 100, sample_size = 1)]
+fn time_scaling_a_100_point_polyline(b: Bencher) {
+    let s = set();
+    let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2], [-0.5, 0.4]];
+    let p = Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0));
+    b.bench_local(|| black_box(Timed::<_, f64, 100>::fastest(&s, black_box(p), Ends::rest_to_rest()).unwrap().duration_s()));
+}

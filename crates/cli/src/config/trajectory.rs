@@ -1,0 +1,262 @@
+//! The `[trajectory]` table of a scenario file: a circle, a line, a point-to-point move or a
+//! path, the last two planned within the robot's limits ([`omnitrack_sim::run::planned`]).
+
+use omnitrack_core::error::{Domain, check};
+use omnitrack_core::nalgebra::Vector3;
+use omnitrack_core::plan::Heading;
+use omnitrack_core::plan::point_to_point::State;
+use omnitrack_core::{Circle, HeadingMode, StraightLine};
+use omnitrack_sim::run::planned::{self, PathShape, PathTiming, PlanLimits};
+use omnitrack_sim::{RobotSpec, TrajectorySpec};
+use serde::Deserialize;
+
+use super::{ConfigError, invalid, range_err};
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+pub(super) enum HeadingKind {
+    #[default]
+    Fixed,
+    AlongPath,
+    Linear,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+pub(super) enum ShapeKind {
+    Line,
+    Circle,
+    Lemniscate,
+    Waypoints,
+}
+
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[serde(rename_all = "kebab-case")]
+pub(super) enum TimingKind {
+    #[default]
+    Fastest,
+    Speed,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub(super) enum TrajectoryFile {
+    Circle {
+        radius_m: f64,
+        angular_rate_rad_s: f64,
+        #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
+        center_m: [f64; 2],
+        #[serde(default)]
+        heading: HeadingKind,
+        #[serde(default)]
+        heading_rad: Option<f64>,
+    },
+    Line {
+        #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
+        start_pose: Option<[f64; 3]>,
+        #[serde(default)]
+        direction_rad: f64,
+        speed_m_s: f64,
+        ramp_s: f64,
+    },
+    PointToPoint {
+        #[serde(deserialize_with = "omnitrack_sim::de::array")]
+        goal_pose: [f64; 3],
+        #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
+        goal_twist: Option<[f64; 3]>,
+        #[serde(default = "default_margin")]
+        margin: f64,
+    },
+    Path(Box<PathFile>),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct PathFile {
+    shape: ShapeKind,
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
+    from_m: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
+    to_m: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
+    center_m: Option<[f64; 2]>,
+    #[serde(default)]
+    radius_m: Option<f64>,
+    #[serde(default)]
+    turns: Option<f64>,
+    #[serde(default)]
+    half_width_m: Option<f64>,
+    #[serde(default)]
+    laps: Option<f64>,
+    #[serde(default)]
+    waypoints_m: Option<Vec<[f64; 2]>>,
+    #[serde(default)]
+    headings_rad: Option<Vec<f64>>,
+    #[serde(default)]
+    heading: HeadingKind,
+    #[serde(default)]
+    heading_rad: Option<f64>,
+    #[serde(default)]
+    heading_to_rad: Option<f64>,
+    #[serde(default)]
+    timing: TimingKind,
+    #[serde(default)]
+    speed_m_s: Option<f64>,
+    #[serde(default = "default_margin")]
+    margin: f64,
+}
+
+/// The share of the voltage and the grip a planned move leaves for feedback.
+fn default_margin() -> f64 {
+    0.15
+}
+
+/// The `[trajectory]` table; a line starts at the initial pose unless it says otherwise.
+/// `planner` and `limit_v`: the robot and the supply a planned move is planned for; `initial`
+/// the scenario's start (pose, body twist).
+pub(super) fn trajectory_from(
+    t: &TrajectoryFile,
+    initial: (Vector3<f64>, Vector3<f64>),
+    f: &str,
+    planner: &RobotSpec,
+    limit_v: f64,
+) -> Result<TrajectorySpec, ConfigError> {
+    let (initial_pose, initial_twist_body) = initial;
+    let need_limit = |kind: &str| {
+        if limit_v.is_finite() {
+            Ok(())
+        } else {
+            Err(invalid(f, format!("trajectory: kind = \"{kind}\" plans against the voltage limit; give controller.voltage_limit_v")))
+        }
+    };
+    let margin_ok =
+        |m: f64| check("margin", m, "", Domain::Closed { min: 0.0, max: 0.9 }).map_err(|e| range_err(f, "trajectory", e, 1.0, ""));
+    Ok(match t {
+        TrajectoryFile::Circle { radius_m, angular_rate_rad_s, center_m, heading, heading_rad } => {
+            let mode = match (heading, heading_rad) {
+                (HeadingKind::Fixed, h) => HeadingMode::Fixed(h.unwrap_or(0.0)),
+                (HeadingKind::AlongPath, None) => HeadingMode::AlongPath,
+                (HeadingKind::AlongPath, Some(_)) => {
+                    return Err(invalid(
+                        f,
+                        "trajectory: heading_rad goes with heading = \"fixed\"; along-path sets the heading to omega*t",
+                    ));
+                }
+                (HeadingKind::Linear, _) => {
+                    return Err(invalid(f, "trajectory: a circle's heading is \"fixed\" or \"along-path\""));
+                }
+            };
+            TrajectorySpec::Circle(
+                Circle::new(*center_m, *radius_m, *angular_rate_rad_s, mode).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+            )
+        }
+        TrajectoryFile::Line { start_pose, direction_rad, speed_m_s, ramp_s } => {
+            let start = start_pose.map(Vector3::from).unwrap_or(initial_pose);
+            TrajectorySpec::Line(
+                StraightLine::new(start, *direction_rad, *speed_m_s, *ramp_s).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
+            )
+        }
+        TrajectoryFile::PointToPoint { goal_pose, goal_twist, margin } => {
+            let pose_keys = [("goal_pose[0]", "m", 1e5), ("goal_pose[1]", "m", 1e5), ("goal_pose[2]", "rad", 1e4)];
+            let twist_keys = [("goal_twist[0]", "m/s", 100.0), ("goal_twist[1]", "m/s", 100.0), ("goal_twist[2]", "rad/s", 1e3)];
+            let twist = goal_twist.unwrap_or_default();
+            for (v, (k, unit, max)) in goal_pose.iter().zip(pose_keys).chain(twist.iter().zip(twist_keys)) {
+                check(k, *v, unit, Domain::Closed { min: -max, max }).map_err(|e| range_err(f, "trajectory", e, 1.0, unit))?;
+            }
+            margin_ok(*margin)?;
+            need_limit("point-to-point")?;
+            // the start: the initial pose and twist (body frame in the file, world frame here)
+            let (sn, cs) = initial_pose.z.sin_cos();
+            let v = initial_twist_body;
+            let start = State { pose: initial_pose, twist: Vector3::new(cs * v.x - sn * v.y, sn * v.x + cs * v.y, v.z) };
+            let goal = State { pose: Vector3::from(*goal_pose), twist: Vector3::from(twist) };
+            let limits = PlanLimits { voltage_limit_v: limit_v, margin: *margin };
+            TrajectorySpec::Planned(planned::point_to_point(planner, start, goal, limits).map_err(|e| invalid(f, e.to_string()))?)
+        }
+        TrajectoryFile::Path(p) => {
+            margin_ok(p.margin)?;
+            need_limit("path")?;
+            let (shape, heading, timing) = path_from(p, initial_pose, f)?;
+            let limits = PlanLimits { voltage_limit_v: limit_v, margin: p.margin };
+            TrajectorySpec::Planned(planned::path(planner, &shape, heading, timing, limits).map_err(|e| invalid(f, e.to_string()))?)
+        }
+    })
+}
+
+/// A path table's shape, heading and timing, each key checked against the shape it goes with.
+fn path_from(p: &PathFile, initial_pose: Vector3<f64>, f: &str) -> Result<(PathShape, Heading<f64>, PathTiming), ConfigError> {
+    let shape_name = match p.shape {
+        ShapeKind::Line => "line",
+        ShapeKind::Circle => "circle",
+        ShapeKind::Lemniscate => "lemniscate",
+        ShapeKind::Waypoints => "waypoints",
+    };
+    // which keys each shape takes
+    let keys: [(&str, bool, &[ShapeKind]); 8] = [
+        ("from_m", p.from_m.is_some(), &[ShapeKind::Line]),
+        ("to_m", p.to_m.is_some(), &[ShapeKind::Line]),
+        ("center_m", p.center_m.is_some(), &[ShapeKind::Circle, ShapeKind::Lemniscate]),
+        ("radius_m", p.radius_m.is_some(), &[ShapeKind::Circle]),
+        ("turns", p.turns.is_some(), &[ShapeKind::Circle]),
+        ("half_width_m", p.half_width_m.is_some(), &[ShapeKind::Lemniscate]),
+        ("laps", p.laps.is_some(), &[ShapeKind::Lemniscate]),
+        ("waypoints_m", p.waypoints_m.is_some(), &[ShapeKind::Waypoints]),
+    ];
+    for (key, given, shapes) in keys {
+        if given && !shapes.contains(&p.shape) {
+            return Err(invalid(f, format!("trajectory: {key} does not go with shape = \"{shape_name}\"")));
+        }
+    }
+    let missing = |key: &str| invalid(f, format!("trajectory: shape = \"{shape_name}\" needs {key}"));
+    let shape = match p.shape {
+        ShapeKind::Line => {
+            PathShape::Line { from_m: p.from_m.unwrap_or([initial_pose.x, initial_pose.y]), to_m: p.to_m.ok_or_else(|| missing("to_m"))? }
+        }
+        ShapeKind::Circle => PathShape::Circle {
+            center_m: p.center_m.unwrap_or_default(),
+            radius_m: p.radius_m.ok_or_else(|| missing("radius_m"))?,
+            turns: p.turns.unwrap_or(1.0),
+        },
+        ShapeKind::Lemniscate => PathShape::Lemniscate {
+            center_m: p.center_m.unwrap_or_default(),
+            half_width_m: p.half_width_m.ok_or_else(|| missing("half_width_m"))?,
+            laps: p.laps.unwrap_or(1.0),
+        },
+        ShapeKind::Waypoints => PathShape::Waypoints {
+            points_m: p.waypoints_m.clone().ok_or_else(|| missing("waypoints_m"))?,
+            headings_rad: p.headings_rad.clone(),
+        },
+    };
+    if p.headings_rad.is_some() && p.shape != ShapeKind::Waypoints {
+        return Err(invalid(f, "trajectory: headings_rad go with shape = \"waypoints\""));
+    }
+    if p.headings_rad.is_some() && (p.heading != HeadingKind::Fixed || p.heading_rad.is_some()) {
+        return Err(invalid(f, "trajectory: headings_rad sets the heading at the waypoints; leave out heading and heading_rad"));
+    }
+    let from = p.heading_rad.unwrap_or(initial_pose.z);
+    check("heading_rad", from, "rad", Domain::Closed { min: -1e4, max: 1e4 }).map_err(|e| range_err(f, "trajectory", e, 1.0, "rad"))?;
+    let heading = match p.heading {
+        HeadingKind::Fixed => Heading::Fixed(from),
+        HeadingKind::AlongPath => Heading::AlongPath(p.heading_rad.unwrap_or(0.0)),
+        HeadingKind::Linear => {
+            let to = p.heading_to_rad.ok_or_else(|| invalid(f, "trajectory: heading = \"linear\" needs heading_to_rad"))?;
+            check("heading_to_rad", to, "rad", Domain::Closed { min: -1e4, max: 1e4 })
+                .map_err(|e| range_err(f, "trajectory", e, 1.0, "rad"))?;
+            Heading::Linear(from, to)
+        }
+    };
+    if p.heading_to_rad.is_some() && p.heading != HeadingKind::Linear {
+        return Err(invalid(f, "trajectory: heading_to_rad goes with heading = \"linear\""));
+    }
+    let timing = match (p.timing, p.speed_m_s) {
+        (TimingKind::Fastest, None) => PathTiming::Fastest,
+        (TimingKind::Speed, Some(v)) => {
+            check("speed_m_s", v, "m/s", Domain::Closed { min: 1e-3, max: 100.0 })
+                .map_err(|e| range_err(f, "trajectory", e, 1.0, "m/s"))?;
+            PathTiming::Speed(v)
+        }
+        (TimingKind::Speed, None) => return Err(invalid(f, "trajectory: timing = \"speed\" needs speed_m_s")),
+        (TimingKind::Fastest, Some(_)) => return Err(invalid(f, "trajectory: speed_m_s goes with timing = \"speed\"")),
+    };
+    Ok((shape, heading, timing))
+}

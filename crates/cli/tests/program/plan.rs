@@ -1,0 +1,201 @@
+//! Planned trajectories: `kind = "point-to-point"` and `kind = "path"` run on the slipping
+//! plant, `omnitrack plan`, the supply check's proposal, and bad plan tables.
+
+use super::runs::{bad_scenario_edits, bad_scenario_file, check_outputs, text, tmp};
+use super::{bin, repo};
+
+/// The last row of a log, `t, x, y, theta`.
+fn last_pose(dir: &std::path::Path) -> Vec<f64> {
+    let csv = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+    csv.lines().last().unwrap().split(',').take(4).map(|v| v.parse().unwrap()).collect()
+}
+
+/// A shipped scenario with edits applied, written beside absolute robot paths.
+fn edited(file: &str, name: &str, edits: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut text = std::fs::read_to_string(repo().join("configs/scenarios").join(file)).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "test edit `{from}` must apply to {file}");
+        text = text.replacen(from, to, 1);
+    }
+    let robots = repo().join("configs/robots").canonicalize().unwrap();
+    let dir = tmp(name);
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, text.replace("\"../robots/", &format!("\"{}/", robots.display()))).unwrap();
+    path
+}
+
+#[test]
+fn the_shipped_plans_end_at_their_goals_on_the_slipping_plant_within_24_v() {
+    // p2p: a diagonal with a quarter turn; fig7_feasible: Fig. 7's run over the bump at 24 V
+    for (file, goal, wheels) in [("p2p.toml", [1.2, 0.9, core::f64::consts::FRAC_PI_2], 4), ("fig7_feasible.toml", [4.5, 0.0, 0.0], 4)] {
+        let out = tmp(&format!("plan-run-{file}"));
+        let o = bin().arg("run").arg(repo().join("configs/scenarios").join(file)).arg("--out").arg(&out).output().unwrap();
+        let (_, se) = text(&o);
+        assert!(o.status.success(), "{file}: {se}");
+        let s = check_outputs(&out, wheels);
+        // within 5 mm of the goal, the voltage limit active in under 1 % of the periods
+        let last = last_pose(&out);
+        let miss = ((last[1] - goal[0]).powi(2) + (last[2] - goal[1]).powi(2)).sqrt();
+        assert!(miss < 5e-3, "{file}: ends {miss} m from the goal ({last:?})");
+        assert!((last[3] - goal[2]).abs() < 0.01, "{file}: heading {} against {}", last[3], goal[2]);
+        let sat = s["saturated_fraction"].as_f64().unwrap();
+        assert!(sat < 0.01, "{file}: the voltage limit is active in {:.2} % of the periods", 100.0 * sat);
+        // planned with the margin kept back: the reference never needs more than the rest
+        let need = s["preflight_peak_required_voltage_v"].as_f64().unwrap();
+        let margin = if file == "p2p.toml" { 0.15 } else { 0.30 };
+        assert!(need <= (1.0 - margin) * 24.0 + 1e-6, "{file}: the reference needs {need} V");
+    }
+}
+
+#[test]
+fn plan_writes_the_table_the_plots_and_the_summary_and_every_sample_is_inside_the_limits() {
+    let out = tmp("plan-out");
+    let o = bin().arg("plan").arg(repo().join("configs/scenarios/p2p.toml")).arg("--out").arg(&out).arg("--json").output().unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let j: serde_json::Value = serde_json::from_str(&so).unwrap();
+    let d = j["duration_s"].as_f64().unwrap();
+    assert!(d > 1.0 && d < 3.0, "{j}");
+    assert_eq!(j, serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap());
+    for stem in ["plan_speed", "plan_limits", "plan_voltages", "plan_path"] {
+        let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png");
+        assert!(std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap().contains("<svg"), "{stem}.svg");
+    }
+    let csv = std::fs::read_to_string(out.join("plan.csv")).unwrap();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(head.len(), 10 + 4 + 4 + 1, "{head:?}");
+    assert_eq!(head[10], "u1");
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert!((rows.last().unwrap()[0] - d).abs() < 1e-9, "the table runs to the end");
+    for r in &rows {
+        let worst = r[14..].iter().copied().fold(0.0, f64::max);
+        assert!(worst <= 1.0 + 1e-9, "t = {}: a limit is passed ({worst})", r[0]);
+        assert!(r[10..14].iter().all(|u| u.abs() <= 0.85 * 24.0 + 1e-6), "t = {}: {:?}", r[0], &r[10..14]);
+    }
+    // the goal, at rest, facing +y
+    let end = rows.last().unwrap();
+    assert!((end[1] - 1.2).abs() < 1e-9 && (end[2] - 0.9).abs() < 1e-9 && (end[3] - core::f64::consts::FRAC_PI_2).abs() < 1e-9, "{end:?}");
+    assert!(end[4..7].iter().all(|v| v.abs() < 1e-9), "at rest: {end:?}");
+    // a trajectory that is not planned
+    let o = bin().arg("plan").arg(repo().join("configs/scenarios/fig5.toml")).output().unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(se.contains("its trajectory is not planned"), "{se}");
+}
+
+#[test]
+fn every_path_shape_plans_and_a_slippery_floor_or_a_low_supply_makes_it_slower() {
+    let line = [("shape = \"line\"\nfrom_m = [0.0, 0.0]\nto_m = [4.5, 0.0]", "")];
+    let shapes = [
+        (
+            "circle",
+            "shape = \"circle\"\ncenter_m = [0.0, 0.5]\nradius_m = 0.5\nturns = 1.0\nheading = \"along-path\"",
+            "heading = \"fixed\"",
+        ),
+        ("eight", "shape = \"lemniscate\"\ncenter_m = [0.0, 0.0]\nhalf_width_m = 1.0\nlaps = 1.0", ""),
+        (
+            "waypoints",
+            "shape = \"waypoints\"\nwaypoints_m = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8]]\nheadings_rad = [0.0, 0.5, 1.0, 1.5]",
+            "heading = \"fixed\"",
+        ),
+        (
+            "turning-line",
+            "shape = \"line\"\nfrom_m = [0.0, 0.0]\nto_m = [2.0, 0.0]\nheading = \"linear\"\nheading_to_rad = 1.0",
+            "heading = \"fixed\"",
+        ),
+    ];
+    let plan = |path: &std::path::Path| -> f64 {
+        let o = bin().arg("plan").arg(path).arg("--json").output().unwrap();
+        let (so, se) = text(&o);
+        assert!(o.status.success(), "{}: {se}", path.display());
+        let j: serde_json::Value = serde_json::from_str(&so).unwrap();
+        assert!(j["max_voltage_use"].as_f64().unwrap() <= 1.0 && j["max_traction_use"].as_f64().unwrap() <= 1.0, "{j}");
+        j["duration_s"].as_f64().unwrap()
+    };
+    for (name, table, drop) in shapes {
+        let mut edits = vec![(line[0].0, table), ("timing = \"speed\" ", "timing = \"fastest\" "), ("speed_m_s = 1.5\n", "")];
+        if !drop.is_empty() {
+            edits.push((drop, ""));
+        }
+        let fastest = plan(&edited("fig7_feasible.toml", &format!("shape-{name}"), &edits));
+        let mut low = edits.clone();
+        low.push(("voltage_limit_v = 24.0", "voltage_limit_v = 12.0"));
+        let slower = plan(&edited("fig7_feasible.toml", &format!("shape-{name}-12v"), &low));
+        assert!(slower > fastest * 1.05, "{name}: {fastest} s at 24 V, {slower} s at 12 V");
+    }
+}
+
+#[test]
+fn an_infeasible_reference_gets_the_fastest_feasible_time_scaling_of_its_path_proposed() {
+    let path = edited("fig7.toml", "propose", &[("voltage_limit_v = 36.0", "voltage_limit_v = 24.0")]);
+    let o = bin().arg("run").arg(&path).arg("--out").arg(tmp("propose-out")).output().unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{se}");
+    assert!(se.contains("or plan it: the same path time-scaled within 24 V takes"), "{se}");
+    assert!(se.contains("kind = \"path\", shape = \"line\""), "{se}");
+}
+
+#[test]
+fn bad_plan_tables_are_clear_errors() {
+    bad_scenario_file(
+        "p2p.toml",
+        "p2p-margin",
+        "margin = 0.15 ",
+        "margin = 1.5 ",
+        "trajectory.margin = 1.5: must be a finite number in [0, 0.9]",
+    );
+    bad_scenario_edits(
+        "p2p.toml",
+        "p2p-here",
+        &[("goal_pose = [1.2, 0.9, 1.5707963267948966]", "goal_pose = [0.0, 0.0, 0.0]")],
+        "the goal must be a finite pose away from the start",
+    );
+    bad_scenario_file(
+        "p2p.toml",
+        "p2p-short",
+        "goal_pose = [1.2, 0.9, 1.5707963267948966]",
+        "goal_pose = [1.2, 0.9]",
+        "trajectory: invalid length 2, expected an array of 3 numbers",
+    );
+    bad_scenario_file(
+        "p2p.toml",
+        "p2p-twist",
+        "goal_twist = [0.0, 0.0, 0.0]",
+        "goal_twist = [200.0, 0.0, 0.0]",
+        "trajectory.goal_twist[0] = 200",
+    );
+    bad_scenario_file(
+        "p2p.toml",
+        "p2p-nolimit",
+        "voltage_limit_v = 24.0",
+        "voltage_limit_v = inf",
+        "plans against the voltage limit; give controller.voltage_limit_v",
+    );
+    bad_scenario_file(
+        "fig7_feasible.toml",
+        "path-radius",
+        "to_m = [4.5, 0.0]",
+        "to_m = [4.5, 0.0]\nradius_m = 1.0",
+        "radius_m does not go with shape = \"line\"",
+    );
+    bad_scenario_file("fig7_feasible.toml", "path-to", "to_m = [4.5, 0.0]\n", "", "shape = \"line\" needs to_m");
+    bad_scenario_file("fig7_feasible.toml", "path-speed", "speed_m_s = 1.5", "speed_m_s = 0.0", "trajectory.speed_m_s = 0");
+    bad_scenario_file("fig7_feasible.toml", "path-speed-missing", "speed_m_s = 1.5\n", "", "timing = \"speed\" needs speed_m_s");
+    bad_scenario_file(
+        "fig7_feasible.toml",
+        "path-one-point",
+        "shape = \"line\"\nfrom_m = [0.0, 0.0]\nto_m = [4.5, 0.0]",
+        "shape = \"waypoints\"\nwaypoints_m = [[0.0, 0.0]]",
+        "a path takes 2 to 32 waypoints; got 1",
+    );
+    bad_scenario_file(
+        "fig7_feasible.toml",
+        "path-repeat",
+        "shape = \"line\"\nfrom_m = [0.0, 0.0]\nto_m = [4.5, 0.0]",
+        "shape = \"waypoints\"\nwaypoints_m = [[0.0, 0.0], [0.0, 0.0]]",
+        "waypoint 0 and the next coincide",
+    );
+    bad_scenario_file("fig7_feasible.toml", "path-shape", "shape = \"line\"", "shape = \"spiral\"", "unknown variant `spiral`");
+}

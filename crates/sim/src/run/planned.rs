@@ -1,0 +1,302 @@
+//! Planned trajectories in scenarios: a point-to-point move or a path, time-scaled on the
+//! controller's robot (its `consistent` model and `[contact]` grip) within a voltage limit and
+//! a margin, and the table `omnitrack plan` writes of one (every sample's twist, acceleration,
+//! wheel voltages and traction use).
+
+use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Lemniscate, Segment, Spline, SplinePath};
+use omnitrack_core::plan::point_to_point::State;
+use omnitrack_core::plan::{Ends, Timed, body_motion};
+use omnitrack_core::{Drive, FeasibleSet, ModelVariant, MotionLimits, PointToPoint, Reference, Trajectory};
+
+use crate::plant::slipping::SlipParams;
+use crate::run::scenario::{RobotSpec, ScenarioError};
+
+/// Grid points of a path's time-scaling.
+pub const PATH_GRID: usize = 256;
+
+/// The limits a plan keeps: the supply and the share kept back for feedback.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanLimits {
+    /// The supply's voltage limit, V.
+    pub voltage_limit_v: f64,
+    /// The share of the voltage and the grip kept for feedback, [0, 0.9].
+    pub margin: f64,
+}
+
+/// A path's shape, world frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PathShape {
+    /// A straight segment.
+    Line {
+        /// Start, m.
+        from_m: [f64; 2],
+        /// End, m.
+        to_m: [f64; 2],
+    },
+    /// The circle of eq. (21) about `center_m`, `turns` times round (negative: clockwise).
+    Circle {
+        /// Centre, m.
+        center_m: [f64; 2],
+        /// Radius, m.
+        radius_m: f64,
+        /// Laps.
+        turns: f64,
+    },
+    /// Gerono's figure eight about `center_m`.
+    Lemniscate {
+        /// Centre, m.
+        center_m: [f64; 2],
+        /// Half width (and height), m.
+        half_width_m: f64,
+        /// Laps.
+        laps: f64,
+    },
+    /// A polyline smoothed to continuous curvature (natural cubic spline), with optional
+    /// headings at the waypoints.
+    Waypoints {
+        /// Waypoints, m.
+        points_m: Vec<[f64; 2]>,
+        /// Headings at the waypoints, rad (splined through them); `None`: from `heading`.
+        headings_rad: Option<Vec<f64>>,
+    },
+}
+
+/// How fast a path is run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PathTiming {
+    /// As fast as the limits allow.
+    Fastest,
+    /// At this translation speed where the limits allow it, slower where not, m/s.
+    Speed(f64),
+}
+
+/// A trajectory planned within the robot's limits, with the limits it was planned for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Planned {
+    /// The planned motion.
+    pub motion: Motion,
+    /// What it was planned within.
+    pub limits: PlanLimits,
+}
+
+/// A planned motion: a move, or a time-scaled path of one of the shapes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Motion {
+    /// A move from a state to a goal pose and twist.
+    PointToPoint(Box<PointToPoint<f64>>),
+    /// A straight path.
+    Line(Box<Timed<Headed<Segment<f64>>, f64, PATH_GRID>>),
+    /// A circular path.
+    Circle(Box<Timed<Headed<CirclePath<f64>>, f64, PATH_GRID>>),
+    /// A figure eight.
+    Lemniscate(Box<Timed<Headed<Lemniscate<f64>>, f64, PATH_GRID>>),
+    /// A smoothed polyline, heading from a profile.
+    Spline(Box<Timed<Headed<Spline<f64>>, f64, PATH_GRID>>),
+    /// A smoothed polyline with headings at its waypoints.
+    SplineHeadings(Box<Timed<SplinePath<f64>, f64, PATH_GRID>>),
+}
+
+impl Planned {
+    /// How long it takes, s.
+    pub fn duration_s(&self) -> f64 {
+        match &self.motion {
+            Motion::PointToPoint(p) => p.duration_s(),
+            Motion::Line(p) => p.duration_s(),
+            Motion::Circle(p) => p.duration_s(),
+            Motion::Lemniscate(p) => p.duration_s(),
+            Motion::Spline(p) => p.duration_s(),
+            Motion::SplineHeadings(p) => p.duration_s(),
+        }
+    }
+}
+
+impl Trajectory<f64> for Planned {
+    fn sample(&self, t: f64) -> Reference<f64> {
+        match &self.motion {
+            Motion::PointToPoint(p) => p.sample(t),
+            Motion::Line(p) => p.sample(t),
+            Motion::Circle(p) => p.sample(t),
+            Motion::Lemniscate(p) => p.sample(t),
+            Motion::Spline(p) => p.sample(t),
+            Motion::SplineHeadings(p) => p.sample(t),
+        }
+    }
+}
+
+/// The feasible set's limits for `robot`: its `[contact]` grip (ample without one).
+fn motion_limits(robot: &RobotSpec, limits: PlanLimits) -> MotionLimits<f64> {
+    let c = robot.contact.unwrap_or(SlipParams { floor_mu: 10.0, cog_height_m: 0.0, ..SlipParams::default() });
+    MotionLimits {
+        voltage_limit_v: limits.voltage_limit_v,
+        floor_mu: c.floor_mu.max(1e-6),
+        cog_height_m: c.cog_height_m,
+        gravity_m_s2: c.gravity_m_s2,
+        roller_grip_ratio: c.roller_grip_ratio,
+        margin: limits.margin,
+    }
+}
+
+fn feasible_set<const N: usize>(robot: &RobotSpec, limits: PlanLimits) -> Result<FeasibleSet<f64, N>, ScenarioError> {
+    let model = robot.model::<N>(ModelVariant::Consistent)?;
+    FeasibleSet::new(model, Drive::new(&robot.params), robot.layout::<N>()?, motion_limits(robot, limits))
+        .map_err(|e| ScenarioError::Plan(e.to_string()))
+}
+
+fn plan_err(e: omnitrack_core::PlanError) -> ScenarioError {
+    ScenarioError::Plan(e.to_string())
+}
+
+/// The fastest move from `start` to `goal` for `robot` within `limits`.
+pub fn point_to_point(robot: &RobotSpec, start: State<f64>, goal: State<f64>, limits: PlanLimits) -> Result<Planned, ScenarioError> {
+    fn at<const N: usize>(r: &RobotSpec, start: State<f64>, goal: State<f64>, limits: PlanLimits) -> Result<Planned, ScenarioError> {
+        let set = feasible_set::<N>(r, limits)?;
+        let motion = Motion::PointToPoint(Box::new(PointToPoint::plan(&set, &start, &goal).map_err(plan_err)?));
+        Ok(Planned { motion, limits })
+    }
+    crate::with_wheel_count!(robot.wheel_count(), at(robot, start, goal, limits), n => Err(ScenarioError::WheelCount(n)))
+}
+
+/// `shape` with `heading`, time-scaled for `robot` within `limits` from rest to rest.
+pub fn path(
+    robot: &RobotSpec,
+    shape: &PathShape,
+    heading: Heading<f64>,
+    timing: PathTiming,
+    limits: PlanLimits,
+) -> Result<Planned, ScenarioError> {
+    fn at<const N: usize>(
+        r: &RobotSpec,
+        shape: &PathShape,
+        heading: Heading<f64>,
+        timing: PathTiming,
+        limits: PlanLimits,
+    ) -> Result<Planned, ScenarioError> {
+        let set = feasible_set::<N>(r, limits)?;
+        let ends = Ends {
+            max_speed_m_s: match timing {
+                PathTiming::Fastest => None,
+                PathTiming::Speed(v) => Some(v),
+            },
+            ..Ends::rest_to_rest()
+        };
+        let bad = |e: omnitrack_core::ParamError| ScenarioError::Plan(format!("trajectory: {e}"));
+        let motion = match shape {
+            PathShape::Line { from_m, to_m } => {
+                let seg = Segment::new(*from_m, *to_m)
+                    .ok_or_else(|| ScenarioError::Plan("trajectory: the line's from_m and to_m must differ".into()))?;
+                Motion::Line(Box::new(Timed::fastest(&set, Headed::new(seg, heading), ends).map_err(plan_err)?))
+            }
+            PathShape::Circle { center_m, radius_m, turns } => {
+                let c = CirclePath::new(*center_m, *radius_m, *turns).map_err(bad)?;
+                Motion::Circle(Box::new(Timed::fastest(&set, Headed::new(c, heading), ends).map_err(plan_err)?))
+            }
+            PathShape::Lemniscate { center_m, half_width_m, laps } => {
+                let c = Lemniscate::new(*center_m, *half_width_m, *laps).map_err(bad)?;
+                Motion::Lemniscate(Box::new(Timed::fastest(&set, Headed::new(c, heading), ends).map_err(plan_err)?))
+            }
+            PathShape::Waypoints { points_m, headings_rad } => {
+                let sp = Spline::new(points_m, headings_rad.as_deref()).map_err(|e| ScenarioError::Plan(format!("trajectory: {e}")))?;
+                if headings_rad.is_some() {
+                    Motion::SplineHeadings(Box::new(Timed::fastest(&set, SplinePath(sp), ends).map_err(plan_err)?))
+                } else {
+                    Motion::Spline(Box::new(Timed::fastest(&set, Headed::new(sp, heading), ends).map_err(plan_err)?))
+                }
+            }
+        };
+        Ok(Planned { motion, limits })
+    }
+    crate::with_wheel_count!(robot.wheel_count(), at(robot, shape, heading, timing, limits), n => Err(ScenarioError::WheelCount(n)))
+}
+
+/// One sample of a plan against the limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanRow {
+    /// Time, s.
+    pub t_s: f64,
+    /// The reference.
+    pub reference: Reference<f64>,
+    /// Each wheel's voltage, V.
+    pub voltages_v: Vec<f64>,
+    /// Each wheel's friction-ellipse use over the usable grip (≤ 1 inside the margin).
+    pub traction_use: Vec<f64>,
+    /// The largest voltage over the usable voltage (≤ 1 inside the margin).
+    pub voltage_use: f64,
+}
+
+/// `trajectory` sampled every `dt_s` over `duration_s` and checked against `robot`'s limits.
+pub fn audit(
+    robot: &RobotSpec,
+    trajectory: &dyn Trajectory<f64>,
+    duration_s: f64,
+    dt_s: f64,
+    limits: PlanLimits,
+) -> Result<Vec<PlanRow>, ScenarioError> {
+    fn at<const N: usize>(
+        r: &RobotSpec,
+        tr: &dyn Trajectory<f64>,
+        duration_s: f64,
+        dt_s: f64,
+        limits: PlanLimits,
+    ) -> Result<Vec<PlanRow>, ScenarioError> {
+        let set = feasible_set::<N>(r, limits)?;
+        let l = set.limits();
+        let usable = 1.0 - l.margin;
+        let steps = (duration_s / dt_s).ceil().max(1.0) as usize;
+        Ok((0..=steps)
+            .map(|k| {
+                let t = (k as f64 * dt_s).min(duration_s);
+                let reference = tr.sample(t);
+                let (v, a) = body_motion(&reference);
+                let f = set.check(&v, &a);
+                let traction_use = (0..N)
+                    .map(|i| {
+                        let grip = l.floor_mu * f.loads_n[i];
+                        let (x, y) = (f.hub_force_n[i] / grip, f.roller_force_n[i] / (l.roller_grip_ratio * grip));
+                        (x * x + y * y).sqrt() / usable
+                    })
+                    .collect();
+                PlanRow { t_s: t, reference, voltages_v: f.voltages_v.iter().copied().collect(), traction_use, voltage_use: f.voltage_use }
+            })
+            .collect())
+    }
+    crate::with_wheel_count!(robot.wheel_count(), at(robot, trajectory, duration_s, dt_s, limits), n => Err(ScenarioError::WheelCount(n)))
+}
+
+/// For a circle or a line the supply cannot follow: the same path, time-scaled within
+/// `limit_v` with 15 % kept for feedback, as the `[trajectory]` table that plans it and the time
+/// it takes; `None` for other trajectories or when even that cannot be planned.
+pub fn proposal(robot: &RobotSpec, trajectory: &crate::run::scenario::TrajectorySpec, duration_s: f64, limit_v: f64) -> Option<String> {
+    use crate::run::scenario::TrajectorySpec;
+    use omnitrack_core::HeadingMode;
+    if !limit_v.is_finite() {
+        return None;
+    }
+    let limits = PlanLimits { voltage_limit_v: limit_v, margin: 0.15 };
+    let (shape, heading, timing, table) = match trajectory {
+        TrajectorySpec::Circle(c) => {
+            let (center_m, radius_m, rate, mode) = c.parts();
+            let turns = rate * duration_s / core::f64::consts::TAU;
+            let (heading, h) = match mode {
+                HeadingMode::Fixed(h) => (Heading::Fixed(h), format!("heading = \"fixed\", heading_rad = {h}")),
+                HeadingMode::AlongPath => (Heading::AlongPath(0.0), "heading = \"along-path\"".to_string()),
+            };
+            let table = format!(
+                "kind = \"path\", shape = \"circle\", center_m = [{}, {}], radius_m = {radius_m}, turns = {turns:.4}, {h}, timing = \"fastest\", margin = 0.15",
+                center_m[0], center_m[1]
+            );
+            (PathShape::Circle { center_m, radius_m, turns }, heading, PathTiming::Fastest, table)
+        }
+        TrajectorySpec::Line(l) => {
+            let (a, b) = (l.sample(0.0).pose_world, l.sample(duration_s).pose_world);
+            let v = l.speed_m_s();
+            let table = format!(
+                "kind = \"path\", shape = \"line\", from_m = [{:.4}, {:.4}], to_m = [{:.4}, {:.4}], heading_rad = {}, timing = \"speed\", speed_m_s = {v}, margin = 0.15",
+                a.x, a.y, b.x, b.y, a.z
+            );
+            (PathShape::Line { from_m: [a.x, a.y], to_m: [b.x, b.y] }, Heading::Fixed(a.z), PathTiming::Speed(v), table)
+        }
+        TrajectorySpec::Planned(_) => return None,
+    };
+    let plan = path(robot, &shape, heading, timing, limits).ok()?;
+    Some(format!("the same path time-scaled within {limit_v} V takes {:.3} s: [trajectory] {table}", plan.duration_s()))
+}
