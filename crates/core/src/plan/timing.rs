@@ -12,7 +12,8 @@
 //! non-empty interval (bisection); the profile is the fastest under it from the start speed
 //! (accelerating at the top of the interval) and to the end speed (braking at its bottom).
 //!
-//! The path is sampled on `K` points; between them s̈ is constant. The limits hold at the grid
+//! The path is sampled on `K` points, closer together at its ends ([`grid_point`]); between
+//! them s̈ is constant. The limits hold at the grid
 //! points and halfway between them, each step's s̈ checked at both of its ends and its middle,
 //! with [`GRID_SLACK`] of them left for the path's variation within a step (the tests sample
 //! 4,000 points of every plan and find none over the limits).
@@ -225,6 +226,20 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     }
 }
 
+/// Grid point `i` of `k` on `[0, end]`: spaced as `(1 − cos(π i/(k−1)))/2`, dense at the ends
+/// where a move launches and stops (the profile's first-order error is largest where the speed
+/// changes fastest relative to itself), with the ends exact.
+fn grid_point<T: Real>(end: T, i: usize, k: usize) -> T {
+    if i == 0 {
+        return T::zero();
+    }
+    if i + 1 >= k {
+        return end;
+    }
+    let u = T::pi() * T::lit(i as f64 / (k - 1) as f64);
+    end * (T::one() - u.cos()) / T::lit(2.0)
+}
+
 /// The largest `x ∈ [0, cap]` with `ok(x)`, `ok(0)` assumed (bisection to 1e-10).
 fn largest<T: Real>(cap: T, ok: &dyn Fn(T) -> bool) -> T {
     if ok(cap) {
@@ -278,8 +293,7 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         let two = T::lit(2.0);
         assert!(K >= 2, "a time-scaling needs at least 2 grid points");
         let end = path.end();
-        let ds = end / T::lit((K - 1) as f64);
-        let at = |i: usize| if i + 1 == K { end } else { ds * T::lit(i as f64) };
+        let at = |i: usize| grid_point(end, i, K);
         let lim: [PathLimits<T, N>; K] = core::array::from_fn(|i| set.along(&path.at(at(i))));
         let cap_speed = T::lit(1e6);
         let mut top = [zero; K];
@@ -414,11 +428,11 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
                 hi = mid;
             }
         }
-        let ds = self.end / T::lit((K - 1) as f64);
+        let (s0, s1) = (grid_point(self.end, lo, K), grid_point(self.end, lo + 1, K));
         let (v0, v1) = (self.sd[lo], self.sd[lo + 1]);
-        let a = (v1 * v1 - v0 * v0) / (T::lit(2.0) * ds);
+        let a = (v1 * v1 - v0 * v0) / (T::lit(2.0) * (s1 - s0));
         let tau = t_s - self.t[lo];
-        (ds * T::lit(lo as f64) + v0 * tau + a * tau * tau / T::lit(2.0), v0 + a * tau, a)
+        (s0 + v0 * tau + a * tau * tau / T::lit(2.0), v0 + a * tau, a)
     }
 }
 

@@ -6,5 +6,6 @@ mod feedback;
 mod fig5;
 mod golden;
 mod model_plant;
+mod planning;
 mod slip_aware;
 mod slip_plant;
