@@ -42,6 +42,9 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> serde_json::Valu
         obj.insert("sample_period_s".into(), json!(scenario.timing.sample_period_s()));
         obj.insert("preflight_peak_required_voltage_v".into(), json!(result.preflight.map(|p| p.peak_required_v)));
         obj.insert("warnings".into(), json!(result.warnings));
+        if let Some(n) = result.replans {
+            obj.insert("replans".into(), json!(n));
+        }
         if let Some(t_hit) = first_obstacle_contact(&result.log, result.wheel_count)
             && let Some(r) = disturbance_response(&result.log, t_hit)
         {

@@ -66,8 +66,33 @@ pub(super) enum TrajectoryFile {
         goal_twist: Option<[f64; 3]>,
         #[serde(default = "default_margin")]
         margin: f64,
+        #[serde(default)]
+        replan: Option<ReplanFile>,
     },
     Path(Box<PathFile>),
+}
+
+/// `[trajectory.replan]`: replan in the loop when the estimate is off the plan by more than
+/// these.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct ReplanFile {
+    #[serde(default = "default_replan_position")]
+    position_m: f64,
+    #[serde(default = "default_replan_heading")]
+    heading_rad: f64,
+    #[serde(default = "default_replan_speed")]
+    speed_m_s: f64,
+}
+
+fn default_replan_position() -> f64 {
+    omnitrack_core::plan::Tolerance::<f64>::default().position_m
+}
+fn default_replan_heading() -> f64 {
+    omnitrack_core::plan::Tolerance::<f64>::default().heading_rad
+}
+fn default_replan_speed() -> f64 {
+    omnitrack_core::plan::Tolerance::<f64>::default().speed_m_s
 }
 
 #[derive(Debug, Deserialize)]
@@ -156,7 +181,7 @@ pub(super) fn trajectory_from(
                 StraightLine::new(start, *direction_rad, *speed_m_s, *ramp_s).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
             )
         }
-        TrajectoryFile::PointToPoint { goal_pose, goal_twist, margin } => {
+        TrajectoryFile::PointToPoint { goal_pose, goal_twist, margin, replan } => {
             let pose_keys = [("goal_pose[0]", "m", 1e5), ("goal_pose[1]", "m", 1e5), ("goal_pose[2]", "rad", 1e4)];
             let twist_keys = [("goal_twist[0]", "m/s", 100.0), ("goal_twist[1]", "m/s", 100.0), ("goal_twist[2]", "rad/s", 1e3)];
             let twist = goal_twist.unwrap_or_default();
@@ -171,7 +196,23 @@ pub(super) fn trajectory_from(
             let start = State { pose: initial_pose, twist: Vector3::new(cs * v.x - sn * v.y, sn * v.x + cs * v.y, v.z) };
             let goal = State { pose: Vector3::from(*goal_pose), twist: Vector3::from(twist) };
             let limits = PlanLimits { voltage_limit_v: limit_v, margin: *margin };
-            TrajectorySpec::Planned(planned::point_to_point(planner, start, goal, limits).map_err(|e| invalid(f, e.to_string()))?)
+            let tolerance = match replan {
+                None => None,
+                Some(r) => {
+                    for (k, v, unit, max) in [
+                        ("position_m", r.position_m, "m", 10.0),
+                        ("heading_rad", r.heading_rad, "rad", 10.0),
+                        ("speed_m_s", r.speed_m_s, "m/s", 100.0),
+                    ] {
+                        check(k, v, unit, Domain::Closed { min: 1e-6, max })
+                            .map_err(|e| range_err(f, "trajectory.replan", e, 1.0, unit))?;
+                    }
+                    Some(omnitrack_core::plan::Tolerance { position_m: r.position_m, heading_rad: r.heading_rad, speed_m_s: r.speed_m_s })
+                }
+            };
+            TrajectorySpec::Planned(
+                planned::point_to_point(planner, start, goal, limits, tolerance).map_err(|e| invalid(f, e.to_string()))?,
+            )
         }
         TrajectoryFile::Path(p) => {
             margin_ok(p.margin)?;

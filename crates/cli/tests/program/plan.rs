@@ -199,3 +199,39 @@ fn bad_plan_tables_are_clear_errors() {
     );
     bad_scenario_file("fig7_feasible.toml", "path-shape", "shape = \"line\"", "shape = \"spiral\"", "unknown variant `spiral`");
 }
+
+#[test]
+fn a_pushed_move_is_replanned_in_the_loop_and_ends_at_the_goal_without_overshoot() {
+    // the shipped p2p, replanning on, with a 120 N sideways shove for 0.1 s on the way
+    let plant = "kind = \"slipping\"            # floor and contact from the robot's [contact] table";
+    let pushed = format!("{plant}\n\n[[push]]\nstart_s = 0.8\nduration_s = 0.1\nforce_world_n = [0.0, -120.0]\npoint_body_m = [0.0, 0.0]");
+    let path = edited(
+        "p2p.toml",
+        "replan",
+        &[("# [trajectory.replan]\n# position_m = 0.01 ", "[trajectory.replan]\nposition_m = 0.01 "), (plant, &pushed)],
+    );
+    let out = tmp("replan-out");
+    let o = bin().arg("run").arg(&path).arg("--out").arg(&out).output().unwrap();
+    let (_, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let replans = s["replans"].as_u64().unwrap();
+    assert!((1..=20).contains(&replans), "the push is replanned for: {replans} replans");
+    let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    let dir = (1.2f64 / 1.5, 0.9f64 / 1.5);
+    let mut beyond: f64 = f64::NEG_INFINITY;
+    let mut last = (0.0, 0.0);
+    for line in csv.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').take(3).map(|x| x.parse().unwrap()).collect();
+        beyond = beyond.max((v[1] - 1.2) * dir.0 + (v[2] - 0.9) * dir.1);
+        last = (v[1], v[2]);
+    }
+    let miss = ((last.0 - 1.2).powi(2) + (last.1 - 0.9).powi(2)).sqrt();
+    assert!(miss < 5e-3, "ends {miss} m from the goal");
+    assert!(beyond < 1e-3, "passes the goal by {beyond} m");
+    // without the table nothing is replanned and summary.json has no count
+    let plain = tmp("replan-plain");
+    assert!(bin().arg("run").arg(repo().join("configs/scenarios/p2p.toml")).arg("--out").arg(&plain).output().unwrap().status.success());
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(plain.join("summary.json")).unwrap()).unwrap();
+    assert!(s.get("replans").is_none(), "{s}");
+}

@@ -37,6 +37,12 @@ pub trait Controller<const N: usize> {
     fn is_stateful(&self) -> bool {
         false
     }
+
+    /// How many times it made its plan afresh, for a controller that replans
+    /// ([`crate::run::replanning`]); `None` for the others.
+    fn replans(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// A limit's volts for reports: infinite for [`VoltageLimit::unlimited`], so plots and

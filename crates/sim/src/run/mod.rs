@@ -8,6 +8,7 @@ pub mod log;
 pub mod planned;
 pub mod preflight;
 pub mod presets;
+pub mod replanning;
 pub mod robustness;
 mod runner;
 pub mod scenario;

@@ -77,6 +77,20 @@ pub struct Planned {
     pub motion: Motion,
     /// What it was planned within.
     pub limits: PlanLimits,
+    /// Replanning in the loop (point-to-point moves only): the controller follows a plan made
+    /// afresh from the estimate whenever the robot is off it ([`crate::run::replanning`]).
+    pub online: Option<Online>,
+}
+
+/// A move replanned in the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Online {
+    /// Where the move starts.
+    pub start: State<f64>,
+    /// Where it ends.
+    pub goal: State<f64>,
+    /// How far off the plan the robot may be before it is replanned.
+    pub tolerance: omnitrack_core::plan::Tolerance<f64>,
 }
 
 /// A planned motion: a move, or a time-scaled path of one of the shapes.
@@ -136,7 +150,7 @@ fn motion_limits(robot: &RobotSpec, limits: PlanLimits) -> MotionLimits<f64> {
     }
 }
 
-fn feasible_set<const N: usize>(robot: &RobotSpec, limits: PlanLimits) -> Result<FeasibleSet<f64, N>, ScenarioError> {
+pub(crate) fn feasible_set<const N: usize>(robot: &RobotSpec, limits: PlanLimits) -> Result<FeasibleSet<f64, N>, ScenarioError> {
     let model = robot.model::<N>(ModelVariant::Consistent)?;
     FeasibleSet::new(model, Drive::new(&robot.params), robot.layout::<N>()?, motion_limits(robot, limits))
         .map_err(|e| ScenarioError::Plan(e.to_string()))
@@ -146,14 +160,21 @@ fn plan_err(e: omnitrack_core::PlanError) -> ScenarioError {
     ScenarioError::Plan(e.to_string())
 }
 
-/// The fastest move from `start` to `goal` for `robot` within `limits`.
-pub fn point_to_point(robot: &RobotSpec, start: State<f64>, goal: State<f64>, limits: PlanLimits) -> Result<Planned, ScenarioError> {
-    fn at<const N: usize>(r: &RobotSpec, start: State<f64>, goal: State<f64>, limits: PlanLimits) -> Result<Planned, ScenarioError> {
+/// The fastest move from `start` to `goal` for `robot` within `limits`, replanned in the loop
+/// with `replan` if given.
+pub fn point_to_point(
+    robot: &RobotSpec,
+    start: State<f64>,
+    goal: State<f64>,
+    limits: PlanLimits,
+    replan: Option<omnitrack_core::plan::Tolerance<f64>>,
+) -> Result<Planned, ScenarioError> {
+    fn at<const N: usize>(r: &RobotSpec, start: State<f64>, goal: State<f64>, limits: PlanLimits) -> Result<Motion, ScenarioError> {
         let set = feasible_set::<N>(r, limits)?;
-        let motion = Motion::PointToPoint(Box::new(PointToPoint::plan(&set, &start, &goal).map_err(plan_err)?));
-        Ok(Planned { motion, limits })
+        Ok(Motion::PointToPoint(Box::new(PointToPoint::plan(&set, &start, &goal).map_err(plan_err)?)))
     }
-    crate::with_wheel_count!(robot.wheel_count(), at(robot, start, goal, limits), n => Err(ScenarioError::WheelCount(n)))
+    let motion = crate::with_wheel_count!(robot.wheel_count(), at(robot, start, goal, limits), n => Err(ScenarioError::WheelCount(n)))?;
+    Ok(Planned { motion, limits, online: replan.map(|tolerance| Online { start, goal, tolerance }) })
 }
 
 /// `shape` with `heading`, time-scaled for `robot` within `limits` from rest to rest.
@@ -203,7 +224,7 @@ pub fn path(
                 }
             }
         };
-        Ok(Planned { motion, limits })
+        Ok(Planned { motion, limits, online: None })
     }
     crate::with_wheel_count!(robot.wheel_count(), at(robot, shape, heading, timing, limits), n => Err(ScenarioError::WheelCount(n)))
 }

@@ -110,7 +110,14 @@ fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
             AnyPlant::Slip(Box::new(plant))
         }
     };
-    let controller = s.controller.build::<N>(&s.robot)?;
+    let mut controller = s.controller.build::<N>(&s.robot)?;
+    if let crate::run::scenario::TrajectorySpec::Planned(p) = &s.trajectory
+        && p.online.is_some()
+    {
+        let robot = s.controller.own_robot().unwrap_or(&s.robot);
+        let inner = controller;
+        controller = Box::new(crate::run::replanning::Replanning::new(inner, robot, p)?.expect("online settings checked above"));
+    }
     if controller.is_stateful() && matches!(s.timing, ControlTiming::Continuous { .. }) {
         return Err(ScenarioError::Sim(SimError::BadTiming {
             field: "controller.timing",
@@ -297,7 +304,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
             100.0 * summary.saturated_fraction
         ));
     }
-    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit })
+    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit, replans: c.replans() })
 }
 
 pub(super) fn peak_n<const N: usize>(s: &Scenario) -> Result<Option<f64>, ScenarioError> {

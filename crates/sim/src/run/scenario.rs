@@ -405,6 +405,8 @@ pub struct RunResult {
     pub wheel_count: usize,
     /// The voltage limit, V (infinite when unlimited).
     pub voltage_limit_v: f64,
+    /// How many times a controller that replans made its plan afresh (`None`: it does not).
+    pub replans: Option<usize>,
 }
 
 impl Scenario {
