@@ -78,6 +78,22 @@ fn plan_writes_the_table_the_plots_and_the_summary_and_every_sample_is_inside_th
     let end = rows.last().unwrap();
     assert!((end[1] - 1.2).abs() < 1e-9 && (end[2] - 0.9).abs() < 1e-9 && (end[3] - core::f64::consts::FRAC_PI_2).abs() < 1e-9, "{end:?}");
     assert!(end[4..7].iter().all(|v| v.abs() < 1e-9), "at rest: {end:?}");
+    // a three-wheeled robot plans too
+    // (its file has no [contact] table: the grip is not planned for, and the model plant runs it)
+    let three = edited(
+        "p2p.toml",
+        "plan-three",
+        &[
+            ("\"../robots/paper.toml\"", "\"../robots/three_wheel.toml\""),
+            ("kind = \"slip-aware\"", "kind = \"slip-aware\"\ntraction = false"),
+            ("kind = \"slipping\"", "kind = \"model\"\nmodel = \"consistent\""),
+        ],
+    );
+    let o = bin().arg("plan").arg(&three).arg("--json").output().unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let j: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert!(j["max_voltage_use"].as_f64().unwrap() <= 1.0 && j["duration_s"].as_f64().unwrap() > 0.5, "{j}");
     // a trajectory that is not planned
     let o = bin().arg("plan").arg(repo().join("configs/scenarios/fig5.toml")).output().unwrap();
     let (_, se) = text(&o);

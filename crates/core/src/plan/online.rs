@@ -104,8 +104,14 @@ mod tests {
         let p = RobotParams::paper();
         let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
         let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-        let limits =
-            MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.0, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+        let limits = MotionLimits {
+            voltage_limit_v: 24.0,
+            floor_mu: 1.0,
+            cog_height_m: 0.12,
+            gravity_m_s2: 9.81,
+            roller_grip_ratio: 1.0,
+            margin: 0.15,
+        };
         FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
     }
 

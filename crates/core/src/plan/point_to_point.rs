@@ -238,6 +238,9 @@ mod tests {
             (1.5, State { pose: Vector3::zeros(), twist: Vector3::new(0.0, 0.8, 0.0) }, State::at_rest(Vector3::new(1.0, 0.0, 0.0))),
             (1.5, State { pose: Vector3::zeros(), twist: Vector3::new(-0.5, 0.0, 1.0) }, State::at_rest(Vector3::new(0.5, 0.2, 0.0))),
             (1.5, State::at_rest(Vector3::zeros()), State { pose: Vector3::new(1.0, 1.0, 0.0), twist: Vector3::new(0.5, 0.0, 0.0) }),
+            // spinning and sliding diagonally at the start (its first sample's acceleration is
+            // the first step's, not a path speed's alone)
+            (1.0, State { pose: Vector3::zeros(), twist: Vector3::new(0.5, 0.5, 2.0) }, State::at_rest(Vector3::new(1.2, 0.9, 1.57))),
         ];
         for (mu, start, goal) in moves {
             let s = set(mu);

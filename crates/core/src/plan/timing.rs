@@ -410,14 +410,22 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
     }
 
     /// Path position, speed and acceleration `(s, ṡ, s̈)` at `t_s` (constant s̈ within each
-    /// grid step; before the start, at the start; after the end, running on at the end speed).
+    /// grid step, the first and last steps' at the ends; before the start, at the start; after
+    /// the end, running on at the end speed).
     pub fn at(&self, t_s: T) -> (T, T, T) {
         let zero = T::zero();
+        // the first and last steps' s̈ hold at the ends themselves (so the reference's
+        // acceleration there is the one the plan was checked with)
+        let cell = |i: usize| {
+            let (v0, v1) = (self.sd[i], self.sd[i + 1]);
+            (v1 * v1 - v0 * v0) / (T::lit(2.0) * (grid_point(self.end, i + 1, K) - grid_point(self.end, i, K)))
+        };
         if t_s <= zero {
-            return (zero, self.sd[0], zero);
+            return (zero, self.sd[0], if t_s == zero { cell(0) } else { zero });
         }
         if t_s >= self.t[K - 1] {
-            return (self.end + self.sd[K - 1] * (t_s - self.t[K - 1]), self.sd[K - 1], zero);
+            let a = if t_s == self.t[K - 1] { cell(K - 2) } else { zero };
+            return (self.end + self.sd[K - 1] * (t_s - self.t[K - 1]), self.sd[K - 1], a);
         }
         let (mut lo, mut hi) = (0usize, K - 1);
         while hi - lo > 1 {
