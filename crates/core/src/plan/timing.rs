@@ -12,7 +12,7 @@
 //! non-empty interval (bisection); the profile is the fastest under it from the start speed
 //! (accelerating at the top of the interval) and to the end speed (braking at its bottom).
 //!
-//! The path is sampled on `K` points, closer together at its ends ([`grid_point`]); between
+//! The path is sampled on `K` points, closer together at its ends (`grid_point`); between
 //! them s̈ is constant. The limits hold at the grid
 //! points and halfway between them, each step's s̈ checked at both of its ends and its middle,
 //! with [`GRID_SLACK`] of them left for the path's variation within a step (the tests sample
