@@ -8,11 +8,13 @@
 //! - [`progress`]: progress bars on stderr
 //! - [`runs`]: `omnitrack run` and `reproduce`: runs streamed into a staged folder
 //! - [`study`]: measurements to choose on evidence (integrators, robustness)
+//! - [`identify`]: `omnitrack experiment sysid` and `omnitrack identify`: a robot's model from its measurements
 //! - [`plan`]: `omnitrack plan`: a planned trajectory against the robot's limits
 //! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
 
 pub mod bridge;
 pub mod config;
+pub mod identify;
 pub mod output;
 pub mod plan;
 pub mod plots;

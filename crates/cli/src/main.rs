@@ -62,6 +62,42 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Write a scenario that excites a robot for identification (DIR/sysid.toml, DIR/robot.toml).
+    Experiment {
+        /// Which experiment.
+        what: Experiment,
+        /// The robot (TOML) as far as it is known.
+        robot: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace --out even if it holds files that are not omnitrack's.
+        #[arg(long)]
+        force: bool,
+        /// The supply's voltage limit, V.
+        #[arg(long, default_value_t = 24.0)]
+        voltage_limit_v: f64,
+        /// The free floor's side, m: no step drives the robot further than half of it.
+        #[arg(long, default_value_t = 2.0)]
+        room_m: f64,
+    },
+    /// Fit a robot's model (G^-1 E, G^-1 H') from measurements files (t, w1..wN, gyro, pose_t, x, y, theta, u1..uN).
+    Identify {
+        /// The measurements (CSV), e.g. a run's measurements.csv or the bridge's --record.
+        files: Vec<PathBuf>,
+        /// The robot (TOML) as far as it is known: its wheel layout and radius are used.
+        #[arg(long)]
+        robot: PathBuf,
+        /// Output folder for identification.json (optional).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace --out even if it holds files that are not omnitrack's.
+        #[arg(long)]
+        force: bool,
+        /// Print the identification as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
         /// The robot (TOML), e.g. configs/robots/paper.toml.
@@ -129,6 +165,12 @@ enum Figure {
     /// Fig. 7: 1.5 m/s over a 10 mm obstacle on the slipping plant, controller on `no-slip`
     /// and on `consistent`.
     Fig7,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Experiment {
+    /// Steps, coast-downs and ramps along x, y and rotation, both signs, then both together.
+    Sysid,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -248,6 +290,10 @@ fn dispatch(cmd: Command) -> Result<()> {
         Command::Plan { scenario, out, force, json } => {
             omnitrack_cli::plan::run(&config::load_scenario(&scenario)?, out.as_deref(), force, json)
         }
+        Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m } => {
+            omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m)
+        }
+        Command::Identify { files, robot, out, force, json } => omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json),
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Control { stdio, scenario, record } => {
             if !stdio {

@@ -33,7 +33,7 @@ pub fn cancelled() -> bool {
 }
 
 /// Files that mark a folder as an omnitrack run's output.
-const MARKERS: [&str; 3] = ["summary.json", "comparison.json", "plan.json"];
+const MARKERS: [&str; 5] = ["summary.json", "comparison.json", "plan.json", "sysid.toml", "identification.json"];
 
 /// A folder being written; [`Staging::commit`] puts it in place.
 pub struct Staging {

@@ -20,12 +20,18 @@ use crate::report::{self, Inputs};
 /// (Fig. 5: 10,001), every k-th beyond. `log.csv` always has every sample.
 pub const MAX_ROWS_IN_MEMORY: usize = 50_000;
 
-/// Runs `s`, streaming its log to `dir/log.csv`.
+/// Runs `s`, streaming its log to `dir/log.csv` (and, for a scenario with sensors, what they
+/// produced to `dir/measurements.csv`).
 pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResult> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("log.csv");
     let file = fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
     let mut csv = BufWriter::with_capacity(1 << 20, file);
+    let measured_path = dir.join("measurements.csv");
+    let mut measured = match s.feedback {
+        omnitrack_sim::FeedbackSpec::Truth => None,
+        _ => Some(BufWriter::new(fs::File::create(&measured_path).with_context(|| format!("creating {}", measured_path.display()))?)),
+    };
     let samples = (s.duration_s / s.timing.sample_period_s()).round() as usize + 1;
     let mut report = |f: f64| progress.fraction(f);
     let result = s
@@ -33,11 +39,15 @@ pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResu
             record_log: true,
             log_stride: samples.div_ceil(MAX_ROWS_IN_MEMORY),
             stream_csv: Some(&mut csv),
+            measurements_csv: measured.as_mut().map(|w| w as &mut dyn std::io::Write),
             progress: Some(&mut report),
             cancel: Some(&output::CANCEL),
         })
         .with_context(|| format!("scenario `{}`", s.name))?;
     csv.flush().with_context(|| format!("writing {}", path.display()))?;
+    if let Some(mut m) = measured {
+        m.flush().with_context(|| format!("writing {}", measured_path.display()))?;
+    }
     Ok(result)
 }
 

@@ -48,6 +48,7 @@ macro_rules! with_wheel_count {
 }
 
 pub mod de;
+pub mod identify;
 pub mod integrate;
 pub mod plant;
 pub mod run;

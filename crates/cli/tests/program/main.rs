@@ -15,6 +15,7 @@ fn repo() -> PathBuf {
 
 mod bridge;
 mod config;
+mod identify;
 mod output;
 mod plan;
 mod runs;

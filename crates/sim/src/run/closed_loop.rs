@@ -82,6 +82,8 @@ pub struct Sample<'a, const N: usize> {
     pub estimate: &'a Estimate<f64>,
     /// The feedback's slip signal and measurement counts.
     pub feedback: FeedbackInfo,
+    /// What the sensors produced at `t_s` (`None` under truth feedback).
+    pub measurements: Option<&'a crate::sensing::sensors::Measurements<N>>,
 }
 
 impl<const N: usize> Sample<'_, N> {
@@ -114,6 +116,23 @@ pub trait Observer<const N: usize> {
 impl<const N: usize> Observer<N> for () {
     #[inline]
     fn observe(&mut self, _: &Sample<'_, N>) {}
+}
+
+impl<const N: usize, O: Observer<N>> Observer<N> for Option<O> {
+    #[inline]
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        if let Some(o) = self {
+            o.observe(s);
+        }
+    }
+
+    fn wants_wheels(&self) -> bool {
+        self.as_ref().is_some_and(|o| o.wants_wheels())
+    }
+
+    fn stop(&self) -> bool {
+        self.as_ref().is_some_and(|o| o.stop())
+    }
 }
 
 impl<const N: usize, A: Observer<N>, B: Observer<N>> Observer<N> for (A, B) {
@@ -312,6 +331,7 @@ where
         feedback.applied(&command.u);
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         observer.observe(&Sample {
+            measurements: feedback.last_measurements(),
             wheels: wheels.as_ref(),
             estimate: &estimate,
             feedback: info,

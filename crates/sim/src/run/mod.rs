@@ -4,7 +4,9 @@
 pub mod bridge;
 pub mod closed_loop;
 pub mod controller;
+pub mod experiment;
 pub mod log;
+pub mod measurements;
 pub mod planned;
 pub mod preflight;
 pub mod presets;

@@ -11,6 +11,7 @@ use crate::plant::slipping::SlipPlant;
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulate_with};
 use crate::run::controller::Controller;
 use crate::run::log::{Log, LogRecorder};
+use crate::run::measurements::MeasurementRecorder;
 use crate::run::preflight::check_supply;
 use crate::run::scenario::{PlantSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck};
 use crate::run::summary::SummaryAccumulator;
@@ -44,6 +45,13 @@ impl<const N: usize> Feedback<N> for AnyFeedback<N> {
         match self {
             AnyFeedback::Truth => None,
             AnyFeedback::Sensed(f) => f.measured_wheel_speeds(),
+        }
+    }
+
+    fn last_measurements(&self) -> Option<&crate::sensing::sensors::Measurements<N>> {
+        match self {
+            AnyFeedback::Truth => None,
+            AnyFeedback::Sensed(f) => f.last_measurements(),
         }
     }
 
@@ -278,11 +286,18 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
             if let Some(w) = options.stream_csv.take() {
                 rec = rec.streaming(w);
             }
-            let mut obs = (SummaryAccumulator::new(), rec, (progress, guard));
+            let measured = match options.measurements_csv.take() {
+                Some(w) if estimates => Some(MeasurementRecorder::<N>::new(w).map_err(|e| ScenarioError::LogWrite(e.to_string()))?),
+                _ => None,
+            };
+            let mut obs = (SummaryAccumulator::new(), rec, (progress, guard, measured));
             let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
-            let (summary, rec, (_, guard)) = obs;
+            let (summary, rec, (_, guard, measured)) = obs;
             let (log, written) = rec.finish();
             written.map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            if let Some(m) = measured {
+                m.finish().map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            }
             if let Some(e) = tripped(&guard, matches!(ran, Err(SimError::Stopped { .. }))) {
                 return Err(e);
             }

@@ -384,6 +384,9 @@ pub struct RunOptions<'a> {
     /// Every sample, as a CSV row with the log's columns, written here while the run goes:
     /// memory stays bounded however long the run.
     pub stream_csv: Option<&'a mut dyn std::io::Write>,
+    /// What the sensors produced, as `measurements.csv` rows ([`crate::run::measurements`]),
+    /// written here while the run goes; only for a scenario with sensors (`[feedback]`).
+    pub measurements_csv: Option<&'a mut dyn std::io::Write>,
     /// Called now and then with the fraction of simulated time done, [0, 1].
     pub progress: Option<&'a mut dyn FnMut(f64)>,
     /// Set (e.g. by a Ctrl-C handler) to stop the run at the next sample.

@@ -116,6 +116,11 @@ pub trait Feedback<const N: usize> {
         None
     }
 
+    /// What the sensors produced at the last sample (`None` for the truth).
+    fn last_measurements(&self) -> Option<&Measurements<N>> {
+        None
+    }
+
     /// The voltages the controller answered with, applied until the next sample.
     fn applied(&mut self, _u_v: &SVector<f64, N>) {}
 }
@@ -150,6 +155,7 @@ pub struct Sensed<const N: usize> {
     scale: f64,
     estimate_scale: bool,
     t_last_pose: Option<f64>,
+    last: Option<Measurements<N>>,
 }
 
 impl<const N: usize> Sensed<N> {
@@ -182,6 +188,7 @@ impl<const N: usize> Sensed<N> {
             scale: 1.0,
             estimate_scale: matches!(spec, FeedbackSpec::Fused { estimate_odometry_scale: true, .. }),
             t_last_pose: None,
+            last: None,
         })
     }
 
@@ -278,11 +285,17 @@ impl<const N: usize> Feedback<N> for Sensed<N> {
     fn estimate<P: Plant<N>>(&mut self, t_s: f64, plant: &P, s: &P::State) -> (Estimate<f64>, FeedbackInfo) {
         let w: SVector<f64, N> = plant.wheel_speeds(s);
         let m = self.sensors.sample(t_s, &plant.pose_world(s), &plant.twist_body(s), &w);
-        self.step(&m)
+        let out = self.step(&m);
+        self.last = Some(m);
+        out
     }
 
     fn measured_wheel_speeds(&self) -> Option<SVector<f64, N>> {
         self.wheels
+    }
+
+    fn last_measurements(&self) -> Option<&Measurements<N>> {
+        self.last.as_ref()
     }
 
     fn applied(&mut self, u_v: &SVector<f64, N>) {

@@ -1,0 +1,141 @@
+//! `omnitrack experiment sysid` (a scenario that excites a robot for identification) and
+//! `omnitrack identify` (its model from what the sensors measured).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use omnitrack_core::ModelVariant;
+use omnitrack_sim::RobotSpec;
+use omnitrack_sim::identify::{IdentifyOptions, identify};
+use omnitrack_sim::run::experiment;
+use omnitrack_sim::run::measurements::MeasurementLog;
+use serde_json::json;
+
+use crate::config;
+use crate::output::Staging;
+
+/// The sysid scenario for `robot_path` within `limit_v` and `room_m`, as TOML text (its robot
+/// referenced as `robot.toml` beside it).
+pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, seed: u64) -> Result<String> {
+    if !(limit_v.is_finite() && limit_v > 0.0 && limit_v <= 1e4) {
+        bail!("--voltage-limit-v {limit_v}: must be a finite number in (0, 1e4] V");
+    }
+    if !(room_m.is_finite() && (0.2..=1e3).contains(&room_m)) {
+        bail!("--room-m {room_m}: must be a finite number in [0.2, 1000] m");
+    }
+    let segs = experiment::sysid(robot, limit_v, room_m)?;
+    let duration = experiment::duration_s(&segs);
+    let plant = if robot.contact.is_some() {
+        "kind = \"slipping\"            # floor and contact from the robot's [contact] table"
+    } else {
+        "kind = \"model\"\nmodel = \"consistent\""
+    };
+    let mut t = String::new();
+    writeln!(t, "# System identification for `{}`: open-loop steps, coast-downs and slow ramps along x, y and", robot.name)?;
+    writeln!(t, "# rotation, both signs, then translation and rotation together (omnitrack_sim::run::experiment).")?;
+    writeln!(t, "# Sized to {limit_v} V and {room_m} m of free floor. `omnitrack run` writes what the sensors")?;
+    writeln!(t, "# produced to measurements.csv; `omnitrack identify measurements.csv --robot robot.toml --out DIR`")?;
+    writeln!(t, "# fits the model. On a real robot: run it through the bridge with --record (README).")?;
+    writeln!(t, "name = \"sysid\"")?;
+    writeln!(t, "description = \"identification experiment: steps, coast-downs and ramps along x, y and rotation\"")?;
+    writeln!(t, "robot = \"robot.toml\"")?;
+    writeln!(t, "duration_s = {duration:.3}\n")?;
+    writeln!(t, "[trajectory]   # an open loop follows no reference; this one only anchors the error figures")?;
+    writeln!(t, "kind = \"line\"\nspeed_m_s = 0.0\nramp_s = 0.0\n")?;
+    writeln!(t, "[controller]\nkind = \"open-loop\"\nperiod_s = 0.001\nvoltage_limit_v = {limit_v}\n")?;
+    for s in &segs {
+        let u: Vec<String> = s.u_v.iter().map(|v| format!("{v:.4}")).collect();
+        writeln!(t, "[[controller.segment]]\nat_s = {:.4}\nu_v = [{}]\nramp_s = {:.4}\n", s.at_s, u.join(", "), s.ramp_s)?;
+    }
+    writeln!(t, "[plant]\n{plant}\n")?;
+    writeln!(t, "[feedback]              # the sensors whose measurements are identified from")?;
+    writeln!(t, "kind = \"odometry\"\nseed = {seed}\nslip_threshold_m_s = 0.05\n")?;
+    writeln!(t, "[feedback.encoder]\ncounts_per_motor_rev = 512\nquadrature = true\n")?;
+    writeln!(t, "[feedback.gyro]\nnoise_rad_s = 0.002\nbias_rad_s = 0.0005")?;
+    Ok(t)
+}
+
+/// `omnitrack experiment sysid ROBOT --out DIR`.
+pub fn experiment_sysid(robot_path: &Path, out: &Path, force: bool, limit_v: f64, room_m: f64) -> Result<()> {
+    let robot = config::load_robot(robot_path)?;
+    let text = sysid_scenario(&robot, limit_v, room_m, 1)?;
+    let staging = Staging::begin(out, force)?;
+    std::fs::write(staging.path().join("sysid.toml"), &text)?;
+    std::fs::copy(robot_path, staging.path().join("robot.toml")).with_context(|| format!("copying {}", robot_path.display()))?;
+    staging.commit()?;
+    println!("wrote {}/sysid.toml (and robot.toml); run it: omnitrack run {}/sysid.toml --out DIR", out.display(), out.display());
+    Ok(())
+}
+
+/// A matrix as rows.
+fn rows(m: &omnitrack_core::nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect()).collect()
+}
+
+/// `omnitrack identify FILES --robot GUESS --out DIR`.
+pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, force: bool, as_json: bool) -> Result<()> {
+    if files.is_empty() {
+        bail!("give at least one measurements file");
+    }
+    let robot = config::load_robot(robot_path)?;
+    let mut logs = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+        logs.push(MeasurementLog::parse(&text, &f.display().to_string())?);
+    }
+    let id = identify(&robot, &logs, IdentifyOptions::default())?;
+    let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
+    let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
+    let summary = json!({
+        "robot_guess": robot.name,
+        "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+        "G_inv_E": rows(&dm(&id.g_inv_e)),
+        "G_inv_E_std": rows(&dm(&id.g_inv_e_std)),
+        "G_inv_H_prime": rows(&id.g_inv_h),
+        "G_inv_H_prime_std": rows(&id.g_inv_h_std),
+        "coriolis_m_G_inv_xy": id.coriolis.map(|k| (0..3).map(|r| vec![k[(r, 0)], k[(r, 1)]]).collect::<Vec<_>>()),
+        "r2_holdout": {"x": id.r2_holdout[0], "y": id.r2_holdout[1], "theta": id.r2_holdout[2]},
+        "windows": {"fitted": id.windows.0, "held_out": id.windows.1, "left_out_for_slip": id.windows.2},
+        "guess": {"G_inv_E": guess.0, "G_inv_H_prime": guess.1},
+    });
+    if let Some(out) = out {
+        let staging = Staging::begin(out, force)?;
+        std::fs::write(staging.path().join("identification.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+        staging.commit()?;
+    }
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "identified from {} windows ({} held out, {} left out for slip); held-out R^2 x {:.4}, y {:.4}, theta {:.4}",
+            id.windows.0, id.windows.1, id.windows.2, id.r2_holdout[0], id.r2_holdout[1], id.r2_holdout[2]
+        );
+        println!("G^-1 E (1/s):");
+        for r in 0..3 {
+            println!(
+                "  {}",
+                (0..3).map(|c| format!("{:>10.4} +- {:<8.4}", id.g_inv_e[(r, c)], id.g_inv_e_std[(r, c)])).collect::<String>()
+            );
+        }
+        println!("G^-1 H' (per V):");
+        for r in 0..3 {
+            println!(
+                "  {}",
+                (0..id.g_inv_h.ncols())
+                    .map(|c| format!("{:>10.5} +- {:<8.5}", id.g_inv_h[(r, c)], id.g_inv_h_std[(r, c)]))
+                    .collect::<String>()
+            );
+        }
+    }
+    Ok(())
+}
+
+type Rows = Vec<Vec<f64>>;
+
+fn guess_matrices<const N: usize>(robot: &RobotSpec) -> Result<(Rows, Rows)> {
+    let m = robot.model::<N>(ModelVariant::Consistent)?;
+    let a = m.g_inv() * m.e();
+    let b = m.g_inv() * m.h_prime();
+    Ok(((0..3).map(|r| (0..3).map(|c| a[(r, c)]).collect()).collect(), (0..3).map(|r| (0..N).map(|c| b[(r, c)]).collect()).collect()))
+}

@@ -1,0 +1,220 @@
+//! Identification of a robot's model from what its sensors measured and the voltages it was
+//! given ([`crate::run::measurements`]).
+//!
+//! The model is `V̇ = −A V − K (−ω V_y, ω V_x) + B U` in the body frame, with `A = G⁻¹E`,
+//! `B = G⁻¹H'` and `K = m G⁻¹[:, 0..2]` (eq. (17) solved for `V̇`). From voltages and motion
+//! alone only these are identifiable: scaling G, E and H' together changes nothing a
+//! controller does.
+//!
+//! The fit works on the integral of the model over short windows, so it never differentiates
+//! a quantised encoder speed: over a window, `ΔV = −A ∫V − K ∫c + B ∫U`. The twist comes from
+//! the wheel spins by least squares through the layout (`V = J⁺ R w`); a window in which the
+//! wheels disagree with any rigid motion (the odometry's slip signal `‖(I − J J⁺) R w‖` above
+//! a threshold) is left out. Ordinary least squares of the other windows gives
+//! the parameters and their standard deviations; every fourth window, held out, gives R².
+
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
+
+use crate::run::measurements::MeasurementLog;
+use crate::run::scenario::{RobotSpec, ScenarioError};
+
+/// How the fit is made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdentifyOptions {
+    /// Window length, s.
+    pub window_s: f64,
+    /// Share of the windows held out for R² (every 1/holdout-th), [0.05, 0.5].
+    pub holdout: f64,
+    /// Slip signal above which a window is left out, m/s.
+    pub slip_threshold_m_s: f64,
+}
+
+impl Default for IdentifyOptions {
+    fn default() -> Self {
+        Self { window_s: 0.05, holdout: 0.25, slip_threshold_m_s: 0.05 }
+    }
+}
+
+/// An identified model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Identified {
+    /// `G⁻¹E`, 1/s (rows x, y, θ).
+    pub g_inv_e: Matrix3<f64>,
+    /// Its standard deviations.
+    pub g_inv_e_std: Matrix3<f64>,
+    /// `G⁻¹H'`, rows x, y (m/s² per V) and θ (rad/s² per V), one column per wheel.
+    pub g_inv_h: DMatrix<f64>,
+    /// Its standard deviations.
+    pub g_inv_h_std: DMatrix<f64>,
+    /// `m G⁻¹[:, 0..2]`, the velocity-product coefficients (`None`: not excited, left out).
+    pub coriolis: Option<SMatrix<f64, 3, 2>>,
+    /// R² of the held-out windows' velocity changes, per axis (x, y, θ).
+    pub r2_holdout: [f64; 3],
+    /// Windows fitted, held out, and left out for slip.
+    pub windows: (usize, usize, usize),
+}
+
+/// Why a log cannot be identified.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IdentifyError {
+    /// The log's wheel count is not the robot's.
+    #[error("the measurements have {log} wheels, the robot file {robot}")]
+    Wheels {
+        /// In the log.
+        log: usize,
+        /// In the robot file.
+        robot: usize,
+    },
+    /// Too little data.
+    #[error(
+        "too short: {windows} usable windows of {window_s} s; identification needs at least {need} (give a longer log, e.g. `omnitrack experiment sysid`)"
+    )]
+    Short {
+        /// Usable windows.
+        windows: usize,
+        /// Window length.
+        window_s: f64,
+        /// Needed.
+        need: usize,
+    },
+    /// An axis never moved.
+    #[error("no excitation in {axis}: its speed never exceeded {threshold} (the experiment must drive x, y and rotation, both signs)")]
+    Excitation {
+        /// x, y or rotation.
+        axis: &'static str,
+        /// The threshold.
+        threshold: &'static str,
+    },
+    /// The robot's layout.
+    #[error(transparent)]
+    Robot(#[from] ScenarioError),
+}
+
+/// Identifies `A`, `B` (and `K`) for `robot`'s layout from `logs`.
+pub fn identify(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOptions) -> Result<Identified, IdentifyError> {
+    crate::with_wheel_count!(robot.wheel_count(), identify_n(robot, logs, opts), n => Err(IdentifyError::Robot(ScenarioError::WheelCount(n))))
+}
+
+fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOptions) -> Result<Identified, IdentifyError> {
+    let layout = robot.layout::<N>()?;
+    let j = layout.j();
+    let jtj_inv = (j.transpose() * j).try_inverse().ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
+    let pinv = jtj_inv * j.transpose();
+    let radius = robot.params.wheel_radius;
+    // regressor rows (−∫V, ∫U, −∫c) and targets ΔV, window by window, in time order
+    let mut rows: Vec<(Vec<f64>, Vector3<f64>)> = Vec::new();
+    let mut slipped = 0;
+    let (mut peak_v, mut peak_w) = (Vector3::<f64>::zeros(), 0.0_f64);
+    for log in logs {
+        if log.wheels != N {
+            return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
+        }
+        let n = log.len();
+        if n < 3 {
+            continue;
+        }
+        let twist: Vec<Vector3<f64>> =
+            log.wheel_speeds_rad_s.iter().map(|w| pinv * SVector::<f64, N>::from_iterator(w.iter().map(|x| x * radius))).collect();
+        let slip: Vec<f64> = log
+            .wheel_speeds_rad_s
+            .iter()
+            .zip(&twist)
+            .map(|(w, v)| (SVector::<f64, N>::from_iterator(w.iter().map(|x| x * radius)) - j * v).norm())
+            .collect();
+        for v in &twist {
+            peak_v = peak_v.zip_map(v, |a, b| a.max(b.abs()));
+            peak_w = peak_w.max(v.z.abs());
+        }
+        let dt_mean = (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64;
+        let m = ((opts.window_s / dt_mean).round() as usize).max(1);
+        let mut k = 1;
+        while k + m < n {
+            // the measured speeds are period averages (at t − dt/2): the window runs between
+            // rows k and k + m on that shifted clock; the voltage held from row j − 1 covers
+            // the half period before row j's measurement time
+            if slip[k..=k + m].iter().any(|&s| s > opts.slip_threshold_m_s) {
+                slipped += 1;
+                k += m;
+                continue;
+            }
+            let mut int_v = Vector3::zeros();
+            let mut int_c = nalgebra::Vector2::zeros();
+            let mut int_u = vec![0.0; N];
+            for i in k..k + m {
+                let dt = log.t_s[i + 1] - log.t_s[i];
+                let (a, b) = (twist[i], twist[i + 1]);
+                int_v += (a + b) * (0.5 * dt);
+                let c = |v: &Vector3<f64>| nalgebra::Vector2::new(-v.z * v.y, v.z * v.x);
+                int_c += (c(&a) + c(&b)) * (0.5 * dt);
+                // from t_i − dt/2 to t_{i+1} − dt/2: half of u_{i−1}, half of u_i
+                let dt_prev = log.t_s[i] - log.t_s[i - 1];
+                for (w, slot) in int_u.iter_mut().enumerate() {
+                    *slot += 0.5 * dt_prev * log.voltages_v[i - 1][w] + 0.5 * dt * log.voltages_v[i][w];
+                }
+            }
+            let mut x = vec![-int_v.x, -int_v.y, -int_v.z];
+            x.extend(int_u);
+            x.extend([-int_c.x, -int_c.y]);
+            rows.push((x, twist[k + m] - twist[k]));
+            k += m;
+        }
+    }
+    for (axis, v, threshold, name) in [(0, 0.05, "0.05 m/s", "x"), (1, 0.05, "0.05 m/s", "y"), (2, 0.2, "0.2 rad/s", "rotation")] {
+        if peak_v[axis] < v {
+            return Err(IdentifyError::Excitation { axis: name, threshold });
+        }
+    }
+    let _ = peak_w;
+    let p_full = 3 + N + 2;
+    let need = 4 * p_full;
+    // held out: every k-th window (k = 1 / holdout), so they see the same excitation as the fit
+    let every = (1.0 / opts.holdout.clamp(0.05, 0.5)).round() as usize;
+    let (fit_rows, held_rows): (Vec<_>, Vec<_>) = rows.iter().cloned().enumerate().partition(|(i, _)| i % every != every - 1);
+    let fit_rows: Vec<_> = fit_rows.into_iter().map(|(_, r)| r).collect();
+    let held_rows: Vec<_> = held_rows.into_iter().map(|(_, r)| r).collect();
+    let (held, fit_n) = (held_rows.len(), fit_rows.len());
+    if fit_n < need {
+        return Err(IdentifyError::Short { windows: rows.len(), window_s: opts.window_s, need: need + need / 3 });
+    }
+    // the velocity-product columns: kept only if excited (they are zero when the robot never
+    // turns while it translates)
+    let cor_scale: f64 = rows.iter().map(|(x, _)| x[3 + N].abs() + x[4 + N].abs()).sum::<f64>();
+    let lin_scale: f64 = rows.iter().map(|(x, _)| x[0].abs() + x[1].abs()).sum::<f64>();
+    let with_cor = cor_scale > 0.05 * lin_scale;
+    let p = if with_cor { p_full } else { 3 + N };
+    let design = |r: &[(Vec<f64>, Vector3<f64>)]| {
+        let x = DMatrix::from_fn(r.len(), p, |i, c| r[i].0[c]);
+        let y = DMatrix::from_fn(r.len(), 3, |i, c| r[i].1[c]);
+        (x, y)
+    };
+    let (x, y) = design(&fit_rows);
+    // least squares by SVD (columns of different units: scaled to unit norm first)
+    let scale = DVector::from_fn(p, |c, _| x.column(c).norm().max(1e-300));
+    let xs = DMatrix::from_fn(x.nrows(), p, |i, c| x[(i, c)] / scale[c]);
+    let svd = xs.clone().svd(true, true);
+    let theta_s = svd.solve(&y, 1e-12).expect("SVD with U and V");
+    let theta = DMatrix::from_fn(p, 3, |c, d| theta_s[(c, d)] / scale[c]);
+    let resid = &y - &x * &theta;
+    let dof = (x.nrows() - p) as f64;
+    let xtx_inv = (xs.transpose() * &xs).try_inverse().unwrap_or_else(|| DMatrix::zeros(p, p));
+    let std = DMatrix::from_fn(p, 3, |c, d| {
+        let s2 = resid.column(d).norm_squared() / dof;
+        (s2 * xtx_inv[(c, c)]).max(0.0).sqrt() / scale[c]
+    });
+    // R² on the held-out windows
+    let (xh, yh) = design(&held_rows);
+    let pred = &xh * &theta;
+    let r2 = core::array::from_fn(|d| {
+        let col = yh.column(d);
+        let mean = col.mean();
+        let tot: f64 = col.iter().map(|v| (v - mean).powi(2)).sum();
+        let res: f64 = col.iter().zip(pred.column(d).iter()).map(|(a, b)| (a - b).powi(2)).sum();
+        if tot > 0.0 { 1.0 - res / tot } else { f64::NAN }
+    });
+    let g_inv_e = Matrix3::from_fn(|d, c| theta[(c, d)]);
+    let g_inv_e_std = Matrix3::from_fn(|d, c| std[(c, d)]);
+    let g_inv_h = DMatrix::from_fn(3, N, |d, w| theta[(3 + w, d)]);
+    let g_inv_h_std = DMatrix::from_fn(3, N, |d, w| std[(3 + w, d)]);
+    let coriolis = with_cor.then(|| SMatrix::<f64, 3, 2>::from_fn(|d, c| theta[(3 + N + c, d)]));
+    Ok(Identified { g_inv_e, g_inv_e_std, g_inv_h, g_inv_h_std, coriolis, r2_holdout: r2, windows: (fit_n, held, slipped) })
+}

@@ -1,0 +1,125 @@
+//! Experiments that excite a robot for identification: open-loop voltage schedules.
+//!
+//! `sysid`: along x, y and rotation, each sign in turn, a step to half the supply held until
+//! the robot nears its top speed (or half the room), a coast-down at 0 V, the same step the
+//! other way back, and a slow ramp (quasistatic); then translation and rotation together, both
+//! ways, which is what shows the velocity-product terms. Every step's voltages are the
+//! minimum-norm allocation of a force along its axis, so the other axes stay still.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+use omnitrack_core::ModelVariant;
+
+use crate::run::scenario::{RobotSpec, ScenarioError};
+
+/// One segment of a schedule: from `at_s` the voltages go to `u_v` over `ramp_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// When, s.
+    pub at_s: f64,
+    /// Voltages, V.
+    pub u_v: Vec<f64>,
+    /// Ramp, s.
+    pub ramp_s: f64,
+}
+
+/// The sysid schedule for `robot` within `limit_v` and `room_m` (the free floor's side, m).
+pub fn sysid(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Result<Vec<Segment>, ScenarioError> {
+    crate::with_wheel_count!(robot.wheel_count(), sysid_n(robot, limit_v, room_m), n => Err(ScenarioError::WheelCount(n)))
+}
+
+fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Result<Vec<Segment>, ScenarioError> {
+    let model = robot.model::<N>(ModelVariant::Consistent)?;
+    // voltages pushing along a generalised-force direction, scaled so the largest is `v`
+    let along = |dir: Vector3<f64>, v: f64| -> SVector<f64, N> {
+        let u = model.allocate(&dir);
+        u * (v / u.amax().max(1e-12))
+    };
+    // the steady speed under u (no rotation coupling at steady state along one axis)
+    let steady =
+        |u: &SVector<f64, N>| -> Vector3<f64> { model.e().try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros) * (model.h_prime() * u) };
+    let tau = (model.g()[(0, 0)] / model.e()[(0, 0)]).max(1e-3);
+    let half = 0.5 * limit_v;
+    let mut segs = Vec::new();
+    let mut t = 0.2;
+    let zero = vec![0.0; N];
+    let mut push =
+        |at: f64, u: &SVector<f64, N>, ramp: f64| segs.push(Segment { at_s: at, u_v: u.iter().copied().collect(), ramp_s: ramp });
+    let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
+    for (i, axis) in axes.iter().enumerate() {
+        for sign in [1.0, -1.0] {
+            let u = along(axis * sign, half);
+            let v = steady(&u);
+            // translation: at most half the room at the step's top speed; rotation: 4 τ
+            let speed = if i < 2 { v.xy().norm() } else { 0.0 };
+            let hold = if speed > 0.0 { (0.5 * room_m / speed).min(4.0 * tau).max(tau) } else { 4.0 * tau };
+            push(t, &u, 0.0);
+            push(t + hold, &SVector::zeros(), 0.0);
+            t += hold + 4.0 * tau;
+            push(t, &(-u), 0.0);
+            push(t + hold, &SVector::zeros(), 0.0);
+            t += hold + 4.0 * tau;
+            // quasistatic: a slow ramp up to half the supply and back, its distance within the room
+            let ramp = (room_m / speed.max(1e-9)).clamp(10.0 * tau, 1.0);
+            push(t, &(u * 0.6), ramp);
+            push(t + ramp, &SVector::zeros(), ramp);
+            t += 2.0 * ramp + 4.0 * tau;
+            push(t, &(-u * 0.6), ramp);
+            push(t + ramp, &SVector::zeros(), ramp);
+            t += 2.0 * ramp + 4.0 * tau;
+        }
+    }
+    // pseudo-random switching between ±half the supply every τ to 3τ along each axis and
+    // both translations with rotation: transients, which tell G⁻¹E from G⁻¹H' (in a steady
+    // state only their ratio shows); zero mean, so the robot stays near where it is
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = || {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 33) as f64 / (1u64 << 31) as f64
+    };
+    for dir in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 0.0, 1.0), Vector3::new(0.0, 1.0, -1.0)] {
+        let u = along(dir, half);
+        let mut sign = 1.0;
+        for _ in 0..48 {
+            push(t, &(u * sign), 0.0);
+            t += tau * (1.0 + 2.0 * next());
+            sign = -sign;
+        }
+        push(t, &SVector::zeros(), 0.0);
+        t += 4.0 * tau;
+    }
+    // the voltages' null space (H' n = 0: no force on the body, the wheels push against each
+    // other): shows B's last directions, which no motion along x, y or θ does
+    let p = SMatrix::<f64, N, N>::identity() - model.allocation_matrix() * model.h_prime();
+    let mut basis: Vec<SVector<f64, N>> = Vec::new();
+    for k in 0..N {
+        let mut v = p.column(k).into_owned();
+        for b in &basis {
+            v -= b * b.dot(&v);
+        }
+        if v.norm() > 1e-6 {
+            basis.push(v.normalize());
+        }
+    }
+    for n in &basis {
+        for sign in [1.0, -1.0] {
+            let u = n * (sign * 0.3 * limit_v / n.amax());
+            push(t, &u, 0.0);
+            push(t + 4.0 * tau, &SVector::zeros(), 0.0);
+            t += 8.0 * tau;
+        }
+    }
+    // translation and rotation together: the velocity products
+    for (a, b) in [(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)] {
+        let u = along(Vector3::new(a, 0.0, 0.0), 0.3 * limit_v) + along(Vector3::new(0.0, 0.0, b), 0.3 * limit_v);
+        push(t, &u, 0.0);
+        push(t + 4.0 * tau, &SVector::zeros(), 0.0);
+        t += 8.0 * tau;
+    }
+    let _ = zero;
+    Ok(segs)
+}
+
+/// The schedule's end, s (the last segment and its settling).
+pub fn duration_s(segments: &[Segment]) -> f64 {
+    segments.last().map_or(0.0, |s| s.at_s + s.ramp_s + 0.5)
+}
