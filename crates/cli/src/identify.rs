@@ -73,8 +73,52 @@ fn rows(m: &omnitrack_core::nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|r| (0..m.ncols()).map(|c| m[(r, c)]).collect()).collect()
 }
 
-/// `omnitrack identify FILES --robot GUESS --out DIR`.
-pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, force: bool, as_json: bool) -> Result<()> {
+/// `text` (a robot file) with `section.key` (or another key of the same field in that
+/// section, as the file spells it) set to `value_si`, in the file's unit; comments kept.
+fn set_key(text: &str, field: &str, value_si: f64) -> Result<String> {
+    let keys: Vec<&config::robot::RobotKey> = config::robot::ROBOT_KEYS.iter().filter(|k| k.field == field).collect();
+    let mut section = String::new();
+    let mut out = String::with_capacity(text.len());
+    let mut done = false;
+    for line in text.lines() {
+        let trimmed = line.trim_start();
+        if trimmed.starts_with('[') {
+            section = trimmed.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+        let hit = keys.iter().find(|k| {
+            let (sec, name) = k.key.split_once('.').unwrap_or(("", k.key));
+            sec == section && trimmed.starts_with(name) && trimmed[name.len()..].trim_start().starts_with('=')
+        });
+        match hit {
+            Some(k) if !done => {
+                let (lhs, rest) = line.split_once('=').expect("a key line");
+                let comment = rest.find('#').map(|i| &rest[i..]).unwrap_or("");
+                let value = value_si / k.si_per_unit;
+                out.push_str(&format!("{lhs}= {value:.6}{}{comment}\n", if comment.is_empty() { "" } else { "   " }));
+                done = true;
+            }
+            _ => {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    if !done {
+        bail!("the guess robot file has no key for `{field}` to set");
+    }
+    Ok(out)
+}
+
+/// `omnitrack identify FILES --robot GUESS --out DIR`; `fix`: `body.mass_kg=VALUE`, for the
+/// physical parameters and `DIR/robot.toml`.
+pub fn run(
+    files: &[std::path::PathBuf],
+    robot_path: &Path,
+    out: Option<&Path>,
+    force: bool,
+    as_json: bool,
+    fix: Option<&str>,
+) -> Result<()> {
     if files.is_empty() {
         bail!("give at least one measurements file");
     }
@@ -85,6 +129,23 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
         logs.push(MeasurementLog::parse(&text, &f.display().to_string())?);
     }
     let id = identify(&robot, &logs, IdentifyOptions::default())?;
+    let mass = match fix {
+        None => None,
+        Some(f) => {
+            let Some(v) = f.strip_prefix("body.mass_kg=") else {
+                bail!("--fix {f}: only body.mass_kg=VALUE can be fixed so far (the one quantity voltages and motion cannot show)");
+            };
+            let m: f64 = v.trim().parse().map_err(|_| anyhow::anyhow!("--fix body.mass_kg={v}: not a number"))?;
+            if !(m.is_finite() && m > 0.0 && m <= 1e4) {
+                bail!("--fix body.mass_kg={v}: must be a finite number in (0, 1e4] kg");
+            }
+            Some(m)
+        }
+    };
+    let phys = match mass {
+        Some(m) => Some(omnitrack_sim::identify::physical(&id, &robot, m)?),
+        None => None,
+    };
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
     let summary = json!({
@@ -98,10 +159,44 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
         "r2_holdout": {"x": id.r2_holdout[0], "y": id.r2_holdout[1], "theta": id.r2_holdout[2]},
         "windows": {"fitted": id.windows.0, "held_out": id.windows.1, "left_out_for_slip": id.windows.2},
         "guess": {"G_inv_E": guess.0, "G_inv_H_prime": guess.1},
+        "physical": phys.map(|p| json!({
+            "mass_kg": p.mass_kg,
+            "inertia_kg_m2": p.inertia_kg_m2,
+            "rotor_inertia_kg_m2": p.rotor_inertia_kg_m2,
+            "torque_constant_nm_per_a": p.torque_constant_nm_per_a,
+            "armature_resistance_ohm": robot.params.armature_resistance,
+            "back_emf_constant_v_s_per_rad": robot.params.back_emf_constant,
+            "mu_t": p.hub_friction,
+            "mu_f": p.roller_friction,
+            "misfit": p.misfit,
+            "kept_from_the_guess": ["armature_resistance_ohm", "back_emf_constant", "rotor_inertia", "geometry", "contact"],
+        })),
     });
     if let Some(out) = out {
         let staging = Staging::begin(out, force)?;
         std::fs::write(staging.path().join("identification.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+        if let Some(p) = &phys {
+            let mut text = std::fs::read_to_string(robot_path).with_context(|| format!("reading {}", robot_path.display()))?;
+            for (field, v) in [
+                ("mass", p.mass_kg),
+                ("inertia_z", p.inertia_kg_m2),
+                ("torque_constant", p.torque_constant_nm_per_a),
+                ("hub_friction", p.hub_friction),
+                ("roller_friction", p.roller_friction),
+            ] {
+                text = set_key(&text, field, v)?;
+            }
+            let header = format!(
+                "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and contact kept from {}).\n",
+                files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "),
+                p.mass_kg,
+                robot_path.display()
+            );
+            let written = staging.path().join("robot.toml");
+            std::fs::write(&written, header + &text)?;
+            // every command must accept it
+            config::load_robot(&written).with_context(|| "the identified robot file does not read back")?;
+        }
         staging.commit()?;
     }
     if as_json {

@@ -97,6 +97,9 @@ enum Command {
         /// Print the identification as JSON.
         #[arg(long)]
         json: bool,
+        /// One known quantity, `body.mass_kg=VALUE`: then also the physical parameters and DIR/robot.toml.
+        #[arg(long)]
+        fix: Option<String>,
     },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
@@ -293,7 +296,9 @@ fn dispatch(cmd: Command) -> Result<()> {
         Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m } => {
             omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m)
         }
-        Command::Identify { files, robot, out, force, json } => omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json),
+        Command::Identify { files, robot, out, force, json, fix } => {
+            omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, fix.as_deref())
+        }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Control { stdio, scenario, record } => {
             if !stdio {

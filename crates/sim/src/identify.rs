@@ -218,3 +218,122 @@ fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: 
     let coriolis = with_cor.then(|| SMatrix::<f64, 3, 2>::from_fn(|d, c| theta[(3 + N + c, d)]));
     Ok(Identified { g_inv_e, g_inv_e_std, g_inv_h, g_inv_h_std, coriolis, r2_holdout: r2, windows: (fit_n, held, slipped) })
 }
+
+/// The physical parameters that reproduce an identified model, given the robot's mass (the
+/// one quantity voltages and motion cannot show), its geometry and its motor's armature
+/// resistance, back-EMF constant and rotor inertia (only `k2 / R_a` and the sum of back-EMF
+/// and hub damping are identifiable, and with the mass fixed the rotor inertia only through
+/// the weakly excited velocity products; these three are kept from the guess).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Physical {
+    /// Mass, kg (as fixed).
+    pub mass_kg: f64,
+    /// Yaw inertia, kg m².
+    pub inertia_kg_m2: f64,
+    /// Motor + gear + wheel inertia at the motor shaft, kg m².
+    pub rotor_inertia_kg_m2: f64,
+    /// Torque constant, N m/A (with the guess's armature resistance).
+    pub torque_constant_nm_per_a: f64,
+    /// Hub friction at the motor shaft, N m per m/s of contact speed.
+    pub hub_friction: f64,
+    /// Roller friction, likewise.
+    pub roller_friction: f64,
+    /// How far the structured model misses the identified matrices: the largest entry error of
+    /// `G⁻¹E` and `G⁻¹H'` rebuilt from these, relative to each row's largest entry.
+    pub misfit: f64,
+}
+
+/// Why physical parameters cannot be had.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PhysicalError {
+    /// A parameter came out outside its physical range.
+    #[error("the fit gives {what} = {value:.4}, outside its physical range: the log or the guess's geometry is off")]
+    Range {
+        /// Which.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The layout.
+    #[error(transparent)]
+    Robot(#[from] ScenarioError),
+}
+
+/// [`Physical`] for `id` on `guess`'s geometry and motor, with `mass_kg`.
+pub fn physical(id: &Identified, guess: &RobotSpec, mass_kg: f64) -> Result<Physical, PhysicalError> {
+    crate::with_wheel_count!(guess.wheel_count(), physical_n(id, guess, mass_kg), n => Err(PhysicalError::Robot(ScenarioError::WheelCount(n))))
+}
+
+fn physical_n<const N: usize>(id: &Identified, guess: &RobotSpec, mass_kg: f64) -> Result<Physical, PhysicalError> {
+    let layout = guess.layout::<N>()?;
+    let (j, h, hf) = (layout.j(), layout.h(), layout.h_f());
+    let hj: Matrix3<f64> = h * j;
+    let hfhf: Matrix3<f64> = hf.transpose() * hf;
+    let b = SMatrix::<f64, 3, N>::from_fn(|r, c| id.g_inv_h[(r, c)]);
+    let hjb = hj * b;
+    // (diag(m, m, I) + m_r HJ) B = k_u H with the rotor's reflected inertia m_r from the
+    // guess: linear in (I, k_u). (With the mass fixed, the mass and the rotor inertia are told
+    // apart only by the velocity-product terms, m/(m + 2 m_r) here 0.98, which the experiment
+    // shows to about 10 %: the rotor inertia is kept, as the datasheet gives it.)
+    let m_r = omnitrack_core::Drive::new(&guess.params).reflected_inertia;
+    let mut x = DMatrix::zeros(3 * N, 2);
+    let mut y = DVector::zeros(3 * N);
+    for r in 0..3 {
+        for c in 0..N {
+            let k = r * N + c;
+            x[(k, 0)] = if r == 2 { b[(2, c)] } else { 0.0 };
+            x[(k, 1)] = -h[(r, c)];
+            y[k] = -m_r * hjb[(r, c)] - if r < 2 { mass_kg * b[(r, c)] } else { 0.0 };
+        }
+    }
+    let sol = x.svd(true, true).solve(&y, 1e-14).expect("SVD with U and V");
+    let (inertia, k_u) = (sol[0], sol[1]);
+    for (what, value) in [("the yaw inertia (kg m^2)", inertia), ("the force per volt (N/V)", k_u)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(PhysicalError::Range { what, value });
+        }
+    }
+    let g = Matrix3::from_diagonal(&Vector3::new(mass_kg, mass_kg, inertia)) + hj * m_r;
+    let e = g * id.g_inv_e;
+    // E = c_h HJ + c_r H_Fᵀ H_F, least squares over its nine entries
+    let xe = DMatrix::from_fn(9, 2, |k, c| if c == 0 { hj[(k / 3, k % 3)] } else { hfhf[(k / 3, k % 3)] });
+    let ye = DVector::from_fn(9, |k, _| e[(k / 3, k % 3)]);
+    let se = xe.svd(true, true).solve(&ye, 1e-14).expect("SVD with U and V");
+    let (c_h, c_r) = (se[0], se[1]);
+    let p = &guess.params;
+    let (r, n) = (p.wheel_radius, p.gear_ratio);
+    let k2 = k_u * r * p.armature_resistance / n;
+    let back_emf = n * n * k2 * p.back_emf_constant / (r * r * p.armature_resistance);
+    let hub = (c_h - back_emf) * r / n;
+    let roller = c_r * r / n;
+    for (what, value) in [("the hub friction mu_t", hub), ("the roller friction mu_f", roller)] {
+        if !(value.is_finite() && value >= -1e-9) {
+            return Err(PhysicalError::Range { what, value });
+        }
+    }
+    // how well the structure reproduces the fit
+    let e_back = hj * c_h + hfhf * c_r;
+    let g_inv = g.try_inverse().unwrap_or_else(Matrix3::zeros);
+    let (a2, b2) = (g_inv * e_back, g_inv * (h * k_u));
+    let rel = |got: f64, want: f64, scale: f64| (got - want).abs() / scale.max(1e-300);
+    let mut misfit: f64 = 0.0;
+    for row in 0..3 {
+        let sa = (0..3).fold(0.0_f64, |m, c| m.max(id.g_inv_e[(row, c)].abs()));
+        let sb = (0..N).fold(0.0_f64, |m, c| m.max(id.g_inv_h[(row, c)].abs()));
+        for c in 0..3 {
+            misfit = misfit.max(rel(a2[(row, c)], id.g_inv_e[(row, c)], sa));
+        }
+        for c in 0..N {
+            misfit = misfit.max(rel(b2[(row, c)], id.g_inv_h[(row, c)], sb));
+        }
+    }
+    Ok(Physical {
+        mass_kg,
+        inertia_kg_m2: inertia,
+        rotor_inertia_kg_m2: m_r * r * r / (n * n),
+        torque_constant_nm_per_a: k2,
+        hub_friction: hub.max(0.0),
+        roller_friction: roller.max(0.0),
+        misfit,
+    })
+}

@@ -66,6 +66,7 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         .arg(run.join("measurements.csv"))
         .arg("--robot")
         .arg(repo().join("configs/robots/paper.toml"))
+        .args(["--fix", "body.mass_kg=22"])
         .arg("--out")
         .arg(&out)
         .arg("--json")
@@ -88,6 +89,36 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         let r2 = id["r2_holdout"][axis].as_f64().unwrap();
         assert!(r2 > 0.98, "held-out R^2 in {axis}: {r2}");
     }
+    // the physical parameters with the mass fixed: the plant's within 1 %
+    let phys = &id["physical"];
+    for (key, want) in [("inertia_kg_m2", 0.2709), ("mu_t", 0.494), ("mu_f", 0.147), ("torque_constant_nm_per_a", 0.0364 * 1.11 / 1.1655)] {
+        let got = phys[key].as_f64().unwrap();
+        assert!((got / want - 1.0).abs() < 0.01, "{key}: {got} against the plant's {want}");
+    }
+    // closing the loop: Fig. 5 on the plant robot, the CTLC built from the identified robot
+    // file, from the true one and from the guess
+    let fig5 = std::fs::read_to_string(repo().join("configs/scenarios/fig5.toml")).unwrap();
+    let rms = |controller_robot: &std::path::Path, name: &str| -> f64 {
+        let edited = fig5.replacen("robot = \"../robots/paper.toml\"", &format!("robot = \"{}\"", robot_path.display()), 1).replacen(
+            "kind = \"ctlc\"",
+            &format!("kind = \"ctlc\"\nrobot = \"{}\"", controller_robot.display()),
+            1,
+        );
+        let path = tmp(name).join("fig5.toml");
+        std::fs::write(&path, edited).unwrap();
+        let dir = tmp(&format!("{name}-out"));
+        let o = bin().arg("run").arg(&path).arg("--out").arg(&dir).output().unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o).1);
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        s["rms_position_error_m"].as_f64().unwrap()
+    };
+    let (identified, truth, guessed) = (
+        rms(&out.join("robot.toml"), "loop-id"),
+        rms(&robot_path, "loop-true"),
+        rms(&repo().join("configs/robots/paper.toml"), "loop-guess"),
+    );
+    assert!((identified / truth - 1.0).abs() < 0.1, "rms error {identified} m with the identified robot, {truth} m with the true one");
+    assert!(guessed > 2.0 * truth, "the guess tracks worse: {guessed} m");
 }
 
 #[test]
