@@ -201,7 +201,7 @@ mod tests {
     use crate::model::{DynamicModel, ModelVariant};
     use crate::params::RobotParams;
     use crate::plan::feasible::MotionLimits;
-    use crate::plan::timing::body_motion;
+    use crate::plan::timing::tests::worst_use;
 
     pub(crate) fn set(mu: f64) -> FeasibleSet<f64, 4> {
         let p = RobotParams::paper();
@@ -216,15 +216,6 @@ mod tests {
             margin: 0.15,
         };
         FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
-    }
-
-    /// The worst use of the limits over 4,000 samples of `plan`.
-    fn worst_use<Tr: Trajectory<f64>>(s: &FeasibleSet<f64, 4>, plan: &Tr, duration: f64) -> f64 {
-        (0..=4000).fold(0.0, |w: f64, k| {
-            let (v, a) = body_motion(&plan.sample(duration * k as f64 / 4000.0));
-            let f = s.check(&v, &a);
-            w.max(f.voltage_use.max(f.traction_use))
-        })
     }
 
     #[test]

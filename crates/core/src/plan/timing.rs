@@ -499,4 +499,4 @@ pub fn body_motion<T: Real>(r: &Reference<T>) -> (Vector3<T>, Vector3<T>) {
 
 #[cfg(test)]
 #[path = "timing_tests.rs"]
-mod tests;
+pub(crate) mod tests;

@@ -66,14 +66,18 @@ fn the_interval_is_exactly_where_the_feasible_set_says_yes() {
     assert!(checked > 100, "too few feasible draws: {checked}");
 }
 
-/// The worst use of the limits over 4,000 samples, and the end reference.
-fn audit<P: Path<f64>, const K: usize>(s: &FeasibleSet<f64, 4>, plan: &Timed<P, f64, K>) -> f64 {
-    let d = plan.duration_s();
+/// The worst use of the limits over 4,000 samples of `plan` over `duration` (the planners'
+/// tests share it).
+pub(crate) fn worst_use<Tr: Trajectory<f64>>(s: &FeasibleSet<f64, 4>, plan: &Tr, duration: f64) -> f64 {
     (0..=4000).fold(0.0, |w: f64, k| {
-        let (v, a) = body_motion(&plan.sample(d * k as f64 / 4000.0));
+        let (v, a) = body_motion(&plan.sample(duration * k as f64 / 4000.0));
         let f = s.check(&v, &a);
         w.max(f.voltage_use.max(f.traction_use))
     })
+}
+
+fn audit<P: Path<f64>, const K: usize>(s: &FeasibleSet<f64, 4>, plan: &Timed<P, f64, K>) -> f64 {
+    worst_use(s, plan, plan.duration_s())
 }
 
 #[test]
