@@ -94,25 +94,9 @@ pub fn world_state<T: Real>(pose_world: &Vector3<T>, twist_body: &Vector3<T>) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::drive::Drive;
-    use crate::geometry::WheelLayout;
-    use crate::model::{DynamicModel, ModelVariant};
-    use crate::params::RobotParams;
-    use crate::plan::feasible::MotionLimits;
 
     fn set() -> FeasibleSet<f64, 4> {
-        let p = RobotParams::paper();
-        let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-        let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-        let limits = MotionLimits {
-            voltage_limit_v: 24.0,
-            floor_mu: 1.0,
-            cog_height_m: 0.12,
-            gravity_m_s2: 9.81,
-            roller_grip_ratio: 1.0,
-            margin: 0.15,
-        };
-        FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
+        crate::plan::timing::tests::paper_set(1.0, 0.15, 1.0)
     }
 
     #[test]

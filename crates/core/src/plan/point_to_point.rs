@@ -196,26 +196,10 @@ impl<T: Real> Trajectory<T> for PointToPoint<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::drive::Drive;
-    use crate::geometry::WheelLayout;
-    use crate::model::{DynamicModel, ModelVariant};
-    use crate::params::RobotParams;
-    use crate::plan::feasible::MotionLimits;
-    use crate::plan::timing::tests::worst_use;
+    use crate::plan::timing::tests::{paper_set, worst_use};
 
-    pub(crate) fn set(mu: f64) -> FeasibleSet<f64, 4> {
-        let p = RobotParams::paper();
-        let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-        let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-        let limits = MotionLimits {
-            voltage_limit_v: 24.0,
-            floor_mu: mu,
-            cog_height_m: 0.12,
-            gravity_m_s2: 9.81,
-            roller_grip_ratio: 1.0,
-            margin: 0.15,
-        };
-        FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
+    fn set(mu: f64) -> FeasibleSet<f64, 4> {
+        paper_set(mu, 0.15, 1.0)
     }
 
     #[test]

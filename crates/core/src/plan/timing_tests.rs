@@ -6,13 +6,19 @@ use crate::params::RobotParams;
 use crate::plan::feasible::MotionLimits;
 use crate::plan::path::{CirclePath, Headed, Heading, Lemniscate, Segment, Spline, SplinePath};
 
-fn set(mu: f64, margin: f64) -> FeasibleSet<f64, 4> {
+/// The paper's robot at 24 V on a floor of `mu` (CoG 0.12 m high), `margin` kept back, the
+/// friction ellipse's roller axis `roller` of the hub's (the planners' tests share it).
+pub(crate) fn paper_set(mu: f64, margin: f64, roller: f64) -> FeasibleSet<f64, 4> {
     let p = RobotParams::paper();
     let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
     let limits =
-        MotionLimits { voltage_limit_v: 24.0, floor_mu: mu, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 0.8, margin };
+        MotionLimits { voltage_limit_v: 24.0, floor_mu: mu, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: roller, margin };
     FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
+}
+
+fn set(mu: f64, margin: f64) -> FeasibleSet<f64, 4> {
+    paper_set(mu, margin, 0.8)
 }
 
 /// A small deterministic generator for the sweep below.
