@@ -257,7 +257,8 @@ mod tests {
             let exact = crate::plan::BangBang1d::rest_to_rest(d, g, h, e).unwrap().duration_s;
             let p = PointToPoint::plan(&s, &State::at_rest(Vector3::zeros()), &State::at_rest(Vector3::new(d, 0.0, 0.0))).unwrap();
             let gap = p.duration_s() / exact - 1.0;
-            assert!((0.0..1.5e-2).contains(&gap), "d = {d}: {} s against the closed form's {exact} s", p.duration_s());
+            std::eprintln!("d = {d} m: planned {:.5} s, closed form {exact:.5} s, gap {:+.2} %", p.duration_s(), 100.0 * gap);
+            assert!((0.0..1e-2).contains(&gap), "d = {d}: {} s against the closed form's {exact} s", p.duration_s());
         }
     }
 }
