@@ -45,8 +45,9 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, seed: u64) -
     writeln!(t, "kind = \"line\"\nspeed_m_s = 0.0\nramp_s = 0.0\n")?;
     writeln!(t, "[controller]\nkind = \"open-loop\"\nperiod_s = 0.001\nvoltage_limit_v = {limit_v}\n")?;
     for s in &segs {
+        // times as they are (rounding could put a segment before the previous one's ramp end)
         let u: Vec<String> = s.u_v.iter().map(|v| format!("{v:.4}")).collect();
-        writeln!(t, "[[controller.segment]]\nat_s = {:.4}\nu_v = [{}]\nramp_s = {:.4}\n", s.at_s, u.join(", "), s.ramp_s)?;
+        writeln!(t, "[[controller.segment]]\nat_s = {}\nu_v = [{}]\nramp_s = {}\n", s.at_s, u.join(", "), s.ramp_s)?;
     }
     writeln!(t, "[plant]\n{plant}\n")?;
     writeln!(t, "[feedback]              # the sensors whose measurements are identified from")?;

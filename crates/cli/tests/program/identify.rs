@@ -169,3 +169,29 @@ fn bad_logs_are_clear_errors() {
         assert!(se.contains(want), "{name}: must say `{want}`: {se}");
     }
 }
+
+#[test]
+fn a_three_wheeled_robot_is_identified_too_and_a_log_of_another_robot_is_refused() {
+    let robot = repo().join("configs/robots/three_wheel.toml");
+    let dir = tmp("sysid3");
+    assert!(bin().args(["experiment", "sysid"]).arg(&robot).arg("--out").arg(&dir).output().unwrap().status.success());
+    let run = tmp("sysid3-run");
+    let o = bin().arg("run").arg(dir.join("sysid.toml")).arg("--out").arg(&run).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    let o = bin().arg("identify").arg(run.join("measurements.csv")).arg("--robot").arg(&robot).arg("--json").output().unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let id: serde_json::Value = serde_json::from_str(&so).unwrap();
+    let (a, b) = true_matrices(&robot);
+    assert!(worst(&id["G_inv_E"], &a) < 0.01 && worst(&id["G_inv_H_prime"], &b) < 0.015, "{id}");
+    let o = bin()
+        .arg("identify")
+        .arg(run.join("measurements.csv"))
+        .arg("--robot")
+        .arg(repo().join("configs/robots/paper.toml"))
+        .output()
+        .unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(se.contains("the measurements have 3 wheels, the robot file 4"), "{se}");
+}
