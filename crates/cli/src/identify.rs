@@ -17,14 +17,19 @@ use crate::output::Staging;
 
 /// The sysid scenario for `robot_path` within `limit_v` and `room_m`, as TOML text (its robot
 /// referenced as `robot.toml` beside it).
-pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, seed: u64) -> Result<String> {
+pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Option<f64>, seed: u64) -> Result<String> {
     if !(limit_v.is_finite() && limit_v > 0.0 && limit_v <= 1e4) {
         bail!("--voltage-limit-v {limit_v}: must be a finite number in (0, 1e4] V");
     }
     if !(room_m.is_finite() && (0.2..=1e3).contains(&room_m)) {
         bail!("--room-m {room_m}: must be a finite number in [0.2, 1000] m");
     }
-    let segs = experiment::sysid(robot, limit_v, room_m)?;
+    if let Some(mu) = grip_mu
+        && !(mu.is_finite() && (0.01..=10.0).contains(&mu))
+    {
+        bail!("--grip-mu {mu}: must be a finite number in [0.01, 10]");
+    }
+    let segs = experiment::sysid(robot, limit_v, room_m, grip_mu)?;
     let duration = experiment::duration_s(&segs);
     let plant = if robot.contact.is_some() {
         "kind = \"slipping\"            # floor and contact from the robot's [contact] table"
@@ -58,9 +63,9 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, seed: u64) -
 }
 
 /// `omnitrack experiment sysid ROBOT --out DIR`.
-pub fn experiment_sysid(robot_path: &Path, out: &Path, force: bool, limit_v: f64, room_m: f64) -> Result<()> {
+pub fn experiment_sysid(robot_path: &Path, out: &Path, force: bool, limit_v: f64, room_m: f64, grip_mu: Option<f64>) -> Result<()> {
     let robot = config::load_robot(robot_path)?;
-    let text = sysid_scenario(&robot, limit_v, room_m, 1)?;
+    let text = sysid_scenario(&robot, limit_v, room_m, grip_mu, 1)?;
     let staging = Staging::begin(out, force)?;
     std::fs::write(staging.path().join("sysid.toml"), &text)?;
     std::fs::copy(robot_path, staging.path().join("robot.toml")).with_context(|| format!("copying {}", robot_path.display()))?;

@@ -80,6 +80,10 @@ enum Command {
         /// The free floor's side, m: no step drives the robot further than half of it.
         #[arg(long, default_value_t = 2.0)]
         room_m: f64,
+        /// Size the steps for a floor of this friction coefficient (slower rises, lower
+        /// switching) so that most of the excitation rolls; default: full steps.
+        #[arg(long)]
+        grip_mu: Option<f64>,
     },
     /// Fit a robot's model (G^-1 E, G^-1 H') from measurements files (t, w1..wN, gyro, pose_t, x, y, theta, u1..uN).
     Identify {
@@ -293,8 +297,8 @@ fn dispatch(cmd: Command) -> Result<()> {
         Command::Plan { scenario, out, force, json } => {
             omnitrack_cli::plan::run(&config::load_scenario(&scenario)?, out.as_deref(), force, json)
         }
-        Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m } => {
-            omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m)
+        Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m, grip_mu } => {
+            omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m, grip_mu)
         }
         Command::Identify { files, robot, out, force, json, fix } => {
             omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, fix.as_deref())

@@ -22,12 +22,13 @@ pub struct Segment {
     pub ramp_s: f64,
 }
 
-/// The sysid schedule for `robot` within `limit_v` and `room_m` (the free floor's side, m).
-pub fn sysid(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Result<Vec<Segment>, ScenarioError> {
-    crate::with_wheel_count!(robot.wheel_count(), sysid_n(robot, limit_v, room_m), n => Err(ScenarioError::WheelCount(n)))
+/// The sysid schedule for `robot` within `limit_v` and `room_m` (the free floor's side, m);
+/// with `grip_mu`, sized for a floor of that friction coefficient (slower rises, lower switching).
+pub fn sysid(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Option<f64>) -> Result<Vec<Segment>, ScenarioError> {
+    crate::with_wheel_count!(robot.wheel_count(), sysid_n(robot, limit_v, room_m, grip_mu), n => Err(ScenarioError::WheelCount(n)))
 }
 
-fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Result<Vec<Segment>, ScenarioError> {
+fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Option<f64>) -> Result<Vec<Segment>, ScenarioError> {
     let model = robot.model::<N>(ModelVariant::Consistent)?;
     // voltages pushing along a generalised-force direction, scaled so the largest is `v`
     let along = |dir: Vector3<f64>, v: f64| -> SVector<f64, N> {
@@ -39,6 +40,18 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Resu
         |u: &SVector<f64, N>| -> Vector3<f64> { model.e().try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros) * (model.h_prime() * u) };
     let tau = (model.g()[(0, 0)] / model.e()[(0, 0)]).max(1e-3);
     let half = 0.5 * limit_v;
+    // sized for a floor of friction `grip_mu`: the steps rise and fall over the time that keeps
+    // their acceleration within half of μ g, and the switching is lowered so a launch asks at
+    // most a quarter of it (a reversal at speed asks about twice its launch). Fewer transients:
+    // on a floor that does not slip, leave it out (the fit is better without)
+    let grip = grip_mu.map(|mu| mu * robot.contact.map_or(9.81, |c| c.gravity_m_s2));
+    let distance = robot.wheel_positions_m.iter().map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt()).fold(0.0, f64::max);
+    let within = |u: SVector<f64, N>, share: f64| -> SVector<f64, N> {
+        let Some(g) = grip else { return u };
+        let a = model.forced_acceleration(&u);
+        let demand = a.xy().norm() + a.z.abs() * distance;
+        if demand > share * g { u * (share * g / demand) } else { u }
+    };
     let mut segs = Vec::new();
     let mut t = 0.2;
     let zero = vec![0.0; N];
@@ -49,15 +62,18 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Resu
         for sign in [1.0, -1.0] {
             let u = along(axis * sign, half);
             let v = steady(&u);
+            // on a floor of known grip, the step rises (and falls) over the time that keeps its
+            // acceleration within half of μ g
+            let rise = grip.map_or(0.0, |g| (v.xy().norm() + v.z.abs() * distance) / (0.5 * g));
+            let rise = if rise > 0.5 * tau { rise } else { 0.0 };
             // translation: at most half the room at the step's top speed; rotation: 4 τ
             let speed = if i < 2 { v.xy().norm() } else { 0.0 };
             let hold = if speed > 0.0 { (0.5 * room_m / speed).min(4.0 * tau).max(tau) } else { 4.0 * tau };
-            push(t, &u, 0.0);
-            push(t + hold, &SVector::zeros(), 0.0);
-            t += hold + 4.0 * tau;
-            push(t, &(-u), 0.0);
-            push(t + hold, &SVector::zeros(), 0.0);
-            t += hold + 4.0 * tau;
+            for dir in [1.0, -1.0] {
+                push(t, &(u * dir), rise);
+                push(t + rise + hold, &SVector::zeros(), rise);
+                t += 2.0 * rise + hold + 4.0 * tau;
+            }
             // quasistatic: a slow ramp up to half the supply and back, its distance within the room
             let ramp = (room_m / speed.max(1e-9)).clamp(10.0 * tau, 1.0);
             push(t, &(u * 0.6), ramp);
@@ -77,7 +93,7 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Resu
         (seed >> 33) as f64 / (1u64 << 31) as f64
     };
     for dir in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 0.0, 1.0), Vector3::new(0.0, 1.0, -1.0)] {
-        let u = along(dir, half);
+        let u = within(along(dir, half), 0.25);
         let mut sign = 1.0;
         for _ in 0..48 {
             push(t, &(u * sign), 0.0);
@@ -110,7 +126,7 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64) -> Resu
     }
     // translation and rotation together: the velocity products
     for (a, b) in [(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)] {
-        let u = along(Vector3::new(a, 0.0, 0.0), 0.3 * limit_v) + along(Vector3::new(0.0, 0.0, b), 0.3 * limit_v);
+        let u = within(along(Vector3::new(a, 0.0, 0.0), 0.3 * limit_v) + along(Vector3::new(0.0, 0.0, b), 0.3 * limit_v), 0.5);
         push(t, &u, 0.0);
         push(t + 4.0 * tau, &SVector::zeros(), 0.0);
         t += 8.0 * tau;
