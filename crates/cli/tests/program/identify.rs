@@ -198,7 +198,7 @@ fn a_three_wheeled_robot_is_identified_too_and_a_log_of_another_robot_is_refused
     for (args, want) in [
         (vec!["--grip-mu", "50"], "--grip-mu 50: must be a finite number in [0.01, 10]"),
         (vec!["--room-m", "0.1"], "--room-m 0.1: must be a finite number in [0.2, 1000] m"),
-        (vec!["--voltage-limit-v", "-3"], "--voltage-limit-v -3: must be a finite number in (0, 1e4] V"),
+        (vec!["--voltage-limit-v=-3"], "--voltage-limit-v -3: must be a finite number in (0, 1e4] V"),
     ] {
         let o = bin().args(["experiment", "sysid"]).arg(&robot).arg("--out").arg(tmp("sysid-bad")).args(&args).output().unwrap();
         let (_, se) = text(&o);
