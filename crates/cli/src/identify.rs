@@ -116,7 +116,7 @@ fn set_key(text: &str, field: &str, value_si: f64) -> Result<String> {
 }
 
 /// `omnitrack identify FILES --robot GUESS --out DIR`; `fix`: `body.mass_kg=VALUE`, for the
-/// physical parameters and `DIR/robot.toml`.
+/// physical parameters and `DIR/robot.toml`; `counts_per_wheel_rev` for files of counts.
 pub fn run(
     files: &[std::path::PathBuf],
     robot_path: &Path,
@@ -124,6 +124,7 @@ pub fn run(
     force: bool,
     as_json: bool,
     fix: Option<&str>,
+    counts_per_wheel_rev: Option<f64>,
 ) -> Result<()> {
     if files.is_empty() {
         bail!("give at least one measurements file");
@@ -132,7 +133,7 @@ pub fn run(
     let mut logs = Vec::new();
     for f in files {
         let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
-        logs.push(MeasurementLog::parse(&text, &f.display().to_string())?);
+        logs.push(MeasurementLog::parse_counts(&text, &f.display().to_string(), counts_per_wheel_rev)?);
     }
     let id = identify(&robot, &logs, IdentifyOptions::default())?;
     let mass = match fix {

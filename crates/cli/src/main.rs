@@ -104,6 +104,10 @@ enum Command {
         /// One known quantity, `body.mass_kg=VALUE`: then also the physical parameters and DIR/robot.toml.
         #[arg(long)]
         fix: Option<String>,
+        /// For files with encoder counts c1..cN: counts per wheel revolution (lines x 4 for
+        /// quadrature x the gear ratio).
+        #[arg(long)]
+        counts_per_wheel_rev: Option<f64>,
     },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
@@ -300,8 +304,8 @@ fn dispatch(cmd: Command) -> Result<()> {
         Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m, grip_mu } => {
             omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m, grip_mu)
         }
-        Command::Identify { files, robot, out, force, json, fix } => {
-            omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, fix.as_deref())
+        Command::Identify { files, robot, out, force, json, fix, counts_per_wheel_rev } => {
+            omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, fix.as_deref(), counts_per_wheel_rev)
         }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Control { stdio, scenario, record } => {

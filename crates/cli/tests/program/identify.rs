@@ -89,6 +89,48 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         let r2 = id["r2_holdout"][axis].as_f64().unwrap();
         assert!(r2 > 0.98, "held-out R^2 in {axis}: {r2}");
     }
+    // the same log as encoder counts (2048 a motor turn, geared 14:1) gives the same fit, and a
+    // counter that wraps is refused
+    let measured = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
+    let cpr = 2048.0 * 14.0;
+    let (mut angle, mut last_t) = ([0.0f64; 4], None::<f64>);
+    let mut counts = String::from("t,c1,c2,c3,c4,gyro,pose_t,x,y,theta,u1,u2,u3,u4\n");
+    let mut wrapped = counts.clone();
+    for (k, line) in measured.lines().skip(1).enumerate() {
+        let v: Vec<&str> = line.split(',').collect();
+        let t: f64 = v[0].parse().unwrap();
+        if let Some(t0) = last_t {
+            for (i, a) in angle.iter_mut().enumerate() {
+                *a += v[1 + i].parse::<f64>().unwrap() * (t - t0);
+            }
+        }
+        last_t = Some(t);
+        let c: Vec<i64> = angle.iter().map(|a| (a * cpr / std::f64::consts::TAU).round() as i64).collect();
+        let rest = v[5..].join(",");
+        counts.push_str(&format!("{},{},{},{},{},{rest}\n", v[0], c[0], c[1], c[2], c[3]));
+        let c1 = if k >= 5000 { c[1] - 65536 } else { c[1] };
+        wrapped.push_str(&format!("{},{},{},{},{},{rest}\n", v[0], c[0], c1, c[2], c[3]));
+    }
+    let cdir = tmp("sysid-counts");
+    std::fs::write(cdir.join("counts.csv"), counts).unwrap();
+    std::fs::write(cdir.join("wrapped.csv"), wrapped).unwrap();
+    let from_counts = |file: &str| {
+        bin()
+            .arg("identify")
+            .arg(cdir.join(file))
+            .arg("--robot")
+            .arg(repo().join("configs/robots/paper.toml"))
+            .args(["--counts-per-wheel-rev", "28672", "--json"])
+            .output()
+            .unwrap()
+    };
+    let o = from_counts("counts.csv");
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let idc: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert!(worst(&idc["G_inv_E"], &a) < 0.01 && worst(&idc["G_inv_H_prime"], &b) < 0.015, "{idc}");
+    let (_, se) = text(&from_counts("wrapped.csv"));
+    assert!(se.contains("row 5001: c2 jumps by") && se.contains("a counter that wraps?"), "{se}");
     // the physical parameters with the mass fixed: the plant's within 1 %
     let phys = &id["physical"];
     for (key, want) in [("inertia_kg_m2", 0.2709), ("mu_t", 0.494), ("mu_f", 0.147), ("torque_constant_nm_per_a", 0.0364 * 1.11 / 1.1655)] {
@@ -147,7 +189,7 @@ fn bad_logs_are_clear_errors() {
     let cases: Vec<(&str, String, &str)> = vec![
         ("no-u", "t,w1,w2,w3,w4\n0,0,0,0,0\n".into(), "no `u1` column"),
         ("no-t", "time,w1\n0,0\n".into(), "no `t` column"),
-        ("counts", "t,c1,c2,c3,c4,u1,u2,u3,u4\n0,0,0,0,0,0,0,0,0\n".into(), "encoder counts (c1..cN) are not read yet"),
+        ("counts", "t,c1,c2,c3,c4,u1,u2,u3,u4\n0,0,0,0,0,0,0,0,0\n".into(), "encoder counts (c1..cN) need the counts per wheel revolution"),
         ("back", format!("{head}\n{}\n{}\n", row(0.0, 0.0), row(0.0, 0.0)), "row 2: t = 0 s is not after the previous row's 0 s"),
         ("cut", format!("{head}\n{}\n0.001,1,2\n", row(0.0, 0.0)), "row 2: 3 values where the header has 14 (a truncated file?)"),
         ("word", format!("{head}\n{}\n", row(0.0, 0.0).replacen("1,1", "one,1", 1)), "`one` in column u1 is not a number"),

@@ -95,13 +95,25 @@ pub enum MeasurementError {
         /// The column.
         column: String,
     },
-    /// Counts instead of wheel speeds.
+    /// Counts without the encoder's resolution.
     #[error(
-        "{file}: encoder counts (c1..cN) are not read yet; give the wheel spins w1..wN in rad/s (the bridge's --record and `omnitrack run` write them)"
+        "{file}: encoder counts (c1..cN) need the counts per wheel revolution (--counts-per-wheel-rev: lines x 4 for quadrature x the gear ratio), or give the wheel spins w1..wN in rad/s"
     )]
     Counts {
         /// The file.
         file: String,
+    },
+    /// Counts that jump as a counter wraps.
+    #[error("{file}: row {row}: c{wheel} jumps by {jump} counts in one period (a counter that wraps?): unwrap the counts, or give w1..wN")]
+    Wrap {
+        /// The file.
+        file: String,
+        /// 1-based data row.
+        row: usize,
+        /// 1-based wheel.
+        wheel: usize,
+        /// The jump.
+        jump: f64,
     },
     /// A row that is not numbers, or has the wrong length (a truncated file).
     #[error("{file}: row {row}: {why}")]
@@ -128,6 +140,48 @@ pub enum MeasurementError {
 }
 
 impl MeasurementLog {
+    /// Parses `text` (named `file` in messages): wheel spins `w1..wN`, or encoder counts
+    /// `c1..cN` given `counts_per_wheel_rev` (turned into the spins over each period, as the
+    /// simulated sensors do; a jump of more than a quarter turn of the wheel in one period is
+    /// taken for a counter that wrapped, and refused).
+    pub fn parse_counts(text: &str, file: &str, counts_per_wheel_rev: Option<f64>) -> Result<Self, MeasurementError> {
+        let first = text.lines().find(|l| !l.trim().is_empty() && !l.starts_with('#')).unwrap_or("");
+        let header: Vec<&str> = first.split(',').map(str::trim).collect();
+        if !header.contains(&"c1") || header.contains(&"w1") {
+            return Self::parse(text, file);
+        }
+        let Some(cpr) = counts_per_wheel_rev.filter(|c| c.is_finite() && *c > 0.0) else {
+            return Err(MeasurementError::Counts { file: file.into() });
+        };
+        // the same text with c columns renamed w, then the counts turned into spins
+        let renamed: String = text.replacen(
+            first,
+            &header
+                .iter()
+                .map(|h| h.replacen('c', "w", usize::from(h.starts_with('c') && h[1..].parse::<u32>().is_ok())))
+                .collect::<Vec<_>>()
+                .join(","),
+            1,
+        );
+        let mut log = Self::parse(&renamed, file)?;
+        let per_count = core::f64::consts::TAU / cpr;
+        let counts = log.wheel_speeds_rad_s.clone();
+        for k in 0..log.len() {
+            for w in 0..log.wheels {
+                log.wheel_speeds_rad_s[k][w] = if k == 0 {
+                    0.0
+                } else {
+                    let jump = counts[k][w] - counts[k - 1][w];
+                    if jump.abs() > 0.25 * cpr {
+                        return Err(MeasurementError::Wrap { file: file.into(), row: k + 1, wheel: w + 1, jump });
+                    }
+                    jump * per_count / (log.t_s[k] - log.t_s[k - 1])
+                };
+            }
+        }
+        Ok(log)
+    }
+
     /// Parses `text` (named `file` in messages).
     pub fn parse(text: &str, file: &str) -> Result<Self, MeasurementError> {
         let mut lines = text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#'));
