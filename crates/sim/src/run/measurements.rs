@@ -165,19 +165,21 @@ impl MeasurementLog {
         );
         let mut log = Self::parse(&renamed, file)?;
         let per_count = core::f64::consts::TAU / cpr;
-        let counts = log.wheel_speeds_rad_s.clone();
-        for k in 0..log.len() {
-            for w in 0..log.wheels {
-                log.wheel_speeds_rad_s[k][w] = if k == 0 {
-                    0.0
-                } else {
-                    let jump = counts[k][w] - counts[k - 1][w];
+        let counts = std::mem::take(&mut log.wheel_speeds_rad_s);
+        let mut previous: Option<(&Vec<f64>, f64)> = None;
+        for (k, (c, &t)) in counts.iter().zip(&log.t_s).enumerate() {
+            let mut spins = vec![0.0; c.len()];
+            if let Some((c0, t0)) = previous {
+                for (w, (spin, (now, before))) in spins.iter_mut().zip(c.iter().zip(c0)).enumerate() {
+                    let jump = now - before;
                     if jump.abs() > 0.25 * cpr {
                         return Err(MeasurementError::Wrap { file: file.into(), row: k + 1, wheel: w + 1, jump });
                     }
-                    jump * per_count / (log.t_s[k] - log.t_s[k - 1])
-                };
+                    *spin = jump * per_count / (t - t0);
+                }
             }
+            log.wheel_speeds_rad_s.push(spins);
+            previous = Some((c, t));
         }
         Ok(log)
     }
