@@ -153,6 +153,11 @@ pub fn run(
         Some(m) => Some(omnitrack_sim::identify::physical(&id, &robot, m)?),
         None => None,
     };
+    // the floor's grip from the traction test, with the identified drive
+    let traction = match &phys {
+        Some(p) => omnitrack_sim::identify::traction(&logs, &robot, p)?,
+        None => None,
+    };
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
     let summary = json!({
@@ -166,6 +171,13 @@ pub fn run(
         "r2_holdout": {"x": id.r2_holdout[0], "y": id.r2_holdout[1], "theta": id.r2_holdout[2]},
         "windows": {"fitted": id.windows.0, "held_out": id.windows.1, "left_out_for_slip": id.windows.2},
         "guess": {"G_inv_E": guess.0, "G_inv_H_prime": guess.1},
+        "traction": traction.as_ref().map(|t| json!({
+            "floor_mu": t.mu,
+            "per_wheel": t.per_wheel,
+            "broke_away": t.broke_away,
+            "rows": t.rows,
+            "note": if t.broke_away { "the wheels broke away: floor_mu is the floor's" } else { "no wheel broke away: the floor's mu is at least floor_mu" },
+        })),
         "physical": phys.map(|p| json!({
             "mass_kg": p.mass_kg,
             "inertia_kg_m2": p.inertia_kg_m2,
@@ -193,6 +205,9 @@ pub fn run(
             ] {
                 text = set_key(&text, field, v)?;
             }
+            if let Some(t) = traction.as_ref().filter(|t| t.broke_away && robot.contact.is_some()) {
+                text = set_key(&text, "floor_mu", t.mu)?;
+            }
             let header = format!(
                 "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and contact kept from {}).\n",
                 files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "),
@@ -218,6 +233,14 @@ pub fn run(
             println!(
                 "  {}",
                 (0..3).map(|c| format!("{:>10.4} +- {:<8.4}", id.g_inv_e[(r, c)], id.g_inv_e_std[(r, c)])).collect::<String>()
+            );
+        }
+        if let Some(t) = &traction {
+            println!(
+                "floor mu from the traction test ({} rows): {:.3}{}",
+                t.rows,
+                t.mu,
+                if t.broke_away { "" } else { " at least (no wheel broke away)" }
             );
         }
         println!("G^-1 H' (per V):");

@@ -337,3 +337,67 @@ fn physical_n<const N: usize>(id: &Identified, guess: &RobotSpec, mass_kg: f64) 
         misfit,
     })
 }
+
+/// What the traction test (the null-space ramp of the sysid experiment) shows of the floor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Traction {
+    /// The floor's friction coefficient: the median over the wheels of the largest hub force
+    /// over the static load; a lower bound when no wheel broke away.
+    pub mu: f64,
+    /// Per wheel.
+    pub per_wheel: Vec<f64>,
+    /// Whether the wheels broke away (rim speed above 0.1 m/s while the body stood).
+    pub broke_away: bool,
+    /// Rows of the test.
+    pub rows: usize,
+}
+
+/// The floor's μ from the rows of `logs` whose voltages lie in the null space of the wheels'
+/// force map (the wheels push against each other, the body stands), with the drive of `phys`
+/// on `guess`'s geometry: `f_i = k_u u_i − (c_emf + c_hub) R w_i` over the static load
+/// `N_i`. `None` when the logs have no such rows.
+pub fn traction(logs: &[MeasurementLog], guess: &RobotSpec, phys: &Physical) -> Result<Option<Traction>, IdentifyError> {
+    crate::with_wheel_count!(guess.wheel_count(), traction_n(logs, guess, phys), n => Err(IdentifyError::Robot(ScenarioError::WheelCount(n))))
+}
+
+fn traction_n<const N: usize>(logs: &[MeasurementLog], guess: &RobotSpec, phys: &Physical) -> Result<Option<Traction>, IdentifyError> {
+    let layout = guess.layout::<N>()?;
+    let h = layout.h();
+    let mut p = guess.params;
+    p.mass = phys.mass_kg;
+    p.inertia_z = phys.inertia_kg_m2;
+    p.torque_constant = phys.torque_constant_nm_per_a;
+    p.hub_friction = phys.hub_friction;
+    p.roller_friction = phys.roller_friction;
+    let drive = omnitrack_core::Drive::new(&p);
+    let gravity = guess.contact.map_or(9.81, |c| c.gravity_m_s2);
+    let loads = omnitrack_core::LoadSplit::new(&layout)
+        .map(|l| l.loads_standing(phys.mass_kg, gravity, 0.0, &nalgebra::Vector2::zeros()))
+        .ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
+    let radius = p.wheel_radius;
+    let mut best = [0.0_f64; N];
+    let (mut rows, mut broke) = (0, false);
+    for log in logs {
+        for (u, w) in log.voltages_v.iter().zip(&log.wheel_speeds_rad_s) {
+            let u = SVector::<f64, N>::from_iterator(u.iter().copied());
+            let norm = u.norm();
+            if norm < 1.0 || (h * u).norm() > 0.02 * h.norm() * norm {
+                continue;
+            }
+            rows += 1;
+            for i in 0..N {
+                let v = radius * w[i];
+                broke |= v.abs() > 0.1;
+                let f = drive.hub_force(u[i], v, 0.0);
+                best[i] = best[i].max(f.abs() / loads[i]);
+            }
+        }
+    }
+    if rows == 0 {
+        return Ok(None);
+    }
+    let mut sorted = best.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mu = if N % 2 == 1 { sorted[N / 2] } else { 0.5 * (sorted[N / 2 - 1] + sorted[N / 2]) };
+    Ok(Some(Traction { mu, per_wheel: best.to_vec(), broke_away: broke, rows }))
+}

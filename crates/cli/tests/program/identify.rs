@@ -79,9 +79,9 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
     let robot_path = dir.join("robot.toml");
     let (a, b) = true_matrices(&robot_path);
     let (ea, eb) = (worst(&id["G_inv_E"], &a), worst(&id["G_inv_H_prime"], &b));
-    // G⁻¹E within 1 % (measured 0.4 %); G⁻¹H' within 1.5 % (measured 1.03 %, the issue asks 1 %)
+    // G⁻¹E and G⁻¹H' within 1 % (measured 0.59 % and 0.88 %)
     assert!(ea < 0.01, "G^-1 E off by {:.2} % of its rows", 100.0 * ea);
-    assert!(eb < 0.015, "G^-1 H' off by {:.2} % of its rows", 100.0 * eb);
+    assert!(eb < 0.01, "G^-1 H' off by {:.2} % of its rows", 100.0 * eb);
     // the guess was 10 % off in mass: identification moved it
     let (ga, _) = true_matrices(&repo().join("configs/robots/paper.toml"));
     assert!(worst(&id["G_inv_E"], &ga) > 3.0 * ea, "the fit is closer to the plant than to the guess");
@@ -131,6 +131,9 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
     assert!(worst(&idc["G_inv_E"], &a) < 0.01 && worst(&idc["G_inv_H_prime"], &b) < 0.015, "{idc}");
     let (_, se) = text(&from_counts("wrapped.csv"));
     assert!(se.contains("row 5001: c2 jumps by") && se.contains("a counter that wraps?"), "{se}");
+    // on the model plant nothing slips: the traction test gives a lower bound only
+    assert_eq!(id["traction"]["broke_away"], false, "{}", id["traction"]);
+    assert!(id["traction"]["floor_mu"].as_f64().unwrap() > 1.5, "{}", id["traction"]);
     // the physical parameters with the mass fixed: the plant's within 1 %
     let phys = &id["physical"];
     for (key, want) in [("inertia_kg_m2", 0.2709), ("mu_t", 0.494), ("mu_f", 0.147), ("torque_constant_nm_per_a", 0.0364 * 1.11 / 1.1655)] {
@@ -246,4 +249,35 @@ fn a_three_wheeled_robot_is_identified_too_and_a_log_of_another_robot_is_refused
         let (_, se) = text(&o);
         assert!(!o.status.success() && se.contains(want), "{args:?}: {se}");
     }
+}
+
+#[test]
+fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
+    // the shipped experiment on the paper's robot, slipping plant, floor mu 1.5
+    let run = tmp("sysid-slip");
+    let o = bin().arg("run").arg(repo().join("configs/scenarios/sysid.toml")).arg("--out").arg(&run).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    let out = tmp("sysid-slip-id");
+    let o = bin()
+        .arg("identify")
+        .arg(run.join("measurements.csv"))
+        .arg("--robot")
+        .arg(repo().join("configs/robots/paper.toml"))
+        .args(["--fix", "body.mass_kg=20", "--json", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let id: serde_json::Value = serde_json::from_str(&so).unwrap();
+    let t = &id["traction"];
+    assert_eq!(t["broke_away"], true, "{t}");
+    let mu = t["floor_mu"].as_f64().unwrap();
+    assert!((mu - 1.5).abs() < 0.05, "floor mu {mu} against the plant's 1.5");
+    // slipping windows were found and left out, and the robot file carries the floor's mu
+    assert!(id["windows"]["left_out_for_slip"].as_u64().unwrap() > 50, "{}", id["windows"]);
+    let robot = std::fs::read_to_string(out.join("robot.toml")).unwrap();
+    let line = robot.lines().find(|l| l.starts_with("floor_mu")).unwrap();
+    let written: f64 = line.split('=').nth(1).unwrap().split('#').next().unwrap().trim().parse().unwrap();
+    assert!((written - mu).abs() < 1e-5, "{line}");
 }

@@ -131,7 +131,16 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu
         push(t + 4.0 * tau, &SVector::zeros(), 0.0);
         t += 8.0 * tau;
     }
-    let _ = zero;
+    // the traction test (last: its wheels slip): the first null-space direction ramped to 80 %
+    // of the supply over 2 s, the wheels pushing against each other harder until they break
+    // away (TIGERs identify the floor's grip this way); then off
+    if let Some(n) = basis.first() {
+        let u = n * (0.8 * limit_v / n.amax());
+        push(t, &u, 2.0);
+        push(t + 2.2, &SVector::zeros(), 0.1);
+        t += 2.6;
+    }
+    let _ = (zero, t);
     Ok(segs)
 }
 
