@@ -13,7 +13,7 @@ use anyhow::{Context, Result, bail};
 use omnitrack_core::nalgebra::SVector;
 use omnitrack_sim::run::bridge::{Bridge, Columns, LineError, format_answer, time_field};
 use omnitrack_sim::run::log::CsvRows;
-use omnitrack_sim::{ControlLaw, FeedbackSpec, Scenario};
+use omnitrack_sim::{FeedbackSpec, Scenario};
 
 use crate::config::BridgeFile;
 
@@ -97,9 +97,8 @@ fn spawn_reader() -> mpsc::Receiver<Input> {
 }
 
 fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Path>) -> Result<()> {
-    if matches!(s.controller.law, ControlLaw::OpenLoop { .. }) {
-        bail!("controller: the bridge runs a control law (ctlc or slip-aware); an open-loop schedule needs no measurements");
-    }
+    // an open-loop schedule runs too (in measurement time): an identification experiment on a
+    // real robot, recorded with --record
     let sensors = match &s.feedback {
         FeedbackSpec::Truth => {
             bail!("feedback: the bridge estimates the state from measurements; set feedback.kind = \"odometry\" or \"fused\"")

@@ -281,3 +281,38 @@ fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
     let written: f64 = line.split('=').nth(1).unwrap().split('#').next().unwrap().trim().parse().unwrap();
     assert!((written - mu).abs() < 1e-5, "{line}");
 }
+
+#[test]
+fn the_experiment_runs_through_the_bridge_and_its_recording_is_a_measurements_file() {
+    // as on a real robot: the bridge answers the sysid schedule's voltages in measurement time
+    // and records the lines with them; the recording is what `identify` reads
+    use std::io::Write;
+    let rec = tmp("bridge-rec").join("rec.csv");
+    let mut child = bin()
+        .args(["control", "--stdio"])
+        .arg(repo().join("configs/scenarios/sysid.toml"))
+        .arg("--record")
+        .arg(&rec)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut input = String::from("# t w1 w2 w3 w4 gyro\n");
+    for k in 0..400 {
+        input.push_str(&format!("{:.3} 0 0 0 0 0\n", k as f64 * 1e-3));
+    }
+    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    let answers: Vec<&str> = std::str::from_utf8(&o.stdout).unwrap().lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(answers.len(), 400);
+    // the schedule's first step, at 0.2 s
+    assert!(answers[100].ends_with("0.000 0.000 0.000 0.000") && !answers[300].ends_with("0.000 0.000 0.000 0.000"), "{}", answers[300]);
+    let recorded = std::fs::read_to_string(&rec).unwrap();
+    assert!(recorded.starts_with("t,w1,w2,w3,w4,gyro,u1,u2,u3,u4\n"), "{}", &recorded[..60]);
+    // read as measurements: refused only for what it lacks (a robot that never moved)
+    let o = bin().arg("identify").arg(&rec).arg("--robot").arg(repo().join("configs/robots/paper.toml")).output().unwrap();
+    let (_, se) = text(&o);
+    assert!(se.contains("no excitation in x"), "{se}");
+}
