@@ -104,7 +104,7 @@ fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: 
     // regressor rows (−∫V, ∫U, −∫c) and targets ΔV, window by window, in time order
     let mut rows: Vec<(Vec<f64>, Vector3<f64>)> = Vec::new();
     let mut slipped = 0;
-    let (mut peak_v, mut peak_w) = (Vector3::<f64>::zeros(), 0.0_f64);
+    let mut peak_v = Vector3::<f64>::zeros();
     for log in logs {
         if log.wheels != N {
             return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
@@ -123,7 +123,6 @@ fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: 
             .collect();
         for v in &twist {
             peak_v = peak_v.zip_map(v, |a, b| a.max(b.abs()));
-            peak_w = peak_w.max(v.z.abs());
         }
         let dt_mean = (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64;
         let m = ((opts.window_s / dt_mean).round() as usize).max(1);
@@ -164,7 +163,6 @@ fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: 
             return Err(IdentifyError::Excitation { axis: name, threshold });
         }
     }
-    let _ = peak_w;
     let p_full = 3 + N + 2;
     let need = 4 * p_full;
     // held out: every k-th window (k = 1 / holdout), so they see the same excitation as the fit

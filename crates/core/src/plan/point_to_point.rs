@@ -16,7 +16,7 @@
 use nalgebra::Vector3;
 
 use super::feasible::FeasibleSet;
-use super::path::{Bezier, Path};
+use super::path::Bezier;
 use super::timing::{Ends, PlanError, Timed};
 use crate::real::Real;
 use crate::trajectory::{Reference, Trajectory};
@@ -132,20 +132,6 @@ impl<T: Real> PointToPoint<T> {
     /// The path.
     pub fn path(&self) -> &Bezier<T> {
         &self.timed.path
-    }
-
-    /// The highest translation speed of the plan (at its grid points), m/s.
-    pub fn peak_speed(&self) -> T {
-        let k = 400;
-        (0..=k).fold(T::zero(), |m, i| {
-            let r = self.sample(self.duration_s() * T::lit(i as f64 / k as f64));
-            m.max(r.velocity_world.xy().norm())
-        })
-    }
-
-    /// The path parameter's end (1 for a Bézier).
-    pub fn end(&self) -> T {
-        self.timed.path.end()
     }
 }
 

@@ -54,7 +54,6 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu
     };
     let mut segs = Vec::new();
     let mut t = 0.2;
-    let zero = vec![0.0; N];
     let mut push =
         |at: f64, u: &SVector<f64, N>, ramp: f64| segs.push(Segment { at_s: at, u_v: u.iter().copied().collect(), ramp_s: ramp });
     let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
@@ -138,9 +137,7 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu
         let u = n * (0.8 * limit_v / n.amax());
         push(t, &u, 2.0);
         push(t + 2.2, &SVector::zeros(), 0.1);
-        t += 2.6;
     }
-    let _ = (zero, t);
     Ok(segs)
 }
 

@@ -3,8 +3,8 @@
 //! whenever the robot is off it) instead of the scenario's fixed trajectory.
 
 use nalgebra::SVector;
+use omnitrack_core::plan::Replanner;
 use omnitrack_core::plan::online::world_state;
-use omnitrack_core::plan::{Replanner, Tolerance};
 use omnitrack_core::{Command, Estimate, Reference};
 
 use crate::run::controller::Controller;
@@ -52,6 +52,3 @@ impl<const N: usize> Controller<N> for Replanning<N> {
         Some(self.replanner.replans())
     }
 }
-
-/// The tolerance type the scenario files set.
-pub type ReplanTolerance = Tolerance<f64>;
