@@ -10,8 +10,10 @@
 //! - [`study`]: measurements to choose on evidence (integrators, robustness)
 //! - [`identify`]: `omnitrack experiment sysid` and `omnitrack identify`: a robot's model from its measurements
 //! - [`plan`]: `omnitrack plan`: a planned trajectory against the robot's limits
+//! - [`batch`]: `omnitrack batch`: one scenario run many times, keys drawn or swept, on every core
 //! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
 
+pub mod batch;
 pub mod bridge;
 pub mod config;
 pub mod identify;

@@ -120,6 +120,32 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run a scenario many times with keys drawn or swept (--vary body.mass_kg=uniform:18:24),
+    /// in parallel; write runs.csv, statistics.json, histograms, CDFs and report.html into DIR.
+    Batch {
+        /// The scenario (TOML), e.g. configs/scenarios/fig5.toml.
+        scenario: PathBuf,
+        /// KEY=uniform:LO:HI, KEY=normal:MEAN:SD (drawn each run), KEY=list:A,B,C or
+        /// KEY=grid:FIRST:LAST:COUNT (swept: every combination); KEY a dotted key of the
+        /// scenario file or of its robot file (the plant's robot; the controller keeps the file's).
+        #[arg(long = "vary", required = true)]
+        vary: Vec<omnitrack_cli::batch::Vary>,
+        /// Runs (per combination of the sweeps).
+        #[arg(long, default_value_t = 1)]
+        runs: usize,
+        /// Seed of the draws: the same seed gives the same table, whatever the thread count.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output folder: created, or replaced whole.
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace --out even if it holds files that are not an omnitrack run's.
+        #[arg(long)]
+        force: bool,
+    },
     /// Measure something to choose on evidence; write a table and a plot into DIR.
     Study {
         /// What to study.
@@ -252,7 +278,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // runs that write an output folder stop cleanly on Ctrl-C; the bridge and the printing
     // commands keep the default (Ctrl-C ends them at once)
-    if matches!(cli.command, Command::Run { .. } | Command::Reproduce { .. }) {
+    if matches!(cli.command, Command::Run { .. } | Command::Reproduce { .. } | Command::Batch { .. }) {
         omnitrack_cli::output::install_interrupt_handler();
     }
     match dispatch(cli.command) {
@@ -292,6 +318,13 @@ fn dispatch(cmd: Command) -> Result<()> {
                 ("slip-aware-fused", shipped("fig7_slip_aware_fused.toml", &mut inputs)?),
             ];
             runs::reproduce_fig7(&base, &fused, &extra, &inputs, &out, force)
+        }
+        Command::Batch { scenario, vary, runs, seed, threads, out, force } => {
+            if threads == Some(0) {
+                bail!("--threads 0: at least one thread");
+            }
+            let files = config::overrides::ScenarioFiles::read(&scenario)?;
+            omnitrack_cli::batch::batch_and_write(&files, &vary, runs, seed, threads, &out, force)
         }
         Command::Study { what: Study::Integrators, scenario, out, reference_substeps, repeat } => {
             let s = config::load_scenario(&scenario)?;

@@ -33,7 +33,7 @@ pub fn cancelled() -> bool {
 }
 
 /// Files that mark a folder as an omnitrack run's output.
-const MARKERS: [&str; 5] = ["summary.json", "comparison.json", "plan.json", "sysid.toml", "identification.json"];
+const MARKERS: [&str; 6] = ["summary.json", "comparison.json", "plan.json", "sysid.toml", "identification.json", "statistics.json"];
 
 /// A folder being written; [`Staging::commit`] puts it in place.
 pub struct Staging {

@@ -1,7 +1,7 @@
 //! Progress on stderr (`indicatif`): a bar for simulated time, a line per stage. Drawn only on
 //! a terminal, so logs and pipes stay clean.
 
-use std::cell::Cell;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 /// its simulated time.
 pub struct Progress {
     bar: ProgressBar,
-    stage_start: Cell<Instant>,
+    stage_start: Mutex<Instant>,
 }
 
 impl Default for Progress {
@@ -38,7 +38,7 @@ impl Progress {
                 .progress_chars("=> "),
         );
         bar.enable_steady_tick(Duration::from_millis(200));
-        Self { bar, stage_start: Cell::new(Instant::now()) }
+        Self { bar, stage_start: Mutex::new(Instant::now()) }
     }
 
     /// The fraction of the current stage done, [0, 1].
@@ -49,9 +49,10 @@ impl Progress {
     /// A new stage: the last one's line stays, the bar starts again.
     pub fn stage(&self, what: &str) {
         if !self.bar.message().is_empty() {
-            self.bar.println(format!("{} ({:.1} s)", self.bar.message(), self.stage_start.get().elapsed().as_secs_f64()));
+            let start = *self.stage_start.lock().unwrap_or_else(|p| p.into_inner());
+            self.bar.println(format!("{} ({:.1} s)", self.bar.message(), start.elapsed().as_secs_f64()));
         }
-        self.stage_start.set(Instant::now());
+        *self.stage_start.lock().unwrap_or_else(|p| p.into_inner()) = Instant::now();
         self.bar.set_message(what.to_string());
         self.bar.set_position(0);
     }

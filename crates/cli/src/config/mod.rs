@@ -15,6 +15,7 @@
 //! - [`scenario`]: scenario files (trajectory, plant, timing, terrain, `[bridge]`)
 //! - [`controller`]: the `[controller]` table
 //! - [`feedback`]: the `[feedback]` table
+//! - [`overrides`]: dotted keys set from outside (`--vary`, Python), checked as the files are
 
 use std::path::PathBuf;
 
@@ -24,6 +25,7 @@ use serde::de::DeserializeOwned;
 
 pub mod controller;
 pub mod feedback;
+pub mod overrides;
 pub mod robot;
 pub mod scenario;
 mod trajectory;

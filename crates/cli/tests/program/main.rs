@@ -13,6 +13,7 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+mod batch;
 mod bridge;
 mod config;
 mod identify;
