@@ -192,7 +192,7 @@ pub enum Outcome {
     Failed(String),
 }
 
-/// The numbers of a summary, nested objects flattened with dots (`after_obstacle.peak_lateral_deviation_m`).
+/// The numbers of a summary, nested objects flattened with dots (`after_obstacle.settling_time_s`).
 pub fn figures(summary: &Map<String, Value>) -> Vec<(String, f64)> {
     fn walk(prefix: &str, m: &Map<String, Value>, out: &mut Vec<(String, f64)>) {
         for (k, v) in m {
@@ -363,7 +363,7 @@ const PLOTTED: [&str; 6] = [
     "final_position_error_m",
     "peak_voltage_v",
     "saturated_fraction",
-    "after_obstacle.peak_error_m",
+    "after_obstacle.peak_lateral_deviation_m",
 ];
 
 /// A histogram (as its outline) and the empirical CDF of each plotted figure, and each figure
