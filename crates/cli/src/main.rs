@@ -360,15 +360,9 @@ fn dispatch(cmd: Command) -> Result<()> {
     }
 }
 
-/// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
-fn rows<const R: usize, const C: usize>(m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>) -> Vec<Vec<f64>> {
-    let tiny = 1e-12 * m.amax();
-    (0..R).map(|r| (0..C).map(|c| if m[(r, c)].abs() < tiny { 0.0 } else { m[(r, c)] }).collect()).collect()
-}
-
 fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> {
     let robot = config::load_robot(path)?;
-    let (g, e, h) = omnitrack_sim::with_wheel_count!(robot.wheel_count(), model_rows(&robot, variant), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))?;
+    let (g, e, h) = omnitrack_cli::report::model_rows(&robot, variant)?;
     if as_json {
         println!(
             "{}",
@@ -387,13 +381,6 @@ fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> 
     show("E", "N/(m/s); N*m/(rad/s) in row 3", &e);
     show("H'", "N/V; N*m/V in row 3", &h);
     Ok(())
-}
-
-type Rows = Vec<Vec<f64>>;
-
-fn model_rows<const N: usize>(robot: &omnitrack_sim::RobotSpec, variant: ModelVariant) -> Result<(Rows, Rows, Rows)> {
-    let m = robot.model::<N>(variant)?;
-    Ok((rows(m.g()), rows(m.e()), rows(m.h_prime())))
 }
 
 fn bench(path: &Path, repeat: usize, as_json: bool) -> Result<()> {

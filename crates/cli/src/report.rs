@@ -302,3 +302,22 @@ fn report_html(
     h.push_str("<p><small>Written by omnitrack. Model and controller: Huang, Cao &amp; Leng (2010) with the errata of MODEL.md.</small></p>\n</body></html>\n");
     h
 }
+
+/// A matrix's rows.
+pub type Rows = Vec<Vec<f64>>;
+
+/// A matrix as rows, with round-off residue (below 1e-12 of the largest entry) shown as 0.
+fn rows<const R: usize, const C: usize>(m: &omnitrack_core::nalgebra::SMatrix<f64, R, C>) -> Rows {
+    let tiny = 1e-12 * m.amax();
+    (0..R).map(|r| (0..C).map(|c| if m[(r, c)].abs() < tiny { 0.0 } else { m[(r, c)] }).collect()).collect()
+}
+
+/// The model's G, E and H' (SI units) of `robot` under `variant`, as rows: what `omnitrack
+/// model` prints and Python's `omnitrack.model` returns.
+pub fn model_rows(robot: &omnitrack_sim::RobotSpec, variant: omnitrack_core::ModelVariant) -> Result<(Rows, Rows, Rows)> {
+    fn n<const N: usize>(robot: &omnitrack_sim::RobotSpec, variant: omnitrack_core::ModelVariant) -> Result<(Rows, Rows, Rows)> {
+        let m = robot.model::<N>(variant)?;
+        Ok((rows(m.g()), rows(m.e()), rows(m.h_prime())))
+    }
+    omnitrack_sim::with_wheel_count!(robot.wheel_count(), n(robot, variant), k => anyhow::bail!("{k} wheels: omnitrack runs robots with 3 to 8 wheels"))
+}

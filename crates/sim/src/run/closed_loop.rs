@@ -217,7 +217,7 @@ pub enum SimError {
 
 /// What of a state no robot reaches, if anything: speed beyond 1 km/s, yaw rate beyond
 /// 10⁴ rad/s, a position 1000 km from the origin.
-fn unphysical(pose: &Vector3<f64>, twist: &Vector3<f64>) -> Option<String> {
+pub(crate) fn unphysical(pose: &Vector3<f64>, twist: &Vector3<f64>) -> Option<String> {
     let speed = twist.x.hypot(twist.y);
     if speed > 1e3 {
         Some(format!("the speed ({speed:.3e} m/s)"))
@@ -350,42 +350,7 @@ where
         }
         match timing {
             ControlTiming::Sampled { integrator, .. } => {
-                let u: SVector<f64, N> = command.u;
-                match integrator {
-                    Integrator::Rk4 => {
-                        for j in 0..substeps {
-                            x = plant.step(t + j as f64 * h, &x, &u, h);
-                        }
-                    }
-                    Integrator::RosenbrockW2 => {
-                        for j in 0..substeps {
-                            x = rosenbrock_w2_step(plant, t + j as f64 * h, &x, &u, h);
-                        }
-                    }
-                    Integrator::SemiImplicitEuler => {
-                        for j in 0..substeps {
-                            x = semi_implicit_euler_step(plant, t + j as f64 * h, &x, &u, h);
-                        }
-                    }
-                    Integrator::RosenbrockW2Adaptive { rtol } => {
-                        let (x1, h_next) = adaptive(
-                            |tt, s: &P::State, hh| rosenbrock_w2_pair(plant, tt, s, &u, hh),
-                            t,
-                            &x,
-                            t + period,
-                            rtol,
-                            2,
-                            h_adaptive,
-                        );
-                        x = x1;
-                        h_adaptive = h_next.min(period);
-                    }
-                    Integrator::DormandPrince45 { rtol } => {
-                        let (x1, h_next, _) = dp45(|tt, s: &P::State| plant.derivatives(tt, s, &u), t, &x, t + period, rtol, h_adaptive);
-                        x = x1;
-                        h_adaptive = h_next.min(period);
-                    }
-                }
+                x = hold_period(plant, integrator, substeps, t, period, &x, &command.u, &mut h_adaptive);
             }
             ControlTiming::Continuous { .. } => {
                 x = rk4_step(
@@ -402,6 +367,54 @@ where
         }
     }
     Ok(SimOutcome { final_state: x, samples: steps + 1 })
+}
+
+/// Integrates `plant` over one control period `[t, t + period]` under voltages `u` held
+/// (zero-order hold) with `integrator`: `substeps` fixed steps, or adaptive steps starting
+/// from `h_adaptive` (updated to the step the next period should try).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn hold_period<const N: usize, P: Plant<N>>(
+    plant: &P,
+    integrator: Integrator,
+    substeps: usize,
+    t: f64,
+    period: f64,
+    x: &P::State,
+    u: &SVector<f64, N>,
+    h_adaptive: &mut f64,
+) -> P::State {
+    let h = period / substeps as f64;
+    let mut x = *x;
+    match integrator {
+        Integrator::Rk4 => {
+            for j in 0..substeps {
+                x = plant.step(t + j as f64 * h, &x, u, h);
+            }
+        }
+        Integrator::RosenbrockW2 => {
+            for j in 0..substeps {
+                x = rosenbrock_w2_step(plant, t + j as f64 * h, &x, u, h);
+            }
+        }
+        Integrator::SemiImplicitEuler => {
+            for j in 0..substeps {
+                x = semi_implicit_euler_step(plant, t + j as f64 * h, &x, u, h);
+            }
+        }
+        Integrator::RosenbrockW2Adaptive { rtol } => {
+            let (x1, h_next) =
+                adaptive(|tt, s: &P::State, hh| rosenbrock_w2_pair(plant, tt, s, u, hh), t, &x, t + period, rtol, 2, *h_adaptive);
+            x = x1;
+            *h_adaptive = h_next.min(period);
+        }
+        Integrator::DormandPrince45 { rtol } => {
+            let (x1, h_next, _) = dp45(|tt, s: &P::State| plant.derivatives(tt, s, u), t, &x, t + period, rtol, *h_adaptive);
+            x = x1;
+            *h_adaptive = h_next.min(period);
+        }
+    }
+    x
 }
 
 /// Integrates `plant` open loop under fixed voltages `u` for `duration_s` with `steps` RK4

@@ -14,5 +14,6 @@ pub mod replanning;
 pub mod robustness;
 mod runner;
 pub mod scenario;
+pub mod stepper;
 pub mod study;
 pub mod summary;

@@ -18,7 +18,7 @@ use crate::run::summary::SummaryAccumulator;
 use crate::sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 use omnitrack_core::{Estimate, Trajectory};
 
-enum AnyPlant<const N: usize> {
+pub(crate) enum AnyPlant<const N: usize> {
     Model(Box<ModelPlant<N>>),
     Slip(Box<SlipPlant<N>>),
 }
@@ -102,9 +102,9 @@ fn model_time_constant_s<const N: usize>(m: &omnitrack_core::DynamicModel<f64, N
     if rho > 0.0 { 1.0 / rho } else { f64::INFINITY }
 }
 
-type Parts<const N: usize> = (AnyPlant<N>, Box<dyn Controller<N> + Send>);
+pub(crate) type Parts<const N: usize> = (AnyPlant<N>, Box<dyn Controller<N> + Send>);
 
-fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
+pub(crate) fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
     let plant = match &s.plant {
         PlantSpec::Model { variant } => {
             let model = s.robot.model::<N>(*variant)?;
@@ -161,16 +161,17 @@ impl<const N: usize> Observer<N> for Progress<'_, '_> {
 }
 
 /// Stops a run whose robot goes faster than energy allows (see [`ScenarioError::ObstacleModel`]).
-struct SpeedGuard {
-    bound_m_s: f64,
-    tripped: Option<(f64, f64)>,
+#[derive(Debug, Clone)]
+pub(crate) struct SpeedGuard {
+    pub(crate) bound_m_s: f64,
+    pub(crate) tripped: Option<(f64, f64)>,
 }
 
 impl SpeedGuard {
     /// The fastest a robot of `s` can go: its motors' no-load rim speed at the voltage limit (or
     /// its start, if faster), plus the fall from the highest edge, plus every push's impulse;
     /// with 2 % and 5 cm/s to spare. Infinite (no guard) without obstacles or voltage limit.
-    fn for_scenario(s: &Scenario, limit_v: f64) -> Self {
+    pub(crate) fn for_scenario(s: &Scenario, limit_v: f64) -> Self {
         let PlantSpec::Slipping { slip, terrain } = &s.plant else { return Self { bound_m_s: f64::INFINITY, tripped: None } };
         if terrain.obstacles.is_empty() || !limit_v.is_finite() {
             return Self { bound_m_s: f64::INFINITY, tripped: None };

@@ -9,3 +9,4 @@ mod model_plant;
 mod planning;
 mod slip_aware;
 mod slip_plant;
+mod stepper;

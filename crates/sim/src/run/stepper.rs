@@ -1,0 +1,356 @@
+//! A scenario's plant stepped one control period at a time by a controller outside the loop
+//! (Python's `omnitrack.Sim`, a user's own loop), and the scenario's controller on its own.
+//!
+//! [`Stepper::step`] does what one pass of [`crate::simulate_with`] does after the controller
+//! has spoken: it records the sample (the state at `t`, the reference, the voltages given), and
+//! holds the voltages over the period with the scenario's integrator. A loop that gives it the
+//! scenario's own controller's voltages, `K + 1` times for `K` periods (the last at the end
+//! time, recorded and not applied, as in the loop), has the summary [`Scenario::run`] has.
+//!
+//! Voltages beyond the supply are clipped to it, each wheel, and the period counted as
+//! saturated. Only truth is shown: the state is the plant's (the sensors and estimators of a
+//! scenario's `[feedback]` belong to the closed loop).
+
+use nalgebra::{SVector, Vector3};
+use omnitrack_core::{Command, Estimate, Reference, Trajectory};
+
+use crate::plant::Plant;
+use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, hold_period, unphysical};
+use crate::run::controller::Controller;
+use crate::run::runner::{AnyPlant, InitialState, SpeedGuard, build};
+use crate::run::scenario::{Scenario, ScenarioError, TrajectorySpec};
+use crate::run::summary::{Summary, SummaryAccumulator};
+use crate::sensing::feedback::FeedbackInfo;
+
+/// Why a step was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum StepError {
+    /// The run is over: reset it.
+    #[error("the run ended at t = {0} s (duration_s); reset() to start again")]
+    Done(f64),
+    /// The wrong number of voltages.
+    #[error("{given} voltages given for a robot with {wheels} wheels")]
+    Length {
+        /// Given.
+        given: usize,
+        /// Wheels.
+        wheels: usize,
+    },
+    /// A voltage that is not a finite number.
+    #[error("u[{index}] = {value}: voltages must be finite numbers (V)")]
+    NotFinite {
+        /// Which wheel.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// The run failed (diverged, left the physical ranges, the obstacle model's range).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The scenario's controller cannot be driven from outside (it runs continuously).
+    #[error("controller.timing = \"continuous\": a stepped plant is sampled; use timing = \"sampled\"")]
+    Continuous,
+}
+
+/// What a stepped plant is: its state and its voltages, type-erased over the plant and the
+/// wheel count.
+trait Stepping: Send {
+    fn reset(&mut self, pose_world: Vector3<f64>, twist_body: Vector3<f64>);
+    fn step(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError>;
+    fn t_s(&self) -> f64;
+    fn pose_world(&self) -> Vector3<f64>;
+    fn twist_body(&self) -> Vector3<f64>;
+    fn wheel_speeds(&self) -> Vec<f64>;
+    fn done(&self) -> bool;
+    fn summary(&self) -> Summary;
+}
+
+struct StepN<const N: usize, P: Plant<N>> {
+    plant: P,
+    x: P::State,
+    x0: P::State,
+    trajectory: TrajectorySpec,
+    timing: (crate::Integrator, usize, f64),
+    steps: usize,
+    k: usize,
+    h_adaptive: f64,
+    limit_v: f64,
+    summary: SummaryAccumulator,
+    guard: SpeedGuard,
+    guard0: SpeedGuard,
+}
+
+impl<const N: usize, P: InitialState<N> + Send> Stepping for StepN<N, P>
+where
+    P::State: Send,
+{
+    fn reset(&mut self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) {
+        self.x0 = self.plant.initial_state(pose_world, twist_body);
+        self.x = self.x0;
+        self.k = 0;
+        self.h_adaptive = self.timing.2 / self.timing.1 as f64;
+        self.summary = SummaryAccumulator::new();
+        self.guard = self.guard0.clone();
+    }
+
+    fn step(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError> {
+        let (integrator, substeps, period) = self.timing;
+        let t = self.k as f64 * period;
+        if self.k > self.steps {
+            return Err(StepError::Done(self.steps as f64 * period));
+        }
+        if u.len() != N {
+            return Err(StepError::Length { given: u.len(), wheels: N });
+        }
+        if let Some((index, &value)) = u.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(StepError::NotFinite { index, value });
+        }
+        let given = SVector::<f64, N>::from_column_slice(u);
+        let held = given.map(|v| v.clamp(-self.limit_v, self.limit_v));
+        let pose = self.plant.pose_world(&self.x);
+        let twist = self.plant.twist_body(&self.x);
+        let reference: Reference<f64> = self.trajectory.sample(t);
+        let estimate = Estimate { pose_world: pose, twist_body: twist };
+        let command = Command {
+            u: held,
+            u_unlimited: given,
+            u_feedforward: SVector::zeros(),
+            u_feedback: SVector::zeros(),
+            saturated: saturated || held != given,
+            error_world: Vector3::zeros(),
+            error_rate_world: Vector3::zeros(),
+        };
+        let last = self.k == self.steps;
+        let sample = Sample {
+            t_s: t,
+            pose_world: pose,
+            twist_body: twist,
+            reference: &reference,
+            command: &command,
+            last,
+            wheels: None,
+            estimate: &estimate,
+            feedback: FeedbackInfo::default(),
+            measurements: None,
+        };
+        self.summary.observe(&sample);
+        self.guard.observe(&sample);
+        if let Some((t_s, speed_m_s)) = self.guard.tripped {
+            return Err(ScenarioError::ObstacleModel { t_s, speed_m_s, bound_m_s: self.guard.bound_m_s }.into());
+        }
+        self.k += 1;
+        if last {
+            return Ok(());
+        }
+        let x = hold_period(&self.plant, integrator, substeps, t, period, &self.x, &held, &mut self.h_adaptive);
+        let t1 = t + period;
+        let (p1, v1) = (self.plant.pose_world(&x), self.plant.twist_body(&x));
+        if !p1.iter().chain(v1.iter()).all(|v| v.is_finite()) {
+            return Err(ScenarioError::Sim(SimError::Diverged { t_s: t1 }).into());
+        }
+        if let Some(what) = unphysical(&p1, &v1) {
+            return Err(ScenarioError::Sim(SimError::Unphysical { t_s: t1, what }).into());
+        }
+        self.x = x;
+        Ok(())
+    }
+
+    fn t_s(&self) -> f64 {
+        self.k.min(self.steps) as f64 * self.timing.2
+    }
+
+    fn pose_world(&self) -> Vector3<f64> {
+        self.plant.pose_world(&self.x)
+    }
+
+    fn twist_body(&self) -> Vector3<f64> {
+        self.plant.twist_body(&self.x)
+    }
+
+    fn wheel_speeds(&self) -> Vec<f64> {
+        self.plant.wheel_speeds(&self.x).iter().copied().collect()
+    }
+
+    fn done(&self) -> bool {
+        self.k > self.steps
+    }
+
+    fn summary(&self) -> Summary {
+        self.summary.summary()
+    }
+}
+
+/// A scenario's plant, stepped from outside; see the [module](self).
+pub struct Stepper {
+    inner: Box<dyn Stepping>,
+    wheels: usize,
+    period_s: f64,
+    voltage_limit_v: f64,
+    initial: (Vector3<f64>, Vector3<f64>),
+}
+
+impl Stepper {
+    /// The plant of `s`, at its initial state, with its integrator, its duration and its
+    /// controller's voltage limit as the supply.
+    pub fn new(s: &Scenario) -> Result<Self, StepError> {
+        let n = s.robot.wheel_count();
+        crate::with_wheel_count!(n, stepper_n(s), n => Err(ScenarioError::WheelCount(n).into()))
+    }
+}
+
+fn stepper_n<const N: usize>(s: &Scenario) -> Result<Stepper, StepError> {
+    {
+        let ControlTiming::Sampled { period_s, substeps, integrator } = s.timing else { return Err(StepError::Continuous) };
+        let (plant, controller) = build::<N>(s)?;
+        let limit_v = controller.voltage_limit_v();
+        let steps = (s.duration_s / period_s).round() as usize;
+        let guard = SpeedGuard::for_scenario(s, limit_v);
+        let initial = (s.initial_pose_world, s.initial_twist_body);
+        fn boxed<const N: usize, P: InitialState<N> + Send + 'static>(
+            plant: P,
+            s: &Scenario,
+            timing: (crate::Integrator, usize, f64),
+            steps: usize,
+            limit_v: f64,
+            guard: SpeedGuard,
+        ) -> Box<dyn Stepping>
+        where
+            P::State: Send,
+        {
+            let x0 = plant.initial_state(s.initial_pose_world, s.initial_twist_body);
+            Box::new(StepN::<N, P> {
+                plant,
+                x: x0,
+                x0,
+                trajectory: s.trajectory.clone(),
+                timing,
+                steps,
+                k: 0,
+                h_adaptive: timing.2 / timing.1 as f64,
+                limit_v,
+                summary: SummaryAccumulator::new(),
+                guard: guard.clone(),
+                guard0: guard,
+            })
+        }
+        let timing = (integrator, substeps, period_s);
+        let inner = match plant {
+            AnyPlant::Model(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard),
+            AnyPlant::Slip(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard),
+        };
+        Ok(Stepper { inner, wheels: N, period_s, voltage_limit_v: limit_v, initial })
+    }
+}
+
+impl Stepper {
+    /// Back to the scenario's start (or the given pose and body twist), time 0, no samples.
+    pub fn reset(&mut self, pose_world: Option<Vector3<f64>>, twist_body: Option<Vector3<f64>>) {
+        self.inner.reset(pose_world.unwrap_or(self.initial.0), twist_body.unwrap_or(self.initial.1));
+    }
+
+    /// Records the sample at [`Stepper::t_s`] with voltages `u` (V, one per wheel) and holds
+    /// them over one control period; at the end time it records and does not integrate.
+    /// `saturated`: the controller's own limit changed them (a period is also counted as
+    /// saturated when `u` is beyond the supply and clipped here).
+    pub fn step(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError> {
+        self.inner.step(u, saturated)
+    }
+
+    /// Time of the next sample, s.
+    pub fn t_s(&self) -> f64 {
+        self.inner.t_s()
+    }
+
+    /// The true pose, world frame (x m, y m, θ rad).
+    pub fn pose_world(&self) -> Vector3<f64> {
+        self.inner.pose_world()
+    }
+
+    /// The true body twist (V_x m/s, V_y m/s, ω rad/s).
+    pub fn twist_body(&self) -> Vector3<f64> {
+        self.inner.twist_body()
+    }
+
+    /// The wheels' spins, rad/s.
+    pub fn wheel_speeds(&self) -> Vec<f64> {
+        self.inner.wheel_speeds()
+    }
+
+    /// Whether the end time's sample has been recorded.
+    pub fn done(&self) -> bool {
+        self.inner.done()
+    }
+
+    /// The figures of the samples recorded so far (what `summary.json` has).
+    pub fn summary(&self) -> Summary {
+        self.inner.summary()
+    }
+
+    /// Wheels.
+    pub fn wheel_count(&self) -> usize {
+        self.wheels
+    }
+
+    /// The control period, s.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// The supply's limit, V (infinite for none).
+    pub fn voltage_limit_v(&self) -> f64 {
+        self.voltage_limit_v
+    }
+}
+
+/// A scenario's controller on its own: the state it is shown in, voltages out.
+pub struct ScenarioController {
+    inner: Box<dyn DynController>,
+    trajectory: TrajectorySpec,
+}
+
+trait DynController: Send {
+    fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>, wheels: Option<&[f64]>) -> (Vec<f64>, bool);
+}
+
+struct ControllerN<const N: usize>(Box<dyn Controller<N> + Send>);
+
+impl<const N: usize> DynController for ControllerN<N> {
+    fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>, wheels: Option<&[f64]>) -> (Vec<f64>, bool) {
+        if let Some(w) = wheels.filter(|w| w.len() == N) {
+            self.0.measure_wheels(&SVector::from_column_slice(w));
+        }
+        let c = self.0.command(t_s, estimate, reference);
+        (c.u.iter().copied().collect(), c.saturated)
+    }
+}
+
+impl ScenarioController {
+    /// The controller of `s`, fresh (its state, if it keeps one, at the start).
+    pub fn new(s: &Scenario) -> Result<Self, ScenarioError> {
+        let n = s.robot.wheel_count();
+        fn make<const N: usize>(s: &Scenario) -> Result<Box<dyn DynController>, ScenarioError> {
+            Ok(Box::new(ControllerN::<N>(s.controller.build::<N>(&s.robot)?)))
+        }
+        let inner = crate::with_wheel_count!(n, make(s), n => Err(ScenarioError::WheelCount(n)))?;
+        Ok(Self { inner, trajectory: s.trajectory.clone() })
+    }
+
+    /// The voltages at `t_s` for the state shown, and whether the limit changed them;
+    /// `wheel_speeds_rad_s` (measured spins) for a controller that detects slip.
+    pub fn command(
+        &mut self,
+        t_s: f64,
+        pose_world: Vector3<f64>,
+        twist_body: Vector3<f64>,
+        wheel_speeds_rad_s: Option<&[f64]>,
+    ) -> (Vec<f64>, bool) {
+        let reference = self.trajectory.sample(t_s);
+        self.inner.command(t_s, &Estimate { pose_world, twist_body }, &reference, wheel_speeds_rad_s)
+    }
+
+    /// The reference at `t_s`: desired pose, its rate and its acceleration, world frame.
+    pub fn reference(&self, t_s: f64) -> Reference<f64> {
+        self.trajectory.sample(t_s)
+    }
+}
