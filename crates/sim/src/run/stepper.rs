@@ -1,7 +1,7 @@
 //! A scenario's plant stepped one control period at a time by a controller outside the loop
 //! (Python's `omnitrack.Sim`, a user's own loop), and the scenario's controller on its own.
 //!
-//! [`Stepper::step`] does what one pass of [`crate::simulate_with`] does after the controller
+//! [`Stepper::step`] does what one pass of [`crate::run::closed_loop::simulate_with`] does after the controller
 //! has spoken: it records the sample (the state at `t`, the reference, the voltages given), and
 //! holds the voltages over the period with the scenario's integrator. A loop that gives it the
 //! scenario's own controller's voltages, `K + 1` times for `K` periods (the last at the end
