@@ -418,7 +418,9 @@ pub fn plots(table: &Table, scenario: &str) -> Vec<Plot> {
     out
 }
 
-/// `omnitrack batch`: the design run into `out` (runs.csv, statistics.json, plots, report.html).
+/// `omnitrack batch`: the design run into `out` (runs.csv, statistics.json, plots,
+/// report.html, and `mcap/run-K.mcap` for each run of `mcap_runs`).
+#[allow(clippy::too_many_arguments)]
 pub fn batch_and_write(
     files: &ScenarioFiles,
     varies: &[Vary],
@@ -427,8 +429,12 @@ pub fn batch_and_write(
     threads: Option<usize>,
     out: &Path,
     force: bool,
+    mcap_runs: &[usize],
 ) -> Result<()> {
     let design = design(varies, runs, seed)?;
+    if let Some(k) = mcap_runs.iter().find(|&&k| k >= design.rows.len()) {
+        bail!("--mcap-runs {k}: the batch has runs 0 to {}", design.rows.len() - 1);
+    }
     // each key checked once before the batch: a misspelt key fails now, not in every row
     let typical: Vec<Override> = varies.iter().map(|v| Override::number(&v.key, v.dist.typical())).collect();
     let base = files.load(&typical).with_context(|| format!("--vary {}", design.keys.join(", ")))?;
@@ -461,6 +467,17 @@ pub fn batch_and_write(
     stats["wall_time_s"] = json!(wall);
     stats["threads"] = json!(threads.unwrap_or_else(rayon::current_num_threads));
     fs::write(dir.join("report.html"), report_html(&base.name, &table, &stats, &pictures)).context("writing report.html")?;
+    // the chosen runs again, with their log, as MCAP files
+    if !mcap_runs.is_empty() {
+        fs::create_dir_all(dir.join("mcap")).context("creating mcap/")?;
+    }
+    for &k in mcap_runs {
+        let s = files.load(&overrides[k]).with_context(|| format!("run {k}"))?;
+        let r = s
+            .run(RunOptions { record_log: true, cancel: Some(&output::CANCEL), ..Default::default() })
+            .with_context(|| format!("run {k}"))?;
+        crate::view::write(&dir.join(format!("mcap/run-{k}.mcap")), &s, &r).with_context(|| format!("run {k}: writing its MCAP file"))?;
+    }
     // last: a folder with statistics.json is complete
     fs::write(dir.join("statistics.json"), serde_json::to_string_pretty(&stats)?).context("writing statistics.json")?;
     progress.finish();

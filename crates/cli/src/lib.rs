@@ -11,6 +11,7 @@
 //! - [`identify`]: `omnitrack experiment sysid` and `omnitrack identify`: a robot's model from its measurements
 //! - [`plan`]: `omnitrack plan`: a planned trajectory against the robot's limits
 //! - [`batch`]: `omnitrack batch`: one scenario run many times, keys drawn or swept, on every core
+//! - [`view`]: a run as an MCAP file with Foxglove's schemas (`--mcap`)
 //! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
 
 pub mod batch;
@@ -24,3 +25,4 @@ pub mod progress;
 pub mod report;
 pub mod runs;
 pub mod study;
+pub mod view;

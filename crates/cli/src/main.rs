@@ -34,6 +34,9 @@ enum Command {
         /// Replace --out even if it holds files that are not an omnitrack run's.
         #[arg(long)]
         force: bool,
+        /// Also write the run as an MCAP file for Foxglove (3-D scene, paths, time series).
+        #[arg(long)]
+        mcap: Option<PathBuf>,
     },
     /// Run one of the paper's experiments as shipped with omnitrack.
     Reproduce {
@@ -46,6 +49,10 @@ enum Command {
         /// Replace --out even if it holds files that are not an omnitrack run's.
         #[arg(long)]
         force: bool,
+        /// Also write the main run (Fig. 5 on the true state; Fig. 7 on `consistent`) as an
+        /// MCAP file for Foxglove.
+        #[arg(long)]
+        mcap: Option<PathBuf>,
     },
     /// Plan a scenario's trajectory (kind = "point-to-point" or "path") and check it against the
     /// robot's voltage and grip limits; write plan.csv, plan.json and plots into DIR.
@@ -145,6 +152,9 @@ enum Command {
         /// Replace --out even if it holds files that are not an omnitrack run's.
         #[arg(long)]
         force: bool,
+        /// Runs (their index in runs.csv, comma-separated) to write as MCAP files DIR/mcap/run-K.mcap.
+        #[arg(long, value_delimiter = ',')]
+        mcap_runs: Vec<usize>,
     },
     /// Measure something to choose on evidence; write a table and a plot into DIR.
     Study {
@@ -299,17 +309,17 @@ fn main() -> ExitCode {
 
 fn dispatch(cmd: Command) -> Result<()> {
     match cmd {
-        Command::Run { scenario, out, force } => {
+        Command::Run { scenario, out, force, mcap } => {
             let (s, inputs) = config::load_scenario_with_inputs(&scenario)?;
-            runs::run_and_write(&s, &inputs, &out, force)
+            runs::run_and_write(&s, &inputs, &out, force, mcap.as_deref())
         }
-        Command::Reproduce { figure: Figure::Fig5, out, force } => {
+        Command::Reproduce { figure: Figure::Fig5, out, force, mcap } => {
             let mut inputs = Inputs::default();
             let s = shipped("fig5.toml", &mut inputs)?;
             let fused = shipped("fig5_fused.toml", &mut inputs)?;
-            runs::reproduce_fig5(&s, &fused, &inputs, &out, force)
+            runs::reproduce_fig5(&s, &fused, &inputs, &out, force, mcap.as_deref())
         }
-        Command::Reproduce { figure: Figure::Fig7, out, force } => {
+        Command::Reproduce { figure: Figure::Fig7, out, force, mcap } => {
             let mut inputs = Inputs::default();
             let base = shipped("fig7.toml", &mut inputs)?;
             let fused = shipped("fig7_fused.toml", &mut inputs)?;
@@ -317,14 +327,14 @@ fn dispatch(cmd: Command) -> Result<()> {
                 ("slip-aware", shipped("fig7_slip_aware.toml", &mut inputs)?),
                 ("slip-aware-fused", shipped("fig7_slip_aware_fused.toml", &mut inputs)?),
             ];
-            runs::reproduce_fig7(&base, &fused, &extra, &inputs, &out, force)
+            runs::reproduce_fig7(&base, &fused, &extra, &inputs, &out, force, mcap.as_deref())
         }
-        Command::Batch { scenario, vary, runs, seed, threads, out, force } => {
+        Command::Batch { scenario, vary, runs, seed, threads, out, force, mcap_runs } => {
             if threads == Some(0) {
                 bail!("--threads 0: at least one thread");
             }
             let files = config::overrides::ScenarioFiles::read(&scenario)?;
-            omnitrack_cli::batch::batch_and_write(&files, &vary, runs, seed, threads, &out, force)
+            omnitrack_cli::batch::batch_and_write(&files, &vary, runs, seed, threads, &out, force, &mcap_runs)
         }
         Command::Study { what: Study::Integrators, scenario, out, reference_substeps, repeat } => {
             let s = config::load_scenario(&scenario)?;

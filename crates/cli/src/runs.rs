@@ -51,8 +51,16 @@ pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResu
     Ok(result)
 }
 
-/// `omnitrack run`: one scenario into `out`.
-pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool) -> Result<()> {
+/// Writes the run as an MCAP file for Foxglove at `path` ([`crate::view`]), saying so.
+pub fn write_mcap(path: &Path, s: &Scenario, result: &RunResult) -> Result<()> {
+    let w = crate::view::write(path, s, result).with_context(|| format!("--mcap {}", path.display()))?;
+    let messages: usize = w.channels.iter().map(|c| c.2).sum();
+    println!("wrote {} ({messages} messages on {} channels; open it in Foxglove)", path.display(), w.channels.len());
+    Ok(())
+}
+
+/// `omnitrack run`: one scenario into `out` (and, with `mcap`, an MCAP file of it).
+pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mcap: Option<&Path>) -> Result<()> {
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     progress.stage(&format!("running `{}`", s.name));
@@ -62,12 +70,15 @@ pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool) -> 
     progress.finish();
     staging.commit()?;
     print_run(s, &result, files.len(), out);
+    if let Some(p) = mcap {
+        write_mcap(p, s, &result)?;
+    }
     Ok(())
 }
 
 /// Fig. 5 with truth feedback into `out`, and with fused feedback into `out/fused`, the
-/// report comparing them.
-pub fn reproduce_fig5(s: &Scenario, fused: &Scenario, inputs: &Inputs, out: &Path, force: bool) -> Result<()> {
+/// report comparing them; `mcap`: the run on the true state as an MCAP file.
+pub fn reproduce_fig5(s: &Scenario, fused: &Scenario, inputs: &Inputs, out: &Path, force: bool, mcap: Option<&Path>) -> Result<()> {
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     progress.stage("running Fig. 5 on the true state");
@@ -90,12 +101,16 @@ pub fn reproduce_fig5(s: &Scenario, fused: &Scenario, inputs: &Inputs, out: &Pat
         fused_result.summary.rms_position_error_m * 1e3,
         fused_result.summary.rms_estimate_error_m * 1e3
     );
+    if let Some(p) = mcap {
+        write_mcap(p, s, &result)?;
+    }
     Ok(())
 }
 
 /// Fig. 7: the same scenario with the controller on `no-slip` and on `consistent`, then the
 /// CTLC fed the fused estimate and the `extra` runs (the slip-aware controller), each in a
-/// sub-folder, with a comparison page.
+/// sub-folder, with a comparison page; `mcap`: the run on `consistent` (the paper's
+/// controller) as an MCAP file.
 pub fn reproduce_fig7(
     base: &Scenario,
     fused: &Scenario,
@@ -103,6 +118,7 @@ pub fn reproduce_fig7(
     inputs: &Inputs,
     out: &Path,
     force: bool,
+    mcap: Option<&Path>,
 ) -> Result<()> {
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
@@ -143,6 +159,11 @@ pub fn reproduce_fig7(
         .collect();
     println!("{}", report::verdict(&table));
     println!("wrote {} files to {} (open report.html)", files.len(), out.display());
+    if let Some(p) = mcap
+        && let Some((_, s, r)) = runs.iter().find(|(l, _, _)| l == ModelVariant::Consistent.name())
+    {
+        write_mcap(p, s, r)?;
+    }
     Ok(())
 }
 

@@ -20,3 +20,4 @@ mod identify;
 mod output;
 mod plan;
 mod runs;
+mod view;
