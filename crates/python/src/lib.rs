@@ -578,6 +578,25 @@ fn batch<'py>(
     Ok(out)
 }
 
+/// Seconds Rust alone takes for `omnitrack.batch(scenario, overrides, threads)` (a list of
+/// dicts): the baseline of the Python overhead benchmark (crates/python/benches/overhead.py).
+#[pyfunction]
+#[pyo3(signature = (scenario, overrides, threads = None))]
+fn _rust_batch_seconds(py: Python<'_>, scenario: &PyScenario, overrides: Vec<Bound<'_, PyDict>>, threads: Option<usize>) -> PyResult<f64> {
+    let mut runs = Vec::with_capacity(overrides.len());
+    for r in &overrides {
+        let mut all = scenario.overrides.clone();
+        all.extend(overrides_from(r)?);
+        runs.push(all);
+    }
+    let files = &scenario.files;
+    py.detach(|| {
+        let t0 = std::time::Instant::now();
+        omnitrack_cli::batch::run_all(files, &runs, threads, &|| {}).map(|_| t0.elapsed().as_secs_f64())
+    })
+    .map_err(sim_err)
+}
+
 /// The percentile used in statistics.json (numpy's linear one), for tests.
 #[pyfunction]
 fn _percentile(values: Vec<f64>, p: f64) -> f64 {
@@ -596,6 +615,7 @@ fn _omnitrack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch, m)?)?;
     m.add_function(wrap_pyfunction!(_scenario_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_percentile, m)?)?;
+    m.add_function(wrap_pyfunction!(_rust_batch_seconds, m)?)?;
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
