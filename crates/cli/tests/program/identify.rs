@@ -280,6 +280,28 @@ fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
     let line = robot.lines().find(|l| l.starts_with("floor_mu")).unwrap();
     let written: f64 = line.split('=').nth(1).unwrap().split('#').next().unwrap().trim().parse().unwrap();
     assert!((written - mu).abs() < 1e-5, "{line}");
+    // the same log with every window kept, the slipping ones too: the fit moves away from the
+    // rolling robot's matrices (what the controller's model is) — leaving them out is what
+    // keeps it unbiased
+    let text = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
+    let log = omnitrack_sim::run::measurements::MeasurementLog::parse(&text, "measurements.csv").unwrap();
+    let paper = omnitrack_cli::config::load_robot(&repo().join("configs/robots/paper.toml")).unwrap();
+    let (e_true, h_true) = true_matrices(&repo().join("configs/robots/paper.toml"));
+    let fit = |threshold: f64| {
+        let opts = omnitrack_sim::identify::IdentifyOptions { slip_threshold_m_s: threshold, ..Default::default() };
+        let id = omnitrack_sim::identify::identify(&paper, std::slice::from_ref(&log), opts).unwrap();
+        let rel = |got: &dyn Fn(usize, usize) -> f64, want: &[Vec<f64>]| {
+            want.iter().enumerate().fold(0.0_f64, |w, (r, row)| {
+                let scale = row.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                row.iter().enumerate().fold(w, |w, (c, v)| w.max((got(r, c) - v).abs() / scale))
+            })
+        };
+        (rel(&|r, c| id.g_inv_e[(r, c)], &e_true), rel(&|r, c| id.g_inv_h[(r, c)], &h_true), id.windows.2)
+    };
+    let (left_out, kept_all) = (fit(0.05), fit(f64::INFINITY));
+    assert!(left_out.2 > 50 && kept_all.2 == 0, "{left_out:?} {kept_all:?}");
+    eprintln!("slip windows left out: G^-1 E {:.4}, G^-1 H' {:.4}; kept: {:.4}, {:.4}", left_out.0, left_out.1, kept_all.0, kept_all.1);
+    assert!(kept_all.0.max(kept_all.1) > 1.5 * left_out.0.max(left_out.1), "{left_out:?} {kept_all:?}");
 }
 
 #[test]

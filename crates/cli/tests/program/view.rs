@@ -13,19 +13,16 @@ fn messages(path: &std::path::Path, topic: &str) -> Vec<(u64, serde_json::Value)
         .collect()
 }
 
+/// `omnitrack run configs/scenarios/SCENARIO --out OUT --mcap FILE`.
+fn run_with_mcap(scenario: &str, out: &std::path::Path, file: &std::path::Path) -> std::process::Output {
+    bin().arg("run").arg(repo().join("configs/scenarios").join(scenario)).arg("--out").arg(out).arg("--mcap").arg(file).output().unwrap()
+}
+
 #[test]
 fn a_fig7_run_reads_back_channel_by_channel_on_the_simulation_clock() {
     let dir = tmp("mcap-fig7");
     let file = dir.join("fig7.mcap");
-    let o = bin()
-        .arg("run")
-        .arg(repo().join("configs/scenarios/fig7.toml"))
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .unwrap();
+    let o = run_with_mcap("fig7.toml", &dir.join("out"), &file);
     let (so, se) = text(&o);
     assert!(o.status.success(), "{se}");
     assert!(so.contains("fig7.mcap (") && so.contains("open it in Foxglove"), "{so}");
@@ -68,27 +65,11 @@ fn a_fig7_run_reads_back_channel_by_channel_on_the_simulation_clock() {
 fn a_run_without_wheel_reports_draws_no_wheel_arrows_and_a_bad_path_is_an_error() {
     let dir = tmp("mcap-fig5");
     let file = dir.join("fig5.mcap");
-    let o = bin()
-        .arg("run")
-        .arg(repo().join("configs/scenarios/fig5.toml"))
-        .arg("--out")
-        .arg(dir.join("out"))
-        .arg("--mcap")
-        .arg(&file)
-        .output()
-        .unwrap();
+    let o = run_with_mcap("fig5.toml", &dir.join("out"), &file);
     assert!(o.status.success(), "{}", text(&o).1);
     let robot = &messages(&file, "/scene/robot")[10].1["entities"][0];
     assert_eq!(robot["arrows"].as_array().unwrap().len(), 1, "the heading only: the model plant reports no wheel forces");
-    let o = bin()
-        .arg("run")
-        .arg(repo().join("configs/scenarios/fig5.toml"))
-        .arg("--out")
-        .arg(dir.join("out2"))
-        .arg("--mcap")
-        .arg(dir.join("no/such/folder/x.mcap"))
-        .output()
-        .unwrap();
+    let o = run_with_mcap("fig5.toml", &dir.join("out2"), &dir.join("no/such/folder/x.mcap"));
     let (_, se) = text(&o);
     assert!(!o.status.success() && se.contains("--mcap") && se.contains("x.mcap"), "{se}");
 }
