@@ -284,7 +284,19 @@ fn shipped(file: &str, inputs: &mut Inputs) -> Result<Scenario> {
     Ok(s)
 }
 
+/// Output piped into a reader that stops early (`omnitrack batch … | head -1`) ends the
+/// program quietly, as it does any Unix tool, instead of a panic in `println!`: Rust starts
+/// programs with SIGPIPE ignored, so a closed pipe would otherwise be an error on every write.
+fn quiet_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring a signal's default disposition before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     // runs that write an output folder stop cleanly on Ctrl-C; the bridge and the printing
     // commands keep the default (Ctrl-C ends them at once)
