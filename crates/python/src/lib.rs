@@ -88,6 +88,16 @@ fn overrides_from(d: &Bound<'_, PyDict>) -> PyResult<Vec<Override>> {
         .collect()
 }
 
+/// `base` with `more` set on top (a key given again takes its new value).
+fn merged(base: &[Override], more: Vec<Override>) -> Vec<Override> {
+    let mut all = base.to_vec();
+    for o in more {
+        all.retain(|x| x.key != o.key);
+        all.push(o);
+    }
+    all
+}
+
 fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, PyAny>> {
     Ok(match v {
         toml::Value::Boolean(b) => PyBool::new(py, *b).to_owned().into_any(),
@@ -162,12 +172,7 @@ impl PyScenario {
     /// A copy with `overrides` ({dotted key: value}) set on top of this one's, checked as the
     /// files would be. Robot keys change the plant's robot; the controller keeps the file's.
     fn with_overrides(&self, overrides: &Bound<'_, PyDict>) -> PyResult<Self> {
-        let mut all = self.overrides.clone();
-        for o in overrides_from(overrides)? {
-            all.retain(|x| x.key != o.key);
-            all.push(o);
-        }
-        Self::make(self.files.clone(), all)
+        Self::make(self.files.clone(), merged(&self.overrides, overrides_from(overrides)?))
     }
 
     /// Runs the scenario (the GIL released): a RunResult with `.log` (numpy arrays under
@@ -539,15 +544,7 @@ fn batch<'py>(
             })
             .collect::<PyResult<_>>()?
     };
-    let mut runs = Vec::with_capacity(rows.len());
-    for r in &rows {
-        let mut all = scenario.overrides.clone();
-        for o in overrides_from(r)? {
-            all.retain(|x| x.key != o.key);
-            all.push(o);
-        }
-        runs.push(all);
-    }
+    let runs = rows.iter().map(|r| Ok(merged(&scenario.overrides, overrides_from(r)?))).collect::<PyResult<Vec<_>>>()?;
     let files = &scenario.files;
     let outcomes: Vec<Outcome> = py.detach(|| omnitrack_cli::batch::run_all(files, &runs, threads, &|| {})).map_err(sim_err)?;
     let table = Table::new(&Design { keys: Vec::new(), rows: vec![Vec::new(); outcomes.len()] }, &outcomes);
@@ -583,12 +580,7 @@ fn batch<'py>(
 #[pyfunction]
 #[pyo3(signature = (scenario, overrides, threads = None))]
 fn _rust_batch_seconds(py: Python<'_>, scenario: &PyScenario, overrides: Vec<Bound<'_, PyDict>>, threads: Option<usize>) -> PyResult<f64> {
-    let mut runs = Vec::with_capacity(overrides.len());
-    for r in &overrides {
-        let mut all = scenario.overrides.clone();
-        all.extend(overrides_from(r)?);
-        runs.push(all);
-    }
+    let runs = overrides.iter().map(|r| Ok(merged(&scenario.overrides, overrides_from(r)?))).collect::<PyResult<Vec<_>>>()?;
     let files = &scenario.files;
     py.detach(|| {
         let t0 = std::time::Instant::now();

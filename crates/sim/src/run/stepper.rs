@@ -329,8 +329,9 @@ impl ScenarioController {
     /// The controller of `s`, fresh (its state, if it keeps one, at the start).
     pub fn new(s: &Scenario) -> Result<Self, ScenarioError> {
         let n = s.robot.wheel_count();
+        // built as the loop builds it: a planned move that replans is wrapped in its replanner
         fn make<const N: usize>(s: &Scenario) -> Result<Box<dyn DynController>, ScenarioError> {
-            Ok(Box::new(ControllerN::<N>(s.controller.build::<N>(&s.robot)?)))
+            Ok(Box::new(ControllerN::<N>(build::<N>(s)?.1)))
         }
         let inner = crate::with_wheel_count!(n, make(s), n => Err(ScenarioError::WheelCount(n)))?;
         Ok(Self { inner, trajectory: s.trajectory.clone() })
