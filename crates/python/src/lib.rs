@@ -385,7 +385,25 @@ impl PySim {
         PyArray1::from_vec(py, vec3(self.with(|s| s.twist_body())).to_vec())
     }
 
-    /// The wheels' spins, rad/s.
+    /// What the scenario's `[feedback]` shows a controller now, [x, y, θ, vx, vy, ω] (the
+    /// sensors' odometry or fused estimate; the truth under truth feedback). Drawn once per
+    /// sample as the loop draws it.
+    #[getter]
+    fn estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (e, _) = self.with(|s| s.estimate()).map_err(sim_err)?;
+        let (p, v) = (e.pose_world, e.twist_body);
+        Ok(PyArray1::from_vec(py, vec![p.x, p.y, p.z, v.x, v.y, v.z]))
+    }
+
+    /// The wheels' spins as the encoders measured them now, rad/s (the truth under truth
+    /// feedback).
+    #[getter]
+    fn measured_wheel_speeds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (_, w) = self.with(|s| s.estimate()).map_err(sim_err)?;
+        Ok(PyArray1::from_vec(py, w))
+    }
+
+    /// The wheels' true spins, rad/s.
     #[getter]
     fn wheel_speeds<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.with(|s| s.wheel_speeds()))

@@ -78,6 +78,21 @@ def test_a_step_loop_in_python_driving_the_ctlc_is_the_run():
         sim.step([1.0, math.nan, 0.0, 0.0])
 
 
+def test_a_controller_fed_the_sims_estimate_steps_to_the_fused_run():
+    s = omnitrack.Scenario.from_file(CONFIGS / "scenarios/fig5_fused.toml")
+    sim, ctl = omnitrack.Sim(s), omnitrack.Controller(s)
+    while not sim.done:
+        shown = sim.estimate
+        u = ctl.command(sim.t, shown[:3], shown[3:], sim.measured_wheel_speeds)
+        sim.step(u, saturated=ctl.saturated)
+    run = s.run(log=False).summary
+    assert run["rms_estimate_error_m"] > 0.0
+    figures = [k for k in numbers(run) if not k.startswith("preflight")]
+    assert_close(numbers(sim.summary()), numbers(run), keys=figures)
+    with pytest.raises(omnitrack.SimulationError, match="reset"):
+        sim.estimate
+
+
 def test_overrides_are_checked_as_the_files_are(fig5, run_program, tmp_path):
     s = omnitrack.Scenario.from_file(fig5)
     heavy = s.with_overrides({"body.mass_kg": 22.0, "initial.pose": np.array([0.0, -0.5, 0.0])})

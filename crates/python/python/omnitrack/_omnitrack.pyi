@@ -78,7 +78,15 @@ class Sim:
     @property
     def twist(self) -> npt.NDArray[np.float64]: ...
     @property
-    def wheel_speeds(self) -> npt.NDArray[np.float64]: ...
+    def estimate(self) -> npt.NDArray[np.float64]:
+        """What the scenario's [feedback] shows a controller now: [x, y, theta, vx, vy, omega]
+        (odometry or the fused estimate; the truth under truth feedback)."""
+    @property
+    def measured_wheel_speeds(self) -> npt.NDArray[np.float64]:
+        """The wheel spins as the encoders measured them now, rad/s."""
+    @property
+    def wheel_speeds(self) -> npt.NDArray[np.float64]:
+        """The true wheel spins, rad/s."""
     @property
     def done(self) -> bool: ...
     @property

@@ -23,7 +23,7 @@ pub(crate) enum AnyPlant<const N: usize> {
     Slip(Box<SlipPlant<N>>),
 }
 
-enum AnyFeedback<const N: usize> {
+pub(crate) enum AnyFeedback<const N: usize> {
     Truth,
     Sensed(Box<Sensed<N>>),
 }
@@ -62,7 +62,7 @@ impl<const N: usize> Feedback<N> for AnyFeedback<N> {
     }
 }
 
-fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback<N>, ScenarioError> {
+pub(crate) fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback<N>, ScenarioError> {
     Ok(match &s.feedback {
         FeedbackSpec::Truth => AnyFeedback::Truth,
         _ => AnyFeedback::Sensed(Box::new(s.sensed::<N>()?)),

@@ -8,8 +8,10 @@
 //! time, recorded and not applied, as in the loop), has the summary [`Scenario::run`] has.
 //!
 //! Voltages beyond the supply are clipped to it, each wheel, and the period counted as
-//! saturated. Only truth is shown: the state is the plant's (the sensors and estimators of a
-//! scenario's `[feedback]` belong to the closed loop).
+//! saturated. The true state is there ([`Stepper::pose_world`]), and what the scenario's
+//! `[feedback]` shows a controller at this sample ([`Stepper::estimate`]: the sensors, the
+//! odometry, the fused estimate; the truth under truth feedback), drawn once per sample as
+//! the loop draws it, so a controller fed the estimate steps to the loop's figures too.
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::{Command, Estimate, Reference, Trajectory};
@@ -17,9 +19,10 @@ use omnitrack_core::{Command, Estimate, Reference, Trajectory};
 use crate::plant::Plant;
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, hold_period, unphysical};
 use crate::run::controller::Controller;
-use crate::run::runner::{AnyPlant, InitialState, SpeedGuard, build};
+use crate::run::runner::{AnyFeedback, AnyPlant, InitialState, SpeedGuard, build, build_feedback};
 use crate::run::scenario::{Scenario, ScenarioError, TrajectorySpec};
 use crate::run::summary::{Summary, SummaryAccumulator};
+use crate::sensing::feedback::Feedback;
 use crate::sensing::feedback::FeedbackInfo;
 
 /// Why a step was refused.
@@ -62,6 +65,7 @@ trait Stepping: Send {
     fn pose_world(&self) -> Vector3<f64>;
     fn twist_body(&self) -> Vector3<f64>;
     fn wheel_speeds(&self) -> Vec<f64>;
+    fn estimate(&mut self) -> Result<(Estimate<f64>, Vec<f64>), StepError>;
     fn done(&self) -> bool;
     fn summary(&self) -> Summary;
 }
@@ -79,6 +83,21 @@ struct StepN<const N: usize, P: Plant<N>> {
     summary: SummaryAccumulator,
     guard: SpeedGuard,
     guard0: SpeedGuard,
+    /// The scenario, to build its feedback afresh at a reset.
+    scenario: Scenario,
+    feedback: AnyFeedback<N>,
+    /// What the feedback showed at the current sample (drawn once), and its slip signal.
+    shown: Option<(Estimate<f64>, FeedbackInfo)>,
+}
+
+impl<const N: usize, P: InitialState<N>> StepN<N, P> {
+    /// What the feedback shows at this sample, drawn the first time it is asked for.
+    fn shown(&mut self, t: f64) -> (Estimate<f64>, FeedbackInfo) {
+        if self.shown.is_none() {
+            self.shown = Some(self.feedback.estimate(t, &self.plant, &self.x));
+        }
+        self.shown.expect("drawn above")
+    }
 }
 
 impl<const N: usize, P: InitialState<N> + Send> Stepping for StepN<N, P>
@@ -86,6 +105,11 @@ where
     P::State: Send,
 {
     fn reset(&mut self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) {
+        let mut s = self.scenario.clone();
+        (s.initial_pose_world, s.initial_twist_body) = (pose_world, twist_body);
+        // the scenario built it once already: it builds again
+        self.feedback = build_feedback::<N>(&s).unwrap_or(AnyFeedback::Truth);
+        self.shown = None;
         self.x0 = self.plant.initial_state(pose_world, twist_body);
         self.x = self.x0;
         self.k = 0;
@@ -111,7 +135,9 @@ where
         let pose = self.plant.pose_world(&self.x);
         let twist = self.plant.twist_body(&self.x);
         let reference: Reference<f64> = self.trajectory.sample(t);
-        let estimate = Estimate { pose_world: pose, twist_body: twist };
+        let (estimate, info) = self.shown(t);
+        self.shown = None;
+        self.feedback.applied(&held);
         let command = Command {
             u: held,
             u_unlimited: given,
@@ -131,8 +157,8 @@ where
             last,
             wheels: None,
             estimate: &estimate,
-            feedback: FeedbackInfo::default(),
-            measurements: None,
+            feedback: info,
+            measurements: self.feedback.last_measurements(),
         };
         self.summary.observe(&sample);
         self.guard.observe(&sample);
@@ -158,6 +184,15 @@ where
 
     fn t_s(&self) -> f64 {
         self.k.min(self.steps) as f64 * self.timing.2
+    }
+
+    fn estimate(&mut self) -> Result<(Estimate<f64>, Vec<f64>), StepError> {
+        if self.k > self.steps {
+            return Err(StepError::Done(self.steps as f64 * self.timing.2));
+        }
+        let (e, _) = self.shown(self.t_s());
+        let w = self.feedback.measured_wheel_speeds().unwrap_or_else(|| self.plant.wheel_speeds(&self.x));
+        Ok((e, w.iter().copied().collect()))
     }
 
     fn pose_world(&self) -> Vector3<f64> {
@@ -214,6 +249,7 @@ fn stepper_n<const N: usize>(s: &Scenario) -> Result<Stepper, StepError> {
             steps: usize,
             limit_v: f64,
             guard: SpeedGuard,
+            feedback: AnyFeedback<N>,
         ) -> Box<dyn Stepping>
         where
             P::State: Send,
@@ -232,12 +268,16 @@ fn stepper_n<const N: usize>(s: &Scenario) -> Result<Stepper, StepError> {
                 summary: SummaryAccumulator::new(),
                 guard: guard.clone(),
                 guard0: guard,
+                scenario: s.clone(),
+                feedback,
+                shown: None,
             })
         }
         let timing = (integrator, substeps, period_s);
+        let feedback = build_feedback::<N>(s)?;
         let inner = match plant {
-            AnyPlant::Model(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard),
-            AnyPlant::Slip(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard),
+            AnyPlant::Model(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard, feedback),
+            AnyPlant::Slip(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard, feedback),
         };
         Ok(Stepper { inner, wheels: N, period_s, voltage_limit_v: limit_v, initial })
     }
@@ -272,9 +312,16 @@ impl Stepper {
         self.inner.twist_body()
     }
 
-    /// The wheels' spins, rad/s.
+    /// The wheels' true spins, rad/s.
     pub fn wheel_speeds(&self) -> Vec<f64> {
         self.inner.wheel_speeds()
+    }
+
+    /// What the scenario's feedback shows a controller at this sample: the estimate (pose,
+    /// body twist) and the wheel spins as measured (the truth under truth feedback). Drawn
+    /// once per sample, whether asked for or not: the sensors' noise is the loop's.
+    pub fn estimate(&mut self) -> Result<(Estimate<f64>, Vec<f64>), StepError> {
+        self.inner.estimate()
     }
 
     /// Whether the end time's sample has been recorded.

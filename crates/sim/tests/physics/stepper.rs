@@ -7,14 +7,14 @@ use omnitrack_sim::run::presets::{fig5, fig7};
 use omnitrack_sim::run::stepper::{ScenarioController, StepError, Stepper};
 use omnitrack_sim::{RunOptions, Scenario};
 
-/// The loop run from outside: the controller shown the true state, the plant stepped.
+/// The loop run from outside: the controller shown what the feedback shows, the plant stepped.
 fn stepped(s: &Scenario) -> (omnitrack_sim::Summary, usize) {
     let mut sim = Stepper::new(s).unwrap();
     let mut ctl = ScenarioController::new(s).unwrap();
     let mut calls = 0;
     while !sim.done() {
-        let w = sim.wheel_speeds();
-        let (u, saturated) = ctl.command(sim.t_s(), sim.pose_world(), sim.twist_body(), Some(&w));
+        let (shown, w) = sim.estimate().unwrap();
+        let (u, saturated) = ctl.command(sim.t_s(), shown.pose_world, shown.twist_body, Some(&w));
         sim.step(&u, saturated).unwrap();
         calls += 1;
     }
@@ -24,10 +24,14 @@ fn stepped(s: &Scenario) -> (omnitrack_sim::Summary, usize) {
 #[test]
 fn stepped_by_its_own_controller_the_plant_is_the_closed_loop() {
     // Fig. 5 (RK4, the model plant) and Fig. 7 (Dormand-Prince, the slipping plant, the obstacle)
-    for s in [fig5(), fig7(ModelVariant::Consistent)] {
+    // and Fig. 5 fed the fused estimate of encoders, gyro and a 30 Hz pose sensor
+    let mut fused = fig5();
+    fused.feedback = omnitrack_sim::sensing::feedback::example_fused(1);
+    for s in [fig5(), fig7(ModelVariant::Consistent), fused] {
         let run = s.run(RunOptions::default()).unwrap();
         let (summary, calls) = stepped(&s);
         assert_eq!(summary, run.summary, "{}", s.name);
+        assert_eq!(summary.rms_estimate_error_m > 0.0, s.feedback != omnitrack_sim::FeedbackSpec::Truth);
         assert_eq!(calls, run.summary.samples);
     }
 }
