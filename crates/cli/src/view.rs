@@ -232,7 +232,7 @@ pub fn write(path: &Path, s: &Scenario, result: &RunResult) -> Result<Written> {
     let r = &s.robot;
     let radius = r.params.wheel_radius;
     let wheel_cols = |name: &str| (1..=n).map(|i| log.column(&format!("{name}{i}"))).collect::<Option<Vec<_>>>();
-    let (slip, load, traction) = (wheel_cols("slip"), wheel_cols("load"), wheel_cols("traction_use"));
+    let (slip, force) = (wheel_cols("slip"), wheel_cols("f"));
     let floor_mu = match &s.plant {
         PlantSpec::Slipping { slip, .. } => Some(slip.floor_mu),
         _ => None,
@@ -327,10 +327,9 @@ pub fn write(path: &Path, s: &Scenario, result: &RunResult) -> Result<Written> {
         for (k, (p, d)) in r.wheel_positions_m.iter().zip(&r.drive_directions).enumerate() {
             let a = d[1].atan2(d[0]);
             wheels.push(cube(p[0], p[1], radius, a, [2.0 * radius, 0.03, 2.0 * radius], color(0.15, 0.15, 0.15, 1.0)));
-            if let (Some(sl), Some(ld), Some(tu), Some(mu)) = (&slip, &load, &traction, floor_mu) {
-                // the floor's force on the wheel opposes its slip; its size is the use of the grip
-                let force = -sl[k][i].signum() * tu[k][i] * mu * ld[k][i];
-                arrows.push(arrow(p[0], p[1], 0.01, a, force / NEWTONS_PER_M, color(0.1, 0.7, 0.2, 1.0)));
+            if let (Some(sl), Some(f)) = (&slip, &force) {
+                // the plant's hub force (log column f_i) and slip, along the drive direction
+                arrows.push(arrow(p[0], p[1], 0.01, a, f[k][i] / NEWTONS_PER_M, color(0.1, 0.7, 0.2, 1.0)));
                 arrows.push(arrow(p[0], p[1], 2.0 * radius + 0.02, a, sl[k][i] / SLIP_M_S_PER_M, color(0.95, 0.6, 0.0, 1.0)));
             }
         }

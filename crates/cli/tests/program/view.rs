@@ -53,6 +53,11 @@ fn a_fig7_run_reads_back_channel_by_channel_on_the_simulation_clock() {
     assert_eq!((robot["frame_id"].as_str(), robot["frame_locked"].as_bool()), (Some("base_link"), Some(true)));
     assert_eq!(robot["cubes"].as_array().unwrap().len(), 5);
     assert_eq!(robot["arrows"].as_array().unwrap().len(), 1 + 2 * 4);
+    // wheel 1's force arrow is the plant's hub force (log column f1), 1 m per 100 N
+    let f1 = row_1000[header.iter().position(|h| *h == "f1").unwrap()];
+    let a = &robot["arrows"][1];
+    let length = a["shaft_length"].as_f64().unwrap() + a["head_length"].as_f64().unwrap();
+    assert!(f1.abs() > 1.0 && (length - f1.abs() / omnitrack_cli::view::NEWTONS_PER_M).abs() < 1e-12, "{f1} N, arrow {length} m");
     // the world: the floor and the obstacle (10 mm high), the reference path along x
     let world = &messages(&file, "/scene/world")[0].1["entities"];
     let cubes = world[0]["cubes"].as_array().unwrap();

@@ -21,6 +21,8 @@ pub struct WheelReport<const N: usize> {
     pub load_n: [f64; N],
     /// |contact force| / its friction limit, [0, 1] (0 for a lifted wheel).
     pub traction_use: [f64; N],
+    /// The floor's force on the wheel along its drive direction, N (what drives the robot).
+    pub hub_force_n: [f64; N],
     /// Armature current, A.
     pub current_a: [f64; N],
     /// Height of the wheel's lowest point above the floor (riding over an obstacle), m.

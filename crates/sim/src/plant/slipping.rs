@@ -401,6 +401,7 @@ impl<const N: usize> SlipPlant<N> {
             slip_m_s: [0.0; N],
             load_n: loads,
             traction_use: [0.0; N],
+            hub_force_n: [0.0; N],
             current_a: [0.0; N],
             ride_height_m: ride.map(|r| r.z),
         };
@@ -453,6 +454,7 @@ impl<const N: usize> SlipPlant<N> {
             d.current[i] = didt;
             rep.speed_rad_s[i] = w;
             rep.slip_m_s[i] = s;
+            rep.hub_force_n[i] = fd;
             rep.current_a[i] = cur;
             hub_f[i] = fd;
             rol_f[i] = fa;

@@ -130,7 +130,8 @@ pub struct LogRecorder<'w, const N: usize> {
 }
 
 impl<'w, const N: usize> LogRecorder<'w, N> {
-    /// An empty recorder; `wheels`: also the per-wheel columns; `estimates`: also the
+    /// An empty recorder; `wheels`: also the per-wheel columns (`w`, `slip`, `load`,
+    /// `traction_use`, `i`, `z`, `f`: the hub force, N, each `1..N`); `estimates`: also the
     /// estimate and slip-signal columns.
     pub fn new(wheels: bool, estimates: bool) -> Self {
         let mut cols: Vec<String> =
@@ -141,7 +142,7 @@ impl<'w, const N: usize> LogRecorder<'w, N> {
         cols.extend((1..=N).map(|i| format!("u{i}")));
         cols.push("saturated".into());
         if wheels {
-            for name in ["w", "slip", "load", "traction_use", "i", "z"] {
+            for name in ["w", "slip", "load", "traction_use", "i", "z", "f"] {
                 cols.extend((1..=N).map(|i| format!("{name}{i}")));
             }
         }
@@ -213,11 +214,11 @@ impl<const N: usize> Observer<N> for LogRecorder<'_, N> {
         if self.wheels {
             match s.wheels {
                 Some(w) => {
-                    for a in [&w.speed_rad_s, &w.slip_m_s, &w.load_n, &w.traction_use, &w.current_a, &w.ride_height_m] {
+                    for a in [&w.speed_rad_s, &w.slip_m_s, &w.load_n, &w.traction_use, &w.current_a, &w.ride_height_m, &w.hub_force_n] {
                         self.row.extend_from_slice(a);
                     }
                 }
-                None => self.row.extend(std::iter::repeat_n(f64::NAN, 6 * N)),
+                None => self.row.extend(std::iter::repeat_n(f64::NAN, 7 * N)),
             }
         }
         if self.estimates {
