@@ -248,3 +248,62 @@ fn tanh_f64(b: Bencher) {
     // the traction law's libm call, four per slipping-plant evaluation
     b.bench_local(|| black_box(black_box(0.37_f64).tanh()));
 }
+
+/// A 60 s log at 1 kHz of the paper's robot on the model plant under the sysid experiment's
+/// schedule (the voltages as the schedule ramps them, the wheel spins as the plant has them).
+fn sysid_log_60s() -> omnitrack_sim::run::measurements::MeasurementLog {
+    let robot = omnitrack_sim::run::scenario::RobotSpec::paper();
+    let segments = omnitrack_sim::run::experiment::sysid(&robot, 24.0, 2.0, None).unwrap();
+    let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
+    let layout = robot.layout::<4>().unwrap();
+    let mut x = ModelPlant::<4>::state(Vector3::zeros(), Vector3::zeros());
+    let voltage = |t: f64| -> SVector<f64, 4> {
+        let (mut before, mut u) = (SVector::zeros(), SVector::zeros());
+        for s in &segments {
+            if t < s.at_s {
+                break;
+            }
+            let target = SVector::<f64, 4>::from_column_slice(&s.u_v);
+            let w = if s.ramp_s > 0.0 { ((t - s.at_s) / s.ramp_s).min(1.0) } else { 1.0 };
+            u = before + (target - before) * w;
+            before = u;
+        }
+        u
+    };
+    let mut log = omnitrack_sim::run::measurements::MeasurementLog {
+        wheels: 4,
+        t_s: Vec::new(),
+        wheel_speeds_rad_s: Vec::new(),
+        gyro_rad_s: Vec::new(),
+        poses: Vec::new(),
+        voltages_v: Vec::new(),
+    };
+    for k in 0..60_000 {
+        let t = k as f64 * 1e-3;
+        let u = voltage(t);
+        let w = layout.hub_speeds(&plant.twist_body(&x)) / robot.params.wheel_radius;
+        log.t_s.push(t);
+        log.wheel_speeds_rad_s.push(w.iter().copied().collect());
+        log.gyro_rad_s.push(f64::NAN);
+        log.poses.push(None);
+        log.voltages_v.push(u.iter().copied().collect());
+        x = plant.step(t, &x, &u, 1e-3);
+    }
+    log
+}
+
+/// Identification of a 60 s log at 1 kHz (issue 11's target: under 1 s): the creep-aware fit
+/// with the floor's μ known (one of the program's passes), against the rigid fit of the same
+/// windows in the same run.
+#[divan::bench(args = ["creep-aware", "rigid"], sample_count = 10)]
+fn identify_60s_log(b: Bencher, fit: &str) {
+    let log = sysid_log_60s();
+    let robot = omnitrack_sim::run::scenario::RobotSpec::paper();
+    let opts = omnitrack_sim::identify::IdentifyOptions {
+        floor_mu: Some(1.5),
+        mass_kg: Some(20.0),
+        creep: fit == "creep-aware",
+        ..Default::default()
+    };
+    b.bench_local(|| black_box(omnitrack_sim::identify::identify(&robot, std::slice::from_ref(&log), opts).unwrap()));
+}

@@ -135,7 +135,6 @@ pub fn run(
         let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
         logs.push(MeasurementLog::parse_counts(&text, &f.display().to_string(), counts_per_wheel_rev)?);
     }
-    let id = identify(&robot, &logs, IdentifyOptions::default())?;
     let mass = match fix {
         None => None,
         Some(f) => {
@@ -149,15 +148,48 @@ pub fn run(
             Some(m)
         }
     };
-    let phys = match mass {
-        Some(m) => Some(omnitrack_sim::identify::physical(&id, &robot, m)?),
-        None => None,
+    // the drive in newtons needs a mass (the fixed one, else the guess's); the floor's μ, a
+    // force over a load, does not depend on which
+    let fit_mass = mass.unwrap_or(robot.params.mass);
+    let opts = IdentifyOptions { mass_kg: Some(fit_mass), ..IdentifyOptions::default() };
+    // (without a fixed mass the physical parameters are only the traction test's means: a
+    // fit they cannot reproduce is then not an error)
+    let physical = |id: &omnitrack_sim::identify::Identified| match omnitrack_sim::identify::physical(id, &robot, fit_mass) {
+        Ok(p) => Ok(Some(p)),
+        Err(e) if mass.is_some() => Err(e),
+        Err(_) => Ok(None),
     };
-    // the floor's grip from the traction test, with the identified drive
-    let traction = match &phys {
-        Some(p) => omnitrack_sim::identify::traction(&logs, &robot, p)?,
-        None => None,
+    // the floor's grip from the traction test, first with the guess's drive; with the floor's
+    // μ found, the creep follows the slip law at that μ and windows past the grip are left
+    // out; the traction test is redone with the fitted drive until μ settles
+    let mut traction = omnitrack_sim::identify::traction(&logs, &robot, &omnitrack_sim::identify::Physical::of_guess(&robot, fit_mass))?;
+    let (mut id, mut phys, mut used_mu) = (None, None, None::<f64>);
+    for _ in 0..5 {
+        let Some(mu) = traction.as_ref().filter(|t| t.broke_away).map(|t| t.mu) else { break };
+        if used_mu.is_some_and(|u| (mu / u - 1.0).abs() < 0.005) {
+            break;
+        }
+        let fitted = identify(&robot, &logs, IdentifyOptions { floor_mu: Some(mu), ..opts })?;
+        used_mu = Some(mu);
+        phys = physical(&fitted)?;
+        id = Some(fitted);
+        if let Some(p) = &phys {
+            traction = omnitrack_sim::identify::traction(&logs, &robot, p)?;
+        }
+    }
+    // no wheel broke away: the creep taken linear, the traction test a lower bound
+    let id = match id {
+        Some(id) => id,
+        None => {
+            let id = identify(&robot, &logs, opts)?;
+            phys = physical(&id)?;
+            if let Some(p) = &phys {
+                traction = omnitrack_sim::identify::traction(&logs, &robot, p)?;
+            }
+            id
+        }
     };
+    let phys = phys.filter(|_| mass.is_some());
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
     let summary = json!({
@@ -170,6 +202,14 @@ pub fn run(
         "coriolis_m_G_inv_xy": id.coriolis.map(|k| (0..3).map(|r| vec![k[(r, 0)], k[(r, 1)]]).collect::<Vec<_>>()),
         "r2_holdout": {"x": id.r2_holdout[0], "y": id.r2_holdout[1], "theta": id.r2_holdout[2]},
         "windows": {"fitted": id.windows.0, "held_out": id.windows.1, "left_out_for_slip": id.windows.2},
+        "creep": {
+            "k_m_s": id.creep_m_s,
+            "slip_speed_m_s": id.slip_speed_m_s,
+            "law": if id.slip_speed_m_s.is_some() { "the guess's slip law at the traction test's floor mu" } else { "linear: s = k f / N" },
+            "at_bound": id.creep_at_bound,
+            "note": "the rims run ahead of the floor by k f / N at hub force f and wheel load N; the fit takes it out of the wheels' twist",
+        },
+        "per_wheel": id.per_wheel.iter().map(|(ku, ch)| json!({"force_per_volt_n_per_v": ku, "damping_n_s_per_m": ch})).collect::<Vec<_>>(),
         "guess": {"G_inv_E": guess.0, "G_inv_H_prime": guess.1},
         "traction": traction.as_ref().map(|t| json!({
             "floor_mu": t.mu,
@@ -207,6 +247,9 @@ pub fn run(
             }
             if let Some(t) = traction.as_ref().filter(|t| t.broke_away && robot.contact.is_some()) {
                 text = set_key(&text, "floor_mu", t.mu)?;
+                if let Some(vs) = id.slip_speed_m_s.filter(|v| (1e-6..=10.0).contains(v)) {
+                    text = set_key(&text, "slip_speed_m_s", vs)?;
+                }
             }
             let header = format!(
                 "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and contact kept from {}).\n",

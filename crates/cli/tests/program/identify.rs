@@ -32,21 +32,28 @@ fn worst(got: &serde_json::Value, want: &[Vec<f64>]) -> f64 {
     w
 }
 
-#[test]
-fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment() {
-    // the plant: mass x1.1, inertia x0.9, mu_T x1.3, mu_F x0.7, armature resistance x1.05
+/// The round trips' plant robot: the paper's with mass x1.1, inertia x0.9, mu_T x1.3,
+/// mu_F x0.7 and armature resistance x1.05, on a floor of `floor_mu`.
+fn plant_robot(floor_mu: f64) -> String {
     let nominal = std::fs::read_to_string(repo().join("configs/robots/paper.toml")).unwrap();
     let mut plant = nominal.clone();
     for (from, to) in [
-        ("mass_kg = 20.0 ", "mass_kg = 22.0 "),
-        ("inertia_kg_m2 = 0.301 ", "inertia_kg_m2 = 0.2709 "),
-        ("armature_resistance_ohm = 1.11 ", "armature_resistance_ohm = 1.1655 "),
-        ("mu_t = 0.38 ", "mu_t = 0.494 "),
-        ("mu_f = 0.21 ", "mu_f = 0.147 "),
+        ("mass_kg = 20.0 ", "mass_kg = 22.0 ".to_string()),
+        ("inertia_kg_m2 = 0.301 ", "inertia_kg_m2 = 0.2709 ".to_string()),
+        ("armature_resistance_ohm = 1.11 ", "armature_resistance_ohm = 1.1655 ".to_string()),
+        ("mu_t = 0.38 ", "mu_t = 0.494 ".to_string()),
+        ("mu_f = 0.21 ", "mu_f = 0.147 ".to_string()),
+        ("floor_mu = 1.5 ", format!("floor_mu = {floor_mu} ")),
     ] {
         assert!(plant.contains(from), "{from}");
-        plant = plant.replacen(from, to, 1);
+        plant = plant.replacen(from, &to, 1);
     }
+    plant
+}
+
+#[test]
+fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment() {
+    let plant = plant_robot(1.5);
     let dir = tmp("sysid");
     let o = bin().args(["experiment", "sysid"]).arg(repo().join("configs/robots/paper.toml")).arg("--out").arg(&dir).output().unwrap();
     assert!(o.status.success(), "{}", text(&o).1);
@@ -79,7 +86,7 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
     let robot_path = dir.join("robot.toml");
     let (a, b) = true_matrices(&robot_path);
     let (ea, eb) = (worst(&id["G_inv_E"], &a), worst(&id["G_inv_H_prime"], &b));
-    // G⁻¹E and G⁻¹H' within 1 % (measured 0.59 % and 0.88 %)
+    // G⁻¹E and G⁻¹H' within 1 % (measured 0.04 % and 0.05 %)
     assert!(ea < 0.01, "G^-1 E off by {:.2} % of its rows", 100.0 * ea);
     assert!(eb < 0.01, "G^-1 H' off by {:.2} % of its rows", 100.0 * eb);
     // the guess was 10 % off in mass: identification moved it
@@ -288,7 +295,13 @@ fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
     let paper = omnitrack_cli::config::load_robot(&repo().join("configs/robots/paper.toml")).unwrap();
     let (e_true, h_true) = true_matrices(&repo().join("configs/robots/paper.toml"));
     let fit = |threshold: f64| {
-        let opts = omnitrack_sim::identify::IdentifyOptions { slip_threshold_m_s: threshold, ..Default::default() };
+        let opts = omnitrack_sim::identify::IdentifyOptions {
+            slip_threshold_m_s: threshold,
+            traction_use_limit: if threshold.is_finite() { 0.8 } else { f64::INFINITY },
+            floor_mu: Some(mu),
+            mass_kg: Some(20.0),
+            ..Default::default()
+        };
         let id = omnitrack_sim::identify::identify(&paper, std::slice::from_ref(&log), opts).unwrap();
         let rel = |got: &dyn Fn(usize, usize) -> f64, want: &[Vec<f64>]| {
             want.iter().enumerate().fold(0.0_f64, |w, (r, row)| {
@@ -302,6 +315,71 @@ fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
     assert!(left_out.2 > 50 && kept_all.2 == 0, "{left_out:?} {kept_all:?}");
     eprintln!("slip windows left out: G^-1 E {:.4}, G^-1 H' {:.4}; kept: {:.4}, {:.4}", left_out.0, left_out.1, kept_all.0, kept_all.1);
     assert!(kept_all.0.max(kept_all.1) > 1.5 * left_out.0.max(left_out.1), "{left_out:?} {kept_all:?}");
+}
+
+#[test]
+fn on_a_low_grip_floor_the_creep_is_fitted_and_the_slipping_windows_left_out() {
+    // the plant robot on the slipping plant at floor mu 0.5, the experiment as shipped (full
+    // steps): much of its excitation slips, often on all wheels at once (which the slip signal
+    // cannot see), and every rolling wheel creeps ~5 % ahead of the floor
+    let dir = tmp("sysid-mu05");
+    let paper = repo().join("configs/robots/paper.toml");
+    let o = bin().args(["experiment", "sysid"]).arg(&paper).arg("--out").arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    std::fs::write(dir.join("robot.toml"), plant_robot(0.5)).unwrap();
+    let run = tmp("sysid-mu05-run");
+    let o = bin().arg("run").arg(dir.join("sysid.toml")).arg("--out").arg(&run).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    let o = bin()
+        .arg("identify")
+        .arg(run.join("measurements.csv"))
+        .arg("--robot")
+        .arg(&paper)
+        .args(["--fix", "body.mass_kg=22", "--json"])
+        .output()
+        .unwrap();
+    let (so, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    let id: serde_json::Value = serde_json::from_str(&so).unwrap();
+    let (a, b) = true_matrices(&dir.join("robot.toml"));
+    let (ea, eb) = (worst(&id["G_inv_E"], &a), worst(&id["G_inv_H_prime"], &b));
+    eprintln!("floor mu 0.5: G^-1 E {ea:.4}, G^-1 H' {eb:.4}; {}; {}", id["creep"], id["windows"]);
+    // every entry within 3 % (measured 0.68 % and 0.71 %)
+    assert!(ea < 0.03 && eb < 0.03, "G^-1 E off by {:.2} %, G^-1 H' by {:.2} %", 100.0 * ea, 100.0 * eb);
+    // the floor as the plant has it: mu from the traction test, v_s from the creep
+    let mu = id["traction"]["floor_mu"].as_f64().unwrap();
+    assert!((mu / 0.5 - 1.0).abs() < 0.03, "floor mu {mu}");
+    let vs = id["creep"]["slip_speed_m_s"].as_f64().unwrap();
+    assert!((vs / 0.05 - 1.0).abs() < 0.1, "slip speed {vs} m/s against the plant's 0.05");
+    let left_out = id["windows"]["left_out_for_slip"].as_u64().unwrap();
+    assert!(left_out > 20, "{}", id["windows"]);
+    // the same log fitted three ways: with the slipping windows kept, and as a rigid robot
+    // (no creep), both are biased; the rigid fit by more than the 3 % asked
+    let log = omnitrack_sim::run::measurements::MeasurementLog::parse(
+        &std::fs::read_to_string(run.join("measurements.csv")).unwrap(),
+        "measurements.csv",
+    )
+    .unwrap();
+    let guess = omnitrack_cli::config::load_robot(&paper).unwrap();
+    let base = omnitrack_sim::identify::IdentifyOptions { floor_mu: Some(mu), mass_kg: Some(22.0), ..Default::default() };
+    let err = |opts: omnitrack_sim::identify::IdentifyOptions| {
+        let id = omnitrack_sim::identify::identify(&guess, std::slice::from_ref(&log), opts).unwrap();
+        let rel = |got: &dyn Fn(usize, usize) -> f64, want: &[Vec<f64>]| {
+            want.iter().enumerate().fold(0.0_f64, |w, (r, row)| {
+                let scale = row.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                row.iter().enumerate().fold(w, |w, (c, v)| w.max((got(r, c) - v).abs() / scale))
+            })
+        };
+        rel(&|r, c| id.g_inv_e[(r, c)], &a).max(rel(&|r, c| id.g_inv_h[(r, c)], &b))
+    };
+    let fitted = err(base);
+    let kept =
+        err(omnitrack_sim::identify::IdentifyOptions { slip_threshold_m_s: f64::INFINITY, traction_use_limit: f64::INFINITY, ..base });
+    let rigid = err(omnitrack_sim::identify::IdentifyOptions { creep: false, ..base });
+    eprintln!("worst entry: fitted {fitted:.4}, slipping windows kept {kept:.4}, rigid {rigid:.4}");
+    assert!((fitted - ea.max(eb)).abs() < 2e-3, "the library's fit is the program's: {fitted} against {}", ea.max(eb));
+    assert!(kept > 2.0 * fitted, "keeping the slipping windows: {kept}");
+    assert!(rigid > 0.03, "a rigid fit: {rigid}");
 }
 
 #[test]

@@ -6,32 +6,58 @@
 //! alone only these are identifiable: scaling G, E and H' together changes nothing a
 //! controller does.
 //!
-//! The fit works on the integral of the model over short windows, so it never differentiates
-//! a quantised encoder speed: over a window, `ΔV = −A ∫V − K ∫c + B ∫U`. The twist comes from
-//! the wheel spins by least squares through the layout (`V = J⁺ R w`); a window in which the
-//! wheels disagree with any rigid motion (the odometry's slip signal `‖(I − J J⁺) R w‖` above
-//! a threshold) is left out. Ordinary least squares of the other windows gives
-//! the parameters and their standard deviations; every fourth window, held out, gives R².
+//! The fit (`identify/fit.rs`) keeps the model's structure — each wheel's drive force per volt and
+//! damping, the body's inertia and roller friction — and the floor's creep between wheel and
+//! body, which at low grip biases a rigid fit by over 10 %. It works on the integral of the
+//! model over short windows with locally averaged ends, so it never differentiates a quantised
+//! encoder speed. The twist comes from the wheel spins by least squares through the layout
+//! (`V_w = J⁺ R w`); a window in which the wheels disagree with any rigid motion (the odometry's
+//! slip signal `‖(I − J J⁺) R w‖` above a threshold) is gross slip and left out. Every fourth
+//! window, held out, gives R².
 
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::run::measurements::MeasurementLog;
 use crate::run::scenario::{RobotSpec, ScenarioError};
 
+mod fit;
+
 /// How the fit is made.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdentifyOptions {
     /// Window length, s.
     pub window_s: f64,
+    /// Half width of the local means taken at each window's ends, s.
+    pub end_average_s: f64,
     /// Share of the windows held out for R² (every 1/holdout-th), [0.05, 0.5].
     pub holdout: f64,
     /// Slip signal above which a window is left out, m/s.
     pub slip_threshold_m_s: f64,
+    /// The robot's mass, kg, if known (`None`: the guess's). The matrices do not depend on it
+    /// but through the guess's rotor inertia, which is kept in kg m².
+    pub mass_kg: Option<f64>,
+    /// The floor's μ, if known (from the traction test): the creep then follows the guess's
+    /// slip law and its `v_s` is reported; otherwise the creep is taken linear.
+    pub floor_mu: Option<f64>,
+    /// With the floor's μ known: windows whose wheels use more of their grip than this are left
+    /// out (gross slip the slip signal cannot see), (0, 1].
+    pub traction_use_limit: f64,
+    /// Whether to fit the floor's creep at all (`false`: the rigid model, `k = 0`).
+    pub creep: bool,
 }
 
 impl Default for IdentifyOptions {
     fn default() -> Self {
-        Self { window_s: 0.05, holdout: 0.25, slip_threshold_m_s: 0.05 }
+        Self {
+            window_s: 0.05,
+            end_average_s: 0.01,
+            holdout: 0.25,
+            slip_threshold_m_s: 0.05,
+            mass_kg: None,
+            floor_mu: None,
+            traction_use_limit: 0.8,
+            creep: true,
+        }
     }
 }
 
@@ -46,14 +72,22 @@ pub struct Identified {
     pub g_inv_h: DMatrix<f64>,
     /// Its standard deviations.
     pub g_inv_h_std: DMatrix<f64>,
-    /// `m G⁻¹[:, 0..2]`, the velocity-product coefficients (`None`: not excited, left out).
+    /// `m G⁻¹[:, 0..2]`, the velocity-product coefficients.
     pub coriolis: Option<SMatrix<f64, 3, 2>>,
     /// R² of the held-out windows' velocity changes, per axis (x, y, θ).
     pub r2_holdout: [f64; 3],
     /// Windows fitted, held out, and left out for slip.
     pub windows: (usize, usize, usize),
+    /// The floor's creep `k = v_s / μ`, m/s: the rim runs ahead of the floor by `k f / N` at
+    /// hub force `f` and load `N` (small forces).
+    pub creep_m_s: f64,
+    /// With the floor's μ known: the slip law's characteristic speed `v_s = k μ`, m/s.
+    pub slip_speed_m_s: Option<f64>,
+    /// The creep search ended at its bound (the log or the structure is off).
+    pub creep_at_bound: bool,
+    /// Per wheel: drive force per volt (N/V) and damping (N per m/s), with the mass used.
+    pub per_wheel: Vec<(f64, f64)>,
 }
-
 /// Why a log cannot be identified.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IdentifyError {
@@ -96,125 +130,48 @@ pub fn identify(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOption
 }
 
 fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOptions) -> Result<Identified, IdentifyError> {
-    let layout = robot.layout::<N>()?;
-    let j = layout.j();
-    let jtj_inv = (j.transpose() * j).try_inverse().ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
-    let pinv = jtj_inv * j.transpose();
-    let radius = robot.params.wheel_radius;
-    // regressor rows (−∫V, ∫U, −∫c) and targets ΔV, window by window, in time order
-    let mut rows: Vec<(Vec<f64>, Vector3<f64>)> = Vec::new();
-    let mut slipped = 0;
-    let mut peak_v = Vector3::<f64>::zeros();
-    for log in logs {
-        if log.wheels != N {
-            return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
+    let mass = opts.mass_kg.unwrap_or(robot.params.mass);
+    let (f, st, _) = fit::fit::<N>(robot, logs, &opts, mass, opts.floor_mu)?;
+    let th = &f.theta;
+    let (a, b, k) = st.matrices(th).ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
+    // standard deviations through the structure: the matrices' Jacobian in θ times its
+    // covariance
+    let p = th.len();
+    let mut jac_a = vec![Matrix3::<f64>::zeros(); p];
+    let mut jac_b = vec![SMatrix::<f64, 3, N>::zeros(); p];
+    for c in 0..p {
+        let step = 1e-6 * th[c].abs().max(1e-9);
+        let mut up = th.clone();
+        up[c] += step;
+        if let Some((a2, b2, _)) = st.matrices(&up) {
+            jac_a[c] = (a2 - a) / step;
+            jac_b[c] = (b2 - b) / step;
         }
-        let n = log.len();
-        if n < 3 {
-            continue;
-        }
-        let twist: Vec<Vector3<f64>> =
-            log.wheel_speeds_rad_s.iter().map(|w| pinv * SVector::<f64, N>::from_iterator(w.iter().map(|x| x * radius))).collect();
-        let slip: Vec<f64> = log
-            .wheel_speeds_rad_s
-            .iter()
-            .zip(&twist)
-            .map(|(w, v)| (SVector::<f64, N>::from_iterator(w.iter().map(|x| x * radius)) - j * v).norm())
-            .collect();
-        for v in &twist {
-            peak_v = peak_v.zip_map(v, |a, b| a.max(b.abs()));
-        }
-        let dt_mean = (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64;
-        let m = ((opts.window_s / dt_mean).round() as usize).max(1);
-        let mut k = 1;
-        while k + m < n {
-            // the measured speeds are period averages (at t − dt/2): the window runs between
-            // rows k and k + m on that shifted clock; the voltage held from row j − 1 covers
-            // the half period before row j's measurement time
-            if slip[k..=k + m].iter().any(|&s| s > opts.slip_threshold_m_s) {
-                slipped += 1;
-                k += m;
-                continue;
+    }
+    let var = |d: &dyn Fn(usize) -> f64| -> f64 {
+        let mut v = 0.0;
+        for r in 0..p {
+            for c in 0..p {
+                v += d(r) * f.cov[(r, c)] * d(c);
             }
-            let mut int_v = Vector3::zeros();
-            let mut int_c = nalgebra::Vector2::zeros();
-            let mut int_u = vec![0.0; N];
-            for i in k..k + m {
-                let dt = log.t_s[i + 1] - log.t_s[i];
-                let (a, b) = (twist[i], twist[i + 1]);
-                int_v += (a + b) * (0.5 * dt);
-                let c = |v: &Vector3<f64>| nalgebra::Vector2::new(-v.z * v.y, v.z * v.x);
-                int_c += (c(&a) + c(&b)) * (0.5 * dt);
-                // from t_i − dt/2 to t_{i+1} − dt/2: half of u_{i−1}, half of u_i
-                let dt_prev = log.t_s[i] - log.t_s[i - 1];
-                for (w, slot) in int_u.iter_mut().enumerate() {
-                    *slot += 0.5 * dt_prev * log.voltages_v[i - 1][w] + 0.5 * dt * log.voltages_v[i][w];
-                }
-            }
-            let mut x = vec![-int_v.x, -int_v.y, -int_v.z];
-            x.extend(int_u);
-            x.extend([-int_c.x, -int_c.y]);
-            rows.push((x, twist[k + m] - twist[k]));
-            k += m;
         }
-    }
-    for (axis, v, threshold, name) in [(0, 0.05, "0.05 m/s", "x"), (1, 0.05, "0.05 m/s", "y"), (2, 0.2, "0.2 rad/s", "rotation")] {
-        if peak_v[axis] < v {
-            return Err(IdentifyError::Excitation { axis: name, threshold });
-        }
-    }
-    let p_full = 3 + N + 2;
-    let need = 4 * p_full;
-    // held out: every k-th window (k = 1 / holdout), so they see the same excitation as the fit
-    let every = (1.0 / opts.holdout.clamp(0.05, 0.5)).round() as usize;
-    let (fit_rows, held_rows): (Vec<_>, Vec<_>) = rows.iter().cloned().enumerate().partition(|(i, _)| i % every != every - 1);
-    let fit_rows: Vec<_> = fit_rows.into_iter().map(|(_, r)| r).collect();
-    let held_rows: Vec<_> = held_rows.into_iter().map(|(_, r)| r).collect();
-    let (held, fit_n) = (held_rows.len(), fit_rows.len());
-    if fit_n < need {
-        return Err(IdentifyError::Short { windows: rows.len(), window_s: opts.window_s, need: need + need / 3 });
-    }
-    // the velocity-product columns: kept only if excited (they are zero when the robot never
-    // turns while it translates)
-    let cor_scale: f64 = rows.iter().map(|(x, _)| x[3 + N].abs() + x[4 + N].abs()).sum::<f64>();
-    let lin_scale: f64 = rows.iter().map(|(x, _)| x[0].abs() + x[1].abs()).sum::<f64>();
-    let with_cor = cor_scale > 0.05 * lin_scale;
-    let p = if with_cor { p_full } else { 3 + N };
-    let design = |r: &[(Vec<f64>, Vector3<f64>)]| {
-        let x = DMatrix::from_fn(r.len(), p, |i, c| r[i].0[c]);
-        let y = DMatrix::from_fn(r.len(), 3, |i, c| r[i].1[c]);
-        (x, y)
+        v.max(0.0).sqrt()
     };
-    let (x, y) = design(&fit_rows);
-    // least squares by SVD (columns of different units: scaled to unit norm first)
-    let scale = DVector::from_fn(p, |c, _| x.column(c).norm().max(1e-300));
-    let xs = DMatrix::from_fn(x.nrows(), p, |i, c| x[(i, c)] / scale[c]);
-    let svd = xs.clone().svd(true, true);
-    let theta_s = svd.solve(&y, 1e-12).expect("SVD with U and V");
-    let theta = DMatrix::from_fn(p, 3, |c, d| theta_s[(c, d)] / scale[c]);
-    let resid = &y - &x * &theta;
-    let dof = (x.nrows() - p) as f64;
-    let xtx_inv = (xs.transpose() * &xs).try_inverse().unwrap_or_else(|| DMatrix::zeros(p, p));
-    let std = DMatrix::from_fn(p, 3, |c, d| {
-        let s2 = resid.column(d).norm_squared() / dof;
-        (s2 * xtx_inv[(c, c)]).max(0.0).sqrt() / scale[c]
-    });
-    // R² on the held-out windows
-    let (xh, yh) = design(&held_rows);
-    let pred = &xh * &theta;
-    let r2 = core::array::from_fn(|d| {
-        let col = yh.column(d);
-        let mean = col.mean();
-        let tot: f64 = col.iter().map(|v| (v - mean).powi(2)).sum();
-        let res: f64 = col.iter().zip(pred.column(d).iter()).map(|(a, b)| (a - b).powi(2)).sum();
-        if tot > 0.0 { 1.0 - res / tot } else { f64::NAN }
-    });
-    let g_inv_e = Matrix3::from_fn(|d, c| theta[(c, d)]);
-    let g_inv_e_std = Matrix3::from_fn(|d, c| std[(c, d)]);
-    let g_inv_h = DMatrix::from_fn(3, N, |d, w| theta[(3 + w, d)]);
-    let g_inv_h_std = DMatrix::from_fn(3, N, |d, w| std[(3 + w, d)]);
-    let coriolis = with_cor.then(|| SMatrix::<f64, 3, 2>::from_fn(|d, c| theta[(3 + N + c, d)]));
-    Ok(Identified { g_inv_e, g_inv_e_std, g_inv_h, g_inv_h_std, coriolis, r2_holdout: r2, windows: (fit_n, held, slipped) })
+    let g_inv_e_std = Matrix3::from_fn(|r, c| var(&|q| jac_a[q][(r, c)]));
+    let g_inv_h_std = DMatrix::from_fn(3, N, |r, c| var(&|q| jac_b[q][(r, c)]));
+    Ok(Identified {
+        g_inv_e: a,
+        g_inv_e_std,
+        g_inv_h: DMatrix::from_fn(3, N, |r, c| b[(r, c)]),
+        g_inv_h_std,
+        coriolis: Some(k),
+        r2_holdout: f.r2,
+        windows: f.windows,
+        creep_m_s: f.creep_m_s,
+        slip_speed_m_s: opts.floor_mu.map(|mu| f.creep_m_s * mu),
+        creep_at_bound: f.creep_at_bound,
+        per_wheel: (0..N).map(|i| (th[2 + i], th[2 + N + i])).collect(),
+    })
 }
 
 /// The physical parameters that reproduce an identified model, given the robot's mass (the
@@ -239,6 +196,23 @@ pub struct Physical {
     /// How far the structured model misses the identified matrices: the largest entry error of
     /// `G⁻¹E` and `G⁻¹H'` rebuilt from these, relative to each row's largest entry.
     pub misfit: f64,
+}
+
+impl Physical {
+    /// What the robot file `guess` says, with `mass_kg`: the traction test's drive before
+    /// anything is fitted.
+    pub fn of_guess(guess: &RobotSpec, mass_kg: f64) -> Self {
+        let p = &guess.params;
+        Self {
+            mass_kg,
+            inertia_kg_m2: p.inertia_z * mass_kg / p.mass,
+            rotor_inertia_kg_m2: p.rotor_inertia,
+            torque_constant_nm_per_a: p.torque_constant,
+            hub_friction: p.hub_friction,
+            roller_friction: p.roller_friction,
+            misfit: 0.0,
+        }
+    }
 }
 
 /// Why physical parameters cannot be had.
@@ -339,8 +313,9 @@ fn physical_n<const N: usize>(id: &Identified, guess: &RobotSpec, mass_kg: f64) 
 /// What the traction test (the null-space ramp of the sysid experiment) shows of the floor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Traction {
-    /// The floor's friction coefficient: the median over the wheels of the largest hub force
-    /// over the static load; a lower bound when no wheel broke away.
+    /// The floor's friction coefficient: the median over the wheels of each wheel's hub force
+    /// over its static load while it slides (its rim faster than 0.1 m/s, the body standing,
+    /// the voltage steady); when no wheel broke away, the largest such ratio, a lower bound.
     pub mu: f64,
     /// Per wheel.
     pub per_wheel: Vec<f64>,
@@ -352,15 +327,17 @@ pub struct Traction {
 
 /// The floor's μ from the rows of `logs` whose voltages lie in the null space of the wheels'
 /// force map (the wheels push against each other, the body stands), with the drive of `phys`
-/// on `guess`'s geometry: `f_i = k_u u_i − (c_emf + c_hub) R w_i` over the static load
-/// `N_i`. `None` when the logs have no such rows.
+/// on `guess`'s geometry: `f_i = k_u u_i − (c_emf + c_hub) R w_i − m_r R ẇ_i` over the static
+/// load `N_i`. The rotor's inertia term matters: just after a step the motor's force goes into
+/// spinning the wheel up, not into the floor, and without it the floor's μ came out 0.73 for
+/// 0.5. `None` when the logs have no such rows.
 pub fn traction(logs: &[MeasurementLog], guess: &RobotSpec, phys: &Physical) -> Result<Option<Traction>, IdentifyError> {
     crate::with_wheel_count!(guess.wheel_count(), traction_n(logs, guess, phys), n => Err(IdentifyError::Robot(ScenarioError::WheelCount(n))))
 }
 
 fn traction_n<const N: usize>(logs: &[MeasurementLog], guess: &RobotSpec, phys: &Physical) -> Result<Option<Traction>, IdentifyError> {
     let layout = guess.layout::<N>()?;
-    let h = layout.h();
+    let h_mat = layout.h();
     let mut p = guess.params;
     p.mass = phys.mass_kg;
     p.inertia_z = phys.inertia_kg_m2;
@@ -373,29 +350,53 @@ fn traction_n<const N: usize>(logs: &[MeasurementLog], guess: &RobotSpec, phys: 
         .map(|l| l.loads_standing(phys.mass_kg, gravity, 0.0, &nalgebra::Vector2::zeros()))
         .ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
     let radius = p.wheel_radius;
+    let mut sliding: Vec<Vec<f64>> = vec![Vec::new(); N];
     let mut best = [0.0_f64; N];
     let (mut rows, mut broke) = (0, false);
     for log in logs {
-        for (u, w) in log.voltages_v.iter().zip(&log.wheel_speeds_rad_s) {
-            let u = SVector::<f64, N>::from_iterator(u.iter().copied());
+        if log.wheels != N {
+            return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
+        }
+        let n = log.len();
+        if n < 3 {
+            continue;
+        }
+        // the rim's acceleration by a central difference over ±5 ms; the voltage must be the
+        // same over that span for the row to count as sliding
+        let dt_mean = (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64;
+        let h = ((0.005 / dt_mean).round() as usize).max(1);
+        for k in 1..n {
+            let u = SVector::<f64, N>::from_iterator(log.voltages_v[k - 1].iter().copied());
             let norm = u.norm();
-            if norm < 1.0 || (h * u).norm() > 0.02 * h.norm() * norm {
+            if norm < 1.0 || (h_mat * u).norm() > 0.02 * h_mat.norm() * norm {
                 continue;
             }
             rows += 1;
+            let (a, b) = (k.saturating_sub(h), (k + h).min(n - 1));
+            let steady = (a.max(1)..=b).all(|q| log.voltages_v[q - 1] == log.voltages_v[k - 1]);
             for i in 0..N {
-                let v = radius * w[i];
-                broke |= v.abs() > 0.1;
-                let f = drive.hub_force(u[i], v, 0.0);
+                let v = radius * log.wheel_speeds_rad_s[k][i];
+                let acc = radius * (log.wheel_speeds_rad_s[b][i] - log.wheel_speeds_rad_s[a][i]) / (log.t_s[b] - log.t_s[a]);
+                let slides = v.abs() > 0.1;
+                broke |= slides;
+                let f = drive.hub_force(u[i], v, acc);
                 best[i] = best[i].max(f.abs() / loads[i]);
+                if slides && steady {
+                    sliding[i].push(f.abs() / loads[i]);
+                }
             }
         }
     }
     if rows == 0 {
         return Ok(None);
     }
-    let mut sorted = best.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let mu = if N % 2 == 1 { sorted[N / 2] } else { 0.5 * (sorted[N / 2 - 1] + sorted[N / 2]) };
-    Ok(Some(Traction { mu, per_wheel: best.to_vec(), broke_away: broke, rows }))
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    };
+    let per_wheel: Vec<f64> = (0..N).map(|i| if sliding[i].is_empty() { best[i] } else { median(&mut sliding[i]) }).collect();
+    let broke = broke && sliding.iter().any(|s| !s.is_empty());
+    let mu = median(&mut per_wheel.clone());
+    Ok(Some(Traction { mu, per_wheel, broke_away: broke, rows }))
 }
