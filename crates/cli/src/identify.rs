@@ -228,7 +228,7 @@ pub fn run(
             "mu_t": p.hub_friction,
             "mu_f": p.roller_friction,
             "misfit": p.misfit,
-            "kept_from_the_guess": ["armature_resistance_ohm", "back_emf_constant", "rotor_inertia", "geometry", "contact"],
+            "kept_from_the_guess": ["armature_resistance_ohm", "back_emf_constant", "rotor_inertia", "geometry", "contact, but floor_mu and slip_speed_m_s when the wheels broke away"],
         })),
     });
     if let Some(out) = out {
@@ -252,7 +252,7 @@ pub fn run(
                 }
             }
             let header = format!(
-                "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and contact kept from {}).\n",
+                "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and the rest of [contact] kept from {}).\n",
                 files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "),
                 p.mass_kg,
                 robot_path.display()
