@@ -150,11 +150,18 @@ fn slipping_plant_derivatives(b: Bencher) {
     b.bench_local(|| black_box(p.derivatives(0.0, black_box(&x), black_box(&u))));
 }
 
-#[divan::bench(sample_count = 20)]
-fn fig7_closed_loop_10s_slipping(b: Bencher) {
-    // Fig. 7 for 10 s (the obstacle at 2 s), controller on consistent, Dormand–Prince rtol 1e-3
+/// Fig. 7 for 10 s (the obstacle at 2 s), controller on consistent: the default, the adaptive
+/// Rosenbrock-W at rtol 3e-3 with the wheels' slip coupled to the twist in its W, against
+/// Dormand–Prince at rtol 1e-3 (the default before) in the same run.
+#[divan::bench(args = ["rosenbrock-w2-adaptive", "dormand-prince"], sample_count = 20)]
+fn fig7_closed_loop_10s_slipping(b: Bencher, integrator: &str) {
     let mut s = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
     s.duration_s = 10.0;
+    let integrator = match integrator {
+        "dormand-prince" => omnitrack_sim::Integrator::DormandPrince45 { rtol: 1e-3 },
+        _ => omnitrack_sim::Integrator::RosenbrockW2Adaptive { rtol: 3e-3 },
+    };
+    s.timing = omnitrack_sim::ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator };
     b.bench_local(|| black_box(s.time_runs(1).unwrap()));
 }
 

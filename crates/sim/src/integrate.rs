@@ -52,8 +52,8 @@ pub fn semi_implicit_euler_step<const N: usize, P: Plant<N> + ?Sized>(
     }
 }
 
-/// Verwer's ROS2 ([`Integrator::RosenbrockW2`]) on `plant` with `W = I − γ h diag(stiffness)`
-/// ([`Plant::derivatives_and_stiffness`]; none stiff: Heun's method): the second-order step
+/// Verwer's ROS2 ([`Integrator::RosenbrockW2`]) on `plant` with `W = I − γ h J`, the plant's
+/// stiff Jacobian ([`Plant::w_solve`], [`Plant::derivatives_and_stiffness`]; none stiff: Heun's method): the second-order step
 /// and its embedded first-order solution `x + h k1`, for step control.
 pub fn rosenbrock_w2_pair<const N: usize, P: Plant<N> + ?Sized>(
     plant: &P,
@@ -66,7 +66,7 @@ pub fn rosenbrock_w2_pair<const N: usize, P: Plant<N> + ?Sized>(
     let (f1, stiff) = plant.derivatives_and_stiffness(t, x, u);
     let w_inv = |v: P::State| match &stiff {
         None => v,
-        Some(j) => v.zip_map(j, |vi, ji| vi / (1.0 - GAMMA * h * ji)),
+        Some(j) => plant.w_solve(t, x, u, j, GAMMA * h, &v),
     };
     let k1 = w_inv(f1);
     let f2 = plant.derivatives(t + h, &(*x + k1 * h), u);

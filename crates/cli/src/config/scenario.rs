@@ -218,11 +218,12 @@ fn timing_from(sf: &ScenarioFile, f: &str) -> Result<ControlTiming, ConfigError>
     if !(1..=10_000).contains(&sf.plant.substeps) {
         return Err(invalid(f, format!("plant.substeps = {}: must be an integer in [1, 10000]", sf.plant.substeps)));
     }
-    // defaults chosen on evidence (docs/INTEGRATORS.md): RK4 for the smooth model plant,
-    // Dormand-Prince at rtol 1e-3 for the stiff, event-laden slipping plant
+    // defaults chosen on evidence (docs/INTEGRATORS.md): RK4 for the smooth model plant, the
+    // adaptive Rosenbrock-W (its W coupling the wheels' slip to the body) at rtol 3e-3 for the
+    // stiff, event-laden slipping plant
     let default_integrator = match sf.plant.kind {
         PlantKind::Model => IntegratorName::Rk4,
-        PlantKind::Slipping => IntegratorName::DormandPrince,
+        PlantKind::Slipping => IntegratorName::RosenbrockW2Adaptive,
     };
     let integrator = match (sf.plant.integrator.unwrap_or(default_integrator), sf.plant.rtol) {
         (IntegratorName::Rk4, None) => Integrator::Rk4,
@@ -234,11 +235,11 @@ fn timing_from(sf: &ScenarioFile, f: &str) -> Result<ControlTiming, ConfigError>
             Integrator::DormandPrince45 { rtol }
         }
         (IntegratorName::RosenbrockW2Adaptive, rtol) => {
-            let rtol = rtol.unwrap_or(1e-4);
+            let rtol = rtol.unwrap_or(3e-3);
             check("rtol", rtol, "", Domain::Closed { min: 1e-13, max: 0.1 }).map_err(|e| range_err(f, "plant", e, 1.0, ""))?;
             Integrator::RosenbrockW2Adaptive { rtol }
         }
-        (_, Some(_)) => return Err(invalid(f, "plant.rtol goes with integrator = \"dormand-prince\"")),
+        (_, Some(_)) => return Err(invalid(f, "plant.rtol goes with integrator = \"dormand-prince\" or \"rosenbrock-w2-adaptive\"")),
     };
     Ok(match c.timing {
         TimingName::Sampled => ControlTiming::Sampled { period_s: c.period_s, substeps: sf.plant.substeps, integrator },

@@ -318,12 +318,14 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
     assert!(html.contains("Feedback like the real robot's") && html.contains("consistent-fused/report.html"));
     let fused = check_outputs(&out.join("consistent-fused"), 4);
     assert!(fused["after_obstacle"]["final_lateral_deviation_m"].as_f64().unwrap().abs() < 5e-3, "{fused}");
-    // golden figures of both runs (Dormand-Prince at rtol 1e-3 is deterministic)
+    // golden figures of both runs (the adaptive Rosenbrock-W at rtol 3e-3 is deterministic;
+    // Dormand-Prince at rtol 1e-9 puts the consistent run's peak at 0.0146959 m, Dormand-Prince
+    // at 1e-3, the default before, at 0.0147348 m)
     let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("comparison.json")).unwrap()).unwrap();
     let peak = |i: usize| c[i]["after_obstacle"]["peak_lateral_deviation_m"].as_f64().unwrap();
     assert_eq!(c[0]["run"], "no-slip");
-    assert!((peak(0) - 0.00954129635865836).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
-    assert!((peak(1) - 0.014734767988031363).abs() < 1e-9, "consistent peak |y| {}", peak(1));
+    assert!((peak(0) - 0.009549617122460552).abs() < 1e-9, "no-slip peak |y| {}", peak(0));
+    assert!((peak(1) - 0.014695380040500703).abs() < 1e-9, "consistent peak |y| {}", peak(1));
     // the slip-aware controller beside them, with the true state and with the fused sensors
     let run =
         |name: &str| c.as_array().unwrap().iter().find(|r| r["run"] == name).unwrap_or_else(|| panic!("{name} in comparison.json")).clone();
@@ -531,7 +533,7 @@ fn an_unstable_loop_stops_with_a_message_and_a_nonzero_exit() {
         "semi-implicit-long",
         &[
             ("period_s = 0.001", "period_s = 0.05"),
-            ("integrator = \"dormand-prince\"", "integrator = \"semi-implicit-euler\""),
+            ("integrator = \"rosenbrock-w2-adaptive\"", "integrator = \"semi-implicit-euler\""),
             ("rtol", "# rtol"),
         ],
         "semi-implicit-euler with a step of 5e-2 s is unstable",

@@ -58,6 +58,24 @@ pub trait Plant<const N: usize> {
         (self.derivatives(t_s, state, u), None)
     }
 
+    /// `(I − γh J)⁻¹ v`: the linear solve of a stiff integrator's step from `state`, with `J`
+    /// the plant's stiff Jacobian as far as it knows it and `stiffness` its diagonal from
+    /// [`Plant::derivatives_and_stiffness`] at `state`. The default takes the diagonal alone;
+    /// a plant whose stiff parts are coupled solves the coupling too (the Rosenbrock-W method
+    /// keeps its order with any `J`; the closer to the true one, the larger its stable,
+    /// accurate steps).
+    fn w_solve(
+        &self,
+        _t_s: f64,
+        _state: &Self::State,
+        _u: &SVector<f64, N>,
+        stiffness: &Self::State,
+        gamma_h: f64,
+        v: &Self::State,
+    ) -> Self::State {
+        v.zip_map(stiffness, |vi, ji| vi / (1.0 - gamma_h * ji))
+    }
+
     /// One classical RK4 step of `h_s` seconds from `t_s` under constant voltages `u`.
     ///
     /// The default is [`rk4_step`] on [`Plant::derivatives`]; a plant may override it with

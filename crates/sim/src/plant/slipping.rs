@@ -599,4 +599,66 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
         let stiff = SlipState { body: SVector::zeros(), wheel_speed: SVector::from(ev.wheel_stiffness), current: SVector::repeat(el) };
         (ev.derivative, Some(stiff))
     }
+
+    /// The wheels' slip couples each wheel's spin to the body's twist: with `g_i = μ N σ' / v_s`
+    /// the traction's slope in the slip (recovered from the wheel's diagonal stiffness),
+    /// `∂ω̇_i/∂V = R g_i J_i / J_w`, `∂V̇/∂ω_i = M⁻¹ J_iᵀ R g_i`, `∂V̇/∂V = −M⁻¹ (Σ g_i J_iᵀ J_i + c_r H_Fᵀ H_F)`
+    /// (the velocity products, the edges' added mass and the friction ellipse left out). The
+    /// solve eliminates the wheels (diagonal) into a 3×3 system for the twist. With the
+    /// armature's inductance the currents keep their diagonal.
+    fn w_solve(
+        &self,
+        _t_s: f64,
+        _x: &SlipState<N>,
+        u: &SVector<f64, N>,
+        stiffness: &SlipState<N>,
+        gamma_h: f64,
+        v: &SlipState<N>,
+    ) -> SlipState<N> {
+        let p = &self.p;
+        let sp = &self.slip;
+        let (r, n) = (p.wheel_radius, p.gear_ratio);
+        let jw = self.wheel_inertia;
+        let j = self.layout.j();
+        let hf = self.layout.h_f();
+        let m_inv = Vector3::new(1.0 / p.mass, 1.0 / p.mass, 1.0 / p.inertia_z);
+        let mut out = *v;
+        // currents (with inductance): their own diagonal
+        for i in 0..N {
+            out.current[i] = v.current[i] / (1.0 - gamma_h * stiffness.current[i]);
+        }
+        let mut a_vv = Matrix3::<f64>::zeros();
+        let mut rhs = Vector3::new(v.body[3], v.body[4], v.body[5]);
+        let mut wheel_den = [1.0; N];
+        let mut a_wv = [Vector3::zeros(); N];
+        for i in 0..N {
+            let emf = p.back_emf_constant * n * _x.wheel_speed[i];
+            let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
+            let motor = if sp.armature_inductance_h > 0.0 || limited { 0.0 } else { self.drive.back_emf_damping * r * r };
+            let base = n * p.hub_friction * r + motor;
+            let g = ((-stiffness.wheel_speed[i] * jw - base) / (r * r)).max(0.0);
+            let ji = Vector3::new(j[(i, 0)], j[(i, 1)], j[(i, 2)]);
+            let hfi = Vector3::new(hf[(i, 0)], hf[(i, 1)], hf[(i, 2)]);
+            let den = 1.0 - gamma_h * stiffness.wheel_speed[i];
+            wheel_den[i] = den;
+            a_wv[i] = ji * (r * g / jw);
+            // the twist's own: the slip's and the rollers' damping
+            let roller = (n / r) * p.roller_friction;
+            a_vv -= (ji * ji.transpose()) * g + (hfi * hfi.transpose()) * roller;
+            // eliminating wheel i: A_Vw,i A_wV,i / den and A_Vw,i v_w,i / den
+            let a_vw = ji * (r * g);
+            a_vv += a_vw * a_wv[i].transpose() * (gamma_h / den);
+            rhs += a_vw.component_mul(&m_inv) * (gamma_h * v.wheel_speed[i] / den);
+        }
+        let a_vv = Matrix3::from_fn(|row, col| m_inv[row] * a_vv[(row, col)]);
+        let w = Matrix3::identity() - a_vv * gamma_h;
+        let zv = w.lu().solve(&rhs).unwrap_or(rhs);
+        out.body[3] = zv.x;
+        out.body[4] = zv.y;
+        out.body[5] = zv.z;
+        for i in 0..N {
+            out.wheel_speed[i] = (v.wheel_speed[i] + gamma_h * a_wv[i].dot(&zv)) / wheel_den[i];
+        }
+        out
+    }
 }

@@ -39,7 +39,8 @@ pub fn fig5() -> Scenario {
 
 /// The paper's Fig. 7 as `configs/scenarios/fig7.toml` states it: 1.5 m/s along x after a
 /// 1.5 s smooth ramp, a 10 mm bar under wheel 1 at x = 1.85 m, CTLC on `variant` at 1 kHz
-/// with a 36 V supply (clip), the slipping plant integrated by Dormand–Prince at rtol 1e-3.
+/// with a 36 V supply (clip), the slipping plant integrated by the adaptive Rosenbrock-W method
+/// at rtol 3e-3 (docs/INTEGRATORS.md).
 pub fn fig7(variant: ModelVariant) -> Scenario {
     let mut s = fig5();
     s.name = "fig7".into();
@@ -58,7 +59,7 @@ pub fn fig7(variant: ModelVariant) -> Scenario {
     s.trajectory = TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.5, 1.5).expect("a valid line"));
     s.initial_pose_world = Vector3::zeros();
     s.duration_s = 4.0;
-    s.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::DormandPrince45 { rtol: 1e-3 } };
+    s.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: crate::Integrator::RosenbrockW2Adaptive { rtol: 3e-3 } };
     s
 }
 

@@ -58,7 +58,7 @@ pub fn integrators(
     for k in [1, 2, 4, 8, 16] {
         candidates.push(("rosenbrock-w2", k as f64, Integrator::RosenbrockW2, k));
     }
-    for rtol in [1e-2, 1e-3, 1e-4, 1e-5, 1e-6] {
+    for rtol in [3e-2, 1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6] {
         candidates.push(("rosenbrock-w2-adaptive", rtol, Integrator::RosenbrockW2Adaptive { rtol }, 1));
     }
     for rtol in [1e-1, 3e-2, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6] {

@@ -342,3 +342,49 @@ fn coasting_over_the_highest_allowed_edge_creates_no_energy() {
     };
     assert_eq!(too_high.validate(r).unwrap_err().field, "obstacle.height_m");
 }
+
+#[test]
+fn the_w_solve_inverts_i_minus_gamma_h_j_with_the_plants_own_jacobian_in_twist_and_spins() {
+    // a state that drives straight with the wheels creeping under traction, on a flat floor
+    let p = plant(SlipParams { floor_mu: 0.8, ..SlipParams::default() });
+    let mut x = p.state(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.6, -0.2, 0.0));
+    x.wheel_speed += SVector::<f64, 4>::new(0.004, -0.01, 0.02, 0.007) / 0.08;
+    let u = SVector::<f64, 4>::new(6.0, -4.0, 9.0, 2.0);
+    let (_, stiff) = p.derivatives_and_stiffness(0.0, &x, &u);
+    let stiff = stiff.unwrap();
+    // J by central differences over the twist (body 3..6) and the spins
+    let comps: Vec<usize> = (3..6).chain(8..12).collect();
+    let get = |s: &SlipState<4>, c: usize| if c < 8 { s.body[c] } else { s.wheel_speed[c - 8] };
+    let set = |s: &mut SlipState<4>, c: usize, v: f64| if c < 8 { s.body[c] = v } else { s.wheel_speed[c - 8] = v };
+    let mut jac = [[0.0; 7]; 7];
+    for (col, &c) in comps.iter().enumerate() {
+        let e = 1e-6 * get(&x, c).abs().max(1e-2);
+        let (mut a, mut b) = (x, x);
+        set(&mut a, c, get(&x, c) + e);
+        set(&mut b, c, get(&x, c) - e);
+        let (fa, fb) = (p.derivatives(0.0, &a, &u), p.derivatives(0.0, &b, &u));
+        for (row, &r) in comps.iter().enumerate() {
+            jac[row][col] = (get(&fa, r) - get(&fb, r)) / (2.0 * e);
+        }
+    }
+    // the velocity products, which the W leaves out: V̇_x ∋ ω V_y, V̇_y ∋ −ω V_x
+    let (vx, vy) = (x.body[3], x.body[4]);
+    jac[0][2] -= vy;
+    jac[1][2] += vx;
+    let gamma_h = (1.0 + std::f64::consts::FRAC_1_SQRT_2) * 2.5e-4;
+    let mut v = p.state(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.3, -0.7, 0.2));
+    v.wheel_speed = SVector::<f64, 4>::new(5.0, -2.0, 1.0, 3.0);
+    let z = p.w_solve(0.0, &x, &u, &stiff, gamma_h, &v);
+    // (I − γh J) z = v in those components; the rest pass through
+    for (row, &r) in comps.iter().enumerate() {
+        let jz: f64 = comps.iter().enumerate().map(|(col, &c)| jac[row][col] * get(&z, c)).sum();
+        let lhs = get(&z, r) - gamma_h * jz;
+        assert!((lhs - get(&v, r)).abs() < 1e-5 * get(&v, r).abs().max(1.0), "component {r}: {lhs} against {}", get(&v, r));
+    }
+    for c in [0, 1, 2, 6, 7] {
+        assert_eq!(z.body[c], v.body[c]);
+    }
+    // and the coupling matters: the diagonal alone misses
+    let diag = v.zip_map(&stiff, |vi, ji| vi / (1.0 - gamma_h * ji));
+    assert!((diag.body[3] - z.body[3]).abs() > 1e-3 * v.body[3].abs(), "{} {}", diag.body[3], z.body[3]);
+}
