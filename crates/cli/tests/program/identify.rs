@@ -344,7 +344,7 @@ fn on_a_low_grip_floor_the_creep_is_fitted_and_the_slipping_windows_left_out() {
     let (a, b) = true_matrices(&dir.join("robot.toml"));
     let (ea, eb) = (worst(&id["G_inv_E"], &a), worst(&id["G_inv_H_prime"], &b));
     eprintln!("floor mu 0.5: G^-1 E {ea:.4}, G^-1 H' {eb:.4}; {}; {}", id["creep"], id["windows"]);
-    // every entry within 3 % (measured 0.68 % and 0.71 %)
+    // every entry within 3 % (measured 0.44 % and 0.78 %; every window kept 77 %, rigid 12.6 %)
     assert!(ea < 0.03 && eb < 0.03, "G^-1 E off by {:.2} %, G^-1 H' by {:.2} %", 100.0 * ea, 100.0 * eb);
     // the floor as the plant has it: mu from the traction test, v_s from the creep
     let mu = id["traction"]["floor_mu"].as_f64().unwrap();

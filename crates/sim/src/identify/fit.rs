@@ -180,14 +180,8 @@ pub(super) fn fit<const N: usize>(
     let mut peak_v = Vector3::<f64>::zeros();
     let mut series = Vec::new();
     for log in logs {
-        if log.wheels != N {
-            return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
-        }
+        let Some(dt_mean) = super::mean_period::<N>(log)? else { continue };
         let n = log.len();
-        if n < 3 {
-            continue;
-        }
-        let dt_mean = (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64;
         let m = ((opts.window_s / dt_mean).round() as usize).max(1);
         let h = (opts.end_average_s / dt_mean).round() as usize;
         let mut rw = Vec::with_capacity(n * N);

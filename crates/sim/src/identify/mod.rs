@@ -124,6 +124,16 @@ pub enum IdentifyError {
     Robot(#[from] ScenarioError),
 }
 
+/// A log's mean sample period, s, once its wheel count is checked against `N`; `None` for a
+/// log too short to use (fewer than 3 rows).
+fn mean_period<const N: usize>(log: &MeasurementLog) -> Result<Option<f64>, IdentifyError> {
+    if log.wheels != N {
+        return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
+    }
+    let n = log.len();
+    Ok((n >= 3).then(|| (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64))
+}
+
 /// Identifies `A`, `B` (and `K`) for `robot`'s layout from `logs`.
 pub fn identify(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOptions) -> Result<Identified, IdentifyError> {
     crate::with_wheel_count!(robot.wheel_count(), identify_n(robot, logs, opts), n => Err(IdentifyError::Robot(ScenarioError::WheelCount(n))))
@@ -354,16 +364,10 @@ fn traction_n<const N: usize>(logs: &[MeasurementLog], guess: &RobotSpec, phys: 
     let mut best = [0.0_f64; N];
     let (mut rows, mut broke) = (0, false);
     for log in logs {
-        if log.wheels != N {
-            return Err(IdentifyError::Wheels { log: log.wheels, robot: N });
-        }
+        let Some(dt_mean) = mean_period::<N>(log)? else { continue };
         let n = log.len();
-        if n < 3 {
-            continue;
-        }
         // the rim's acceleration by a central difference over ±5 ms; the voltage must be the
         // same over that span for the row to count as sliding
-        let dt_mean = (log.t_s[n - 1] - log.t_s[0]) / (n - 1) as f64;
         let h = ((0.005 / dt_mean).round() as usize).max(1);
         for k in 1..n {
             let u = SVector::<f64, N>::from_iterator(log.voltages_v[k - 1].iter().copied());
