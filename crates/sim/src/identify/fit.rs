@@ -163,7 +163,7 @@ pub(super) fn fit<const N: usize>(
     opts: &IdentifyOptions,
     mass: f64,
     floor_mu: Option<f64>,
-) -> Result<(Fit, Structure<N>, Vector3<f64>), IdentifyError> {
+) -> Result<(Fit, Structure<N>), IdentifyError> {
     let layout = robot.layout::<N>()?;
     let j = *layout.j();
     let jtj_inv = (j.transpose() * j).try_inverse().ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
@@ -547,11 +547,7 @@ pub(super) fn fit<const N: usize>(
     });
     let held = windows.iter().filter(|w| w.held).count();
     let at_bound = k_max > 0.0 && k > 0.999 * k_max;
-    Ok((
-        Fit { theta: th, cov, creep_m_s: k, creep_at_bound: at_bound, r2, windows: (windows.len() - held, held, slipped + over) },
-        st,
-        peak_v,
-    ))
+    Ok((Fit { theta: th, cov, creep_m_s: k, creep_at_bound: at_bound, r2, windows: (windows.len() - held, held, slipped + over) }, st))
 }
 
 #[cfg(test)]

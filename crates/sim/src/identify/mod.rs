@@ -141,7 +141,7 @@ pub fn identify(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOption
 
 fn identify_n<const N: usize>(robot: &RobotSpec, logs: &[MeasurementLog], opts: IdentifyOptions) -> Result<Identified, IdentifyError> {
     let mass = opts.mass_kg.unwrap_or(robot.params.mass);
-    let (f, st, _) = fit::fit::<N>(robot, logs, &opts, mass, opts.floor_mu)?;
+    let (f, st) = fit::fit::<N>(robot, logs, &opts, mass, opts.floor_mu)?;
     let th = &f.theta;
     let (a, b, k) = st.matrices(th).ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
     // standard deviations through the structure: the matrices' Jacobian in θ times its

@@ -388,3 +388,28 @@ fn the_w_solve_inverts_i_minus_gamma_h_j_with_the_plants_own_jacobian_in_twist_a
     let diag = v.zip_map(&stiff, |vi, ji| vi / (1.0 - gamma_h * ji));
     assert!((diag.body[3] - z.body[3]).abs() > 1e-3 * v.body[3].abs(), "{} {}", diag.body[3], z.body[3]);
 }
+
+#[test]
+fn the_slipping_plants_default_integrator_stays_within_a_tenth_of_a_millimetre_of_a_tight_reference_on_fig7() {
+    // Fig. 7 as shipped (the adaptive Rosenbrock-W at rtol 3e-3, its W coupling the wheels'
+    // slip to the twist) against Dormand-Prince at rtol 1e-9, over the whole run with the
+    // obstacle; the diagonal-W method at 4 fixed substeps per period, the fixed-step method
+    // that comes closest, is 0.6 mm off (docs/INTEGRATORS.md)
+    use omnitrack_sim::{ControlTiming, Integrator, RunOptions};
+    let s = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
+    assert_eq!(
+        s.timing,
+        ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: Integrator::RosenbrockW2Adaptive { rtol: 3e-3 } }
+    );
+    let path = |s: &omnitrack_sim::Scenario| {
+        let r = s.run(RunOptions { record_log: true, ..Default::default() }).unwrap();
+        (r.log.column("x").unwrap(), r.log.column("y").unwrap())
+    };
+    let mut tight = s.clone();
+    tight.timing = ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: Integrator::DormandPrince45 { rtol: 1e-9 } };
+    let ((x, y), (rx, ry)) = (path(&s), path(&tight));
+    assert_eq!(x.len(), rx.len());
+    let worst = (0..x.len()).map(|k| (x[k] - rx[k]).hypot(y[k] - ry[k])).fold(0.0, f64::max);
+    // measured 21 um
+    assert!(worst < 1e-4, "{worst} m from the reference");
+}
