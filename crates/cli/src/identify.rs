@@ -177,11 +177,21 @@ pub fn run(
             traction = omnitrack_sim::identify::traction(&logs, &robot, p)?;
         }
     }
-    // no wheel broke away: the creep taken linear, the traction test a lower bound
+    // no wheel broke away, so the traction test gives only a lower bound: the floor's μ taken
+    // as the guess's `[contact]` floor_mu, or that bound if higher (windows past its grip are
+    // left out as above); with neither, the creep taken linear. (On a log that slips much,
+    // a linear creep with nothing left out for grip takes symmetric slip for creep: 10-13 %
+    // off on the shipped experiment at μ 1.5 without its traction test.)
+    let assumed_mu = match (robot.contact.map(|c| c.floor_mu), traction.as_ref().map(|t| t.mu)) {
+        (Some(g), Some(bound)) => Some(g.max(bound)),
+        (Some(g), None) => Some(g),
+        _ => None,
+    }
+    .filter(|mu| *mu > 0.0);
     let id = match id {
         Some(id) => id,
         None => {
-            let id = identify(&robot, &logs, opts)?;
+            let id = identify(&robot, &logs, IdentifyOptions { floor_mu: assumed_mu, ..opts })?;
             phys = physical(&id)?;
             if let Some(p) = &phys {
                 traction = omnitrack_sim::identify::traction(&logs, &robot, p)?;
@@ -190,6 +200,7 @@ pub fn run(
         }
     };
     let phys = phys.filter(|_| mass.is_some());
+    let broke_away = traction.as_ref().is_some_and(|t| t.broke_away);
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
     let summary = json!({
@@ -204,8 +215,13 @@ pub fn run(
         "windows": {"fitted": id.windows.0, "held_out": id.windows.1, "left_out_for_slip": id.windows.2},
         "creep": {
             "k_m_s": id.creep_m_s,
-            "slip_speed_m_s": id.slip_speed_m_s,
-            "law": if id.slip_speed_m_s.is_some() { "the guess's slip law at the traction test's floor mu" } else { "linear: s = k f / N" },
+            "slip_speed_m_s": id.slip_speed_m_s.filter(|_| broke_away),
+            "floor_mu_assumed": assumed_mu.filter(|_| !broke_away),
+            "law": match (broke_away, id.slip_speed_m_s.is_some()) {
+                (true, _) => "the guess's slip law at the traction test's floor mu",
+                (false, true) => "the guess's slip law at floor_mu_assumed: the guess's [contact] floor_mu, or the traction test's lower bound if higher (no wheel broke away)",
+                (false, false) => "linear: s = k f / N",
+            },
             "at_bound": id.creep_at_bound,
             "note": "the rims run ahead of the floor by k f / N at hub force f and wheel load N; the fit takes it out of the wheels' twist",
         },

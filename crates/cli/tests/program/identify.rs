@@ -315,6 +315,26 @@ fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
     assert!(left_out.2 > 50 && kept_all.2 == 0, "{left_out:?} {kept_all:?}");
     eprintln!("slip windows left out: G^-1 E {:.4}, G^-1 H' {:.4}; kept: {:.4}, {:.4}", left_out.0, left_out.1, kept_all.0, kept_all.1);
     assert!(kept_all.0.max(kept_all.1) > 1.5 * left_out.0.max(left_out.1), "{left_out:?} {kept_all:?}");
+    // the same log cut before its traction test: no wheel breaks away, the floor's μ is taken
+    // from the guess's [contact] (1.5 here), and the fit keeps its accuracy (measured 0.41 % and
+    // 0.67 %; a linear creep with nothing left out for grip was 10-13 % off)
+    let cut: String = text
+        .lines()
+        .enumerate()
+        .filter(|(k, l)| *k == 0 || l.split(',').next().unwrap().parse::<f64>().unwrap() < 75.0)
+        .map(|(_, l)| format!("{l}\n"))
+        .collect();
+    let cut_path = tmp("sysid-slip-cut").join("measurements.csv");
+    std::fs::write(&cut_path, cut).unwrap();
+    let o =
+        bin().arg("identify").arg(&cut_path).arg("--robot").arg(repo().join("configs/robots/paper.toml")).arg("--json").output().unwrap();
+    let (so, se) = super::runs::text(&o);
+    assert!(o.status.success(), "{se}");
+    let cut_id: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert_eq!(cut_id["traction"]["broke_away"], false, "{}", cut_id["traction"]);
+    assert_eq!(cut_id["creep"]["floor_mu_assumed"], 1.5, "{}", cut_id["creep"]);
+    let (ea, eb) = (worst(&cut_id["G_inv_E"], &e_true), worst(&cut_id["G_inv_H_prime"], &h_true));
+    assert!(ea < 0.015 && eb < 0.015, "cut before the traction test: G^-1 E {ea}, G^-1 H' {eb}");
 }
 
 #[test]
