@@ -350,6 +350,19 @@ impl<const N: usize> SlipPlant<N> {
         self.load_split.loads(self.p.mass, self.slip.gravity_m_s2, self.slip.cog_height_m, a)
     }
 
+    /// A wheel's damping of its own spin apart from the floor, N m per rad/s times R (so that
+    /// `∂ω̇/∂ω = −this / J_w` before traction): the shaft's hub friction, and the motor's
+    /// back-EMF damping (the drive's, referred back by R²) unless the current is a state
+    /// (inductance) or held at the driver's limit.
+    fn shaft_damping(&self, u_v: f64, wheel_speed: f64) -> f64 {
+        let (p, sp) = (&self.p, &self.slip);
+        let (r, n) = (p.wheel_radius, p.gear_ratio);
+        let emf = p.back_emf_constant * n * wheel_speed;
+        let limited = sp.armature_inductance_h == 0.0 && ((u_v - emf) / p.armature_resistance).abs() > sp.current_limit_a;
+        let motor = if sp.armature_inductance_h > 0.0 || limited { 0.0 } else { self.drive.back_emf_damping * r * r };
+        n * p.hub_friction * r + motor
+    }
+
     /// Everything at one instant.
     pub fn evaluate(&self, t: f64, x: &SlipState<N>, u: &SVector<f64, N>) -> Evaluation<N> {
         self.eval(t, x, u, true)
@@ -428,10 +441,7 @@ impl<const N: usize> SlipPlant<N> {
             let lim = mu[i] * loads[i];
             let (mut fd, mut fa) = (0.0, 0.0);
             if full {
-                let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
-                // the motor's back-EMF damping at the shaft: the drive's, referred back by R²
-                let motor = if sp.armature_inductance_h > 0.0 || limited { 0.0 } else { self.drive.back_emf_damping * r * r };
-                stiff[i] = -(n * p.hub_friction * r + motor) / self.wheel_inertia;
+                stiff[i] = -self.shaft_damping(u[i], w) / self.wheel_inertia;
             }
             if lim > 0.0 {
                 let (sigma, slope) = sp.slip_law.sigma_and_slope(s / sp.slip_speed_m_s);
@@ -609,14 +619,13 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
     fn w_solve(
         &self,
         _t_s: f64,
-        _x: &SlipState<N>,
+        x: &SlipState<N>,
         u: &SVector<f64, N>,
         stiffness: &SlipState<N>,
         gamma_h: f64,
         v: &SlipState<N>,
     ) -> SlipState<N> {
         let p = &self.p;
-        let sp = &self.slip;
         let (r, n) = (p.wheel_radius, p.gear_ratio);
         let jw = self.wheel_inertia;
         let j = self.layout.j();
@@ -632,10 +641,7 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
         let mut wheel_den = [1.0; N];
         let mut a_wv = [Vector3::zeros(); N];
         for i in 0..N {
-            let emf = p.back_emf_constant * n * _x.wheel_speed[i];
-            let limited = sp.armature_inductance_h == 0.0 && ((u[i] - emf) / p.armature_resistance).abs() > sp.current_limit_a;
-            let motor = if sp.armature_inductance_h > 0.0 || limited { 0.0 } else { self.drive.back_emf_damping * r * r };
-            let base = n * p.hub_friction * r + motor;
+            let base = self.shaft_damping(u[i], x.wheel_speed[i]);
             let g = ((-stiffness.wheel_speed[i] * jw - base) / (r * r)).max(0.0);
             let ji = Vector3::new(j[(i, 0)], j[(i, 1)], j[(i, 2)]);
             let hfi = Vector3::new(hf[(i, 0)], hf[(i, 1)], hf[(i, 2)]);
