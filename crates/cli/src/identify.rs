@@ -7,7 +7,6 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use omnitrack_core::ModelVariant;
 use omnitrack_sim::RobotSpec;
-use omnitrack_sim::identify::{IdentifyOptions, identify};
 use omnitrack_sim::run::experiment;
 use omnitrack_sim::run::measurements::MeasurementLog;
 use serde_json::json;
@@ -148,58 +147,8 @@ pub fn run(
             Some(m)
         }
     };
-    // the drive in newtons needs a mass (the fixed one, else the guess's); the floor's μ, a
-    // force over a load, does not depend on which
-    let fit_mass = mass.unwrap_or(robot.params.mass);
-    let opts = IdentifyOptions { mass_kg: Some(fit_mass), ..IdentifyOptions::default() };
-    // (without a fixed mass the physical parameters are only the traction test's means: a
-    // fit they cannot reproduce is then not an error)
-    let physical = |id: &omnitrack_sim::identify::Identified| match omnitrack_sim::identify::physical(id, &robot, fit_mass) {
-        Ok(p) => Ok(Some(p)),
-        Err(e) if mass.is_some() => Err(e),
-        Err(_) => Ok(None),
-    };
-    // the floor's grip from the traction test, first with the guess's drive; with the floor's
-    // μ found, the creep follows the slip law at that μ and windows past the grip are left
-    // out; the traction test is redone with the fitted drive until μ settles
-    let mut traction = omnitrack_sim::identify::traction(&logs, &robot, &omnitrack_sim::identify::Physical::of_guess(&robot, fit_mass))?;
-    let (mut id, mut phys, mut used_mu) = (None, None, None::<f64>);
-    for _ in 0..5 {
-        let Some(mu) = traction.as_ref().filter(|t| t.broke_away).map(|t| t.mu) else { break };
-        if used_mu.is_some_and(|u| (mu / u - 1.0).abs() < 0.005) {
-            break;
-        }
-        let fitted = identify(&robot, &logs, IdentifyOptions { floor_mu: Some(mu), ..opts })?;
-        used_mu = Some(mu);
-        phys = physical(&fitted)?;
-        id = Some(fitted);
-        if let Some(p) = &phys {
-            traction = omnitrack_sim::identify::traction(&logs, &robot, p)?;
-        }
-    }
-    // no wheel broke away, so the traction test gives only a lower bound: the floor's μ taken
-    // as the guess's `[contact]` floor_mu, or that bound if higher (windows past its grip are
-    // left out as above); with neither, the creep taken linear. (On a log that slips much,
-    // a linear creep with nothing left out for grip takes symmetric slip for creep: 10-13 %
-    // off on the shipped experiment at μ 1.5 without its traction test.)
-    let assumed_mu = match (robot.contact.map(|c| c.floor_mu), traction.as_ref().map(|t| t.mu)) {
-        (Some(g), Some(bound)) => Some(g.max(bound)),
-        (Some(g), None) => Some(g),
-        _ => None,
-    }
-    .filter(|mu| *mu > 0.0);
-    let id = match id {
-        Some(id) => id,
-        None => {
-            let id = identify(&robot, &logs, IdentifyOptions { floor_mu: assumed_mu, ..opts })?;
-            phys = physical(&id)?;
-            if let Some(p) = &phys {
-                traction = omnitrack_sim::identify::traction(&logs, &robot, p)?;
-            }
-            id
-        }
-    };
-    let phys = phys.filter(|_| mass.is_some());
+    let found = omnitrack_sim::identify::identify_robot(&robot, &logs, mass)?;
+    let (id, phys, traction, assumed_mu) = (found.identified, found.physical, found.traction, found.assumed_mu);
     let broke_away = traction.as_ref().is_some_and(|t| t.broke_away);
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);

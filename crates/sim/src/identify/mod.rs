@@ -21,6 +21,9 @@ use crate::run::measurements::MeasurementLog;
 use crate::run::scenario::{RobotSpec, ScenarioError};
 
 mod fit;
+mod workflow;
+
+pub use workflow::{Identification, IdentifyRobotError, identify_robot};
 
 /// How the fit is made.
 #[derive(Debug, Clone, Copy, PartialEq)]
