@@ -190,6 +190,8 @@ pub enum Outcome {
     Done(Map<String, Value>),
     /// Why it did not run or did not finish.
     Failed(String),
+    /// Not started: the batch was interrupted first.
+    NotRun,
 }
 
 /// The numbers of a summary, nested objects flattened with dots (`after_obstacle.settling_time_s`).
@@ -224,8 +226,18 @@ pub fn run_all(files: &ScenarioFiles, runs: &[Vec<Override>], threads: Option<us
     }))
 }
 
+/// Where an interrupted batch writing `out` keeps the rows it finished: `OUT.interrupted.csv`
+/// beside the folder.
+pub fn interrupted_rows_path(out: &Path) -> std::path::PathBuf {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "batch".into());
+    out.with_file_name(format!("{name}.interrupted.csv"))
+}
+
 /// One run of a batch: its summary, as `summary.json` has it.
 pub fn run_one(files: &ScenarioFiles, overrides: &[Override]) -> Outcome {
+    if output::cancelled() {
+        return Outcome::NotRun;
+    }
     let s = match files.load(overrides) {
         Ok(s) => s,
         Err(e) => return Outcome::Failed(e.to_string()),
@@ -238,6 +250,8 @@ pub fn run_one(files: &ScenarioFiles, overrides: &[Override]) -> Outcome {
             Value::Object(m) => Outcome::Done(m),
             _ => Outcome::Failed("the summary is not an object".into()),
         },
+        // stopped part way by the interrupt: not a result
+        Err(_) if output::cancelled() => Outcome::NotRun,
         Err(e) => Outcome::Failed(e.to_string()),
     }
 }
@@ -251,6 +265,8 @@ pub struct Table {
     pub figures: Vec<String>,
     /// Per run: the key values, the figures, the error ("" when it finished).
     pub rows: Vec<(Vec<f64>, Vec<f64>, String)>,
+    /// Each row's run number in the design (runs that were never started have no row).
+    pub run: Vec<usize>,
 }
 
 impl Table {
@@ -266,20 +282,22 @@ impl Table {
                 }
             }
         }
-        let rows = design
+        let (run, rows) = design
             .rows
             .iter()
             .zip(outcomes)
-            .map(|(draw, o)| match o {
+            .enumerate()
+            .filter_map(|(i, (draw, o))| match o {
                 Outcome::Done(m) => {
                     let f = figures(m);
                     let vals = names.iter().map(|n| f.iter().find(|(k, _)| k == n).map_or(f64::NAN, |(_, v)| *v)).collect();
-                    (draw.clone(), vals, String::new())
+                    Some((i, (draw.clone(), vals, String::new())))
                 }
-                Outcome::Failed(e) => (draw.clone(), vec![f64::NAN; names.len()], e.clone()),
+                Outcome::Failed(e) => Some((i, (draw.clone(), vec![f64::NAN; names.len()], e.clone()))),
+                Outcome::NotRun => None,
             })
-            .collect();
-        Self { keys: design.keys.clone(), figures: names, rows }
+            .unzip();
+        Self { keys: design.keys.clone(), figures: names, rows, run }
     }
 
     /// `runs.csv`: `run`, the keys, the figures, `error`.
@@ -290,7 +308,7 @@ impl Table {
             out.push_str(k);
         }
         out.push_str(",error\n");
-        for (i, (draw, figs, err)) in self.rows.iter().enumerate() {
+        for (i, (draw, figs, err)) in self.run.iter().zip(&self.rows) {
             let _ = write!(out, "{i}");
             for v in draw.iter().chain(figs) {
                 out.push(',');
@@ -452,7 +470,11 @@ pub fn batch_and_write(
     })?;
     let wall = started.elapsed().as_secs_f64();
     if output::cancelled() {
-        bail!("interrupted: {} left as it was", out.display());
+        // the runs that finished are kept beside the folder, which stays as it was
+        let table = Table::new(&design, &outcomes);
+        let kept = interrupted_rows_path(out);
+        fs::write(&kept, table.csv()).with_context(|| format!("writing {}", kept.display()))?;
+        bail!("interrupted: {} left as it was; the {} runs that finished are in {}", out.display(), table.rows.len(), kept.display());
     }
     progress.stage("writing results");
     let table = Table::new(&design, &outcomes);

@@ -133,7 +133,8 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
     };
     let zeros = SVector::<f64, N>::zeros();
     let (mut lineno, mut data_seen, mut silent_notice, mut estimate_lost) = (0usize, false, false, false);
-    let wall_watchdog = Duration::from_secs_f64(max_gap_s);
+    // a gap too long for a Duration (period_s × watchdog_periods past ~1.8e19 s) waits for ever
+    let wall_watchdog = Duration::try_from_secs_f64(max_gap_s).unwrap_or(Duration::MAX);
     loop {
         let line = match rx.recv_timeout(wall_watchdog) {
             Ok(Input::Line(l)) => l,

@@ -298,15 +298,18 @@ fn quiet_on_closed_pipe() {
 fn main() -> ExitCode {
     quiet_on_closed_pipe();
     let cli = Cli::parse();
-    // runs that write an output folder stop cleanly on Ctrl-C; the bridge and the printing
-    // commands keep the default (Ctrl-C ends them at once)
-    if matches!(cli.command, Command::Run { .. } | Command::Reproduce { .. } | Command::Batch { .. }) {
+    // every command stops on Ctrl-C, SIGTERM or SIGHUP within the handler's grace, leaving
+    // an output folder as it was; the bridge keeps the default (a signal ends it at once)
+    if !matches!(cli.command, Command::Control { .. }) {
         omnitrack_cli::output::install_interrupt_handler();
     }
     match dispatch(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(_) if omnitrack_cli::output::cancelled() => {
-            eprintln!("interrupted: nothing was written (an existing output folder is as it was)");
+        Err(e) if omnitrack_cli::output::cancelled() => {
+            match e.to_string() {
+                m if m.starts_with("interrupted") => eprintln!("{m}"),
+                _ => eprintln!("interrupted: nothing was written (an existing output folder is as it was)"),
+            }
             ExitCode::from(130)
         }
         Err(e) => {

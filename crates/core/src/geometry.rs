@@ -202,7 +202,10 @@ fn check_rank<T: Real, const N: usize>(j: &SMatrix<T, N, 3>, scale: T) -> Result
         js[(i, 2)] /= scale;
     }
     let jtj: Matrix3<T> = js.transpose() * js;
-    let eig = SymmetricEigen::new(jtj);
+    // a symmetric 3×3 converges in a handful of sweeps; the cap keeps non-finite input from looping
+    let Some(eig) = SymmetricEigen::try_new(jtj, T::default_epsilon(), 1000) else {
+        return Err(LayoutError::Degenerate { direction: [0.0; 3], ratio: 0.0, scale_m: scale.as_f64() });
+    };
     let (mut imin, mut imax) = (0, 0);
     for k in 1..3 {
         if eig.eigenvalues[k] < eig.eigenvalues[imin] {

@@ -354,3 +354,27 @@ fn ctrl_c_ends_the_bridge_at_once() {
     }
     drop(stdin);
 }
+
+/// A watchdog gap too long for a `Duration` (period 1e18 s × 20 periods) used to panic in
+/// `Duration::from_secs_f64`; it is a wait without end, and the bridge answers as usual.
+#[test]
+fn bridge_panic_on_a_watchdog_gap_past_duration_max_is_gone() {
+    let dir = std::env::temp_dir().join(format!("omnitrack-bridge-huge-gap-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("scenarios")).unwrap();
+    std::fs::create_dir_all(dir.join("robots")).unwrap();
+    std::fs::copy(repo().join("configs/robots/paper.toml"), dir.join("robots/paper.toml")).unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/scenarios/fig5_fused.toml")).unwrap();
+    let text = text.replace("duration_s = 10.0", "duration_s = 1e20").replace("period_s = 0.001", "period_s = 1e18");
+    let path = dir.join("scenarios/fig5_fused.toml");
+    std::fs::write(&path, text).unwrap();
+    let mut child = spawn_with(&path, &[]);
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0 0 0 0 0").unwrap();
+    stdin.flush().unwrap();
+    let (t, u) = answer(&next_answer(&rx));
+    assert!(t == "0" && u.len() == 4 && u.iter().all(|v| v.is_finite()), "{t} {u:?}");
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

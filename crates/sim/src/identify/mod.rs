@@ -242,6 +242,24 @@ pub enum PhysicalError {
     /// The layout.
     #[error(transparent)]
     Robot(#[from] ScenarioError),
+    /// A least-squares solve's SVD did not converge in its iteration cap (non-finite data).
+    #[error("the least-squares fit of {what} did not converge (SVD past {cap} iterations): the log holds values too large or not finite")]
+    NotConverged {
+        /// Which fit.
+        what: &'static str,
+        /// The iteration cap.
+        cap: usize,
+    },
+}
+
+/// The SVD's iteration cap: a 2-column least squares converges in a few tens.
+const SVD_CAP: usize = 1000;
+
+/// Least squares `x b ≈ y` through an SVD with an iteration cap.
+fn least_squares(x: DMatrix<f64>, y: &DVector<f64>, what: &'static str) -> Result<DVector<f64>, PhysicalError> {
+    nalgebra::SVD::try_new(x, true, true, f64::EPSILON, SVD_CAP)
+        .and_then(|svd| svd.solve(y, 1e-14).ok())
+        .ok_or(PhysicalError::NotConverged { what, cap: SVD_CAP })
 }
 
 /// [`Physical`] for `id` on `guess`'s geometry and motor, with `mass_kg`.
@@ -271,7 +289,7 @@ fn physical_n<const N: usize>(id: &Identified, guess: &RobotSpec, mass_kg: f64) 
             y[k] = -m_r * hjb[(r, c)] - if r < 2 { mass_kg * b[(r, c)] } else { 0.0 };
         }
     }
-    let sol = x.svd(true, true).solve(&y, 1e-14).expect("SVD with U and V");
+    let sol = least_squares(x, &y, "the yaw inertia and the force per volt")?;
     let (inertia, k_u) = (sol[0], sol[1]);
     for (what, value) in [("the yaw inertia (kg m^2)", inertia), ("the force per volt (N/V)", k_u)] {
         if !(value.is_finite() && value > 0.0) {
@@ -283,7 +301,7 @@ fn physical_n<const N: usize>(id: &Identified, guess: &RobotSpec, mass_kg: f64) 
     // E = c_h HJ + c_r H_Fᵀ H_F, least squares over its nine entries
     let xe = DMatrix::from_fn(9, 2, |k, c| if c == 0 { hj[(k / 3, k % 3)] } else { hfhf[(k / 3, k % 3)] });
     let ye = DVector::from_fn(9, |k, _| e[(k / 3, k % 3)]);
-    let se = xe.svd(true, true).solve(&ye, 1e-14).expect("SVD with U and V");
+    let se = least_squares(xe, &ye, "the hub and roller friction")?;
     let (c_h, c_r) = (se[0], se[1]);
     let p = &guess.params;
     let (r, n) = (p.wheel_radius, p.gear_ratio);
