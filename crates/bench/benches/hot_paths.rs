@@ -234,9 +234,16 @@ fn control_step_fused_with_delayed_pose(b: Bencher) {
 fn bridge_round_trip(b: Bencher) {
     // one line in, one line out, without the pipes: parse, estimate, control, format
     let (f, c) = fused_feedback();
-    let mut bridge =
-        omnitrack_sim::run::bridge::Bridge::new(omnitrack_sim::run::bridge::Columns::default_for(4), f, Box::new(c), 1e-4, 0.05);
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
+    let limits =
+        omnitrack_core::onboard::Limits { max_gap_s: 0.05, max_wheel_speed_rad_s: 1e3, max_gyro_rad_s: 100.0, rad_per_count: 1e-4 };
+    let mut bridge = omnitrack_sim::run::bridge::Bridge::new(
+        omnitrack_sim::run::bridge::Columns::default_for(4),
+        f.estimator().clone(),
+        Box::new(c),
+        traj,
+        limits,
+    );
     let mut k = 0usize;
     let mut line = String::new();
     b.bench_local(|| {
@@ -245,8 +252,8 @@ fn bridge_round_trip(b: Bencher) {
         use std::fmt::Write as _;
         let _ = write!(line, "{} -3.5 -3.6 3.5 3.6", k as f64 * 1e-3);
         let t = omnitrack_sim::run::bridge::time_field(bridge.columns(), &line).to_string();
-        let (u, _) = bridge.line(&traj, black_box(&line)).unwrap();
-        black_box(omnitrack_sim::run::bridge::format_answer(&t, &u))
+        let a = bridge.line(black_box(&line)).unwrap();
+        black_box(omnitrack_sim::run::bridge::format_answer(&t, &a.u_v))
     });
 }
 

@@ -11,7 +11,8 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use omnitrack_core::nalgebra::SVector;
-use omnitrack_sim::run::bridge::{Bridge, Columns, LineError, format_answer, time_field};
+use omnitrack_core::onboard::Limits;
+use omnitrack_sim::run::bridge::{Answer, Bridge, Columns, format_answer, time_field};
 use omnitrack_sim::run::log::CsvRows;
 use omnitrack_sim::{FeedbackSpec, Scenario};
 
@@ -108,9 +109,10 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
     let rad_per_count = sensors.encoder.wheel_rad_per_count(s.robot.params.gear_ratio);
     let period_s = s.timing.sample_period_s();
     let max_gap_s = period_s * f64::from(settings.watchdog_periods);
+    let limits =
+        Limits { max_gap_s, max_wheel_speed_rad_s: settings.max_wheel_speed_rad_s, max_gyro_rad_s: settings.max_gyro_rad_s, rad_per_count };
     let fresh = |columns: Columns| -> Result<Bridge<N>> {
-        Ok(Bridge::new(columns, s.sensed::<N>()?, s.controller.build::<N>(&s.robot)?, rad_per_count, max_gap_s)
-            .with_limits(settings.max_wheel_speed_rad_s, settings.max_gyro_rad_s))
+        Ok(Bridge::new(columns, s.sensed::<N>()?.estimator().clone(), s.controller.build::<N>(&s.robot)?, s.trajectory.clone(), limits))
     };
     let mut bridge = fresh(Columns::default_for(N))?;
     let limit_v = s.controller.limit.max_abs_v();
@@ -180,36 +182,21 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         data_seen = true;
         silent_notice = false;
         let t = time_field(bridge.columns(), line);
-        let mut answer = bridge.line(&s.trajectory, line);
-        if let Err(LineError::TimeNotIncreasing { t: now, previous }) = answer
-            && now < previous
-        {
+        let answer = bridge.line(line);
+        if let Ok(Answer { restarted_from_s: Some(previous), .. }) = answer {
             say(
                 &mut out,
                 &format!(
-                    "line {lineno}: resync: t went back from {previous} s to {now} s (a restarted driver?); the estimator and controller restart here"
+                    "line {lineno}: resync: t went back from {previous} s to {t} s (a restarted driver?); the estimator and controller restart here"
                 ),
             )?;
-            bridge = fresh(bridge.columns().clone())?;
-            answer = bridge.line(&s.trajectory, line);
         }
         let u = match answer {
-            Ok((u, _)) if u.iter().all(|v| v.is_finite() && v.abs() <= limit_v) => u,
-            Ok((u, _)) => {
+            Ok(Answer { u_v: u, .. }) if u.iter().all(|v| v.is_finite() && v.abs() <= limit_v) => u,
+            Ok(Answer { u_v: u, .. }) => {
                 // never reached with the controllers here (they clip or scale); checked anyway,
                 // as the last thing before the voltages leave
                 say(&mut out, &format!("line {lineno}: voltages {u:?} beyond the {limit_v} V limit; answering 0 V"))?;
-                zeros
-            }
-            Err(LineError::NonFiniteCommand) => {
-                // the estimate has gone astray: start the estimator and controller again
-                say(
-                    &mut out,
-                    &format!(
-                        "line {lineno}: the controller's voltages were not finite; answering 0 V; the estimator and controller restart"
-                    ),
-                )?;
-                bridge = fresh(bridge.columns().clone())?;
                 zeros
             }
             Err(e) => {

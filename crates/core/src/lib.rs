@@ -22,6 +22,12 @@
 //! - [`slip_aware`]: the slip-aware controller: reference-twist feedforward, a disturbance
 //!   observer, traction-aware allocation, slip detection, online damping and μ estimates.
 //! - [`trajectory`]: desired motions (circle of eq. (21), straight line with a ramp).
+//! - [`estimator`], [`odometry`]: the pose EKF with its delay buffer; wheel odometry with its
+//!   slip signal.
+//! - [`onboard`]: the robot's whole control period (checks, watchdog, estimate, control),
+//!   the one the simulator, the bridge and the firmware drive.
+//! - [`plan`]: the feasible set, time-scaled paths, point-to-point moves, the replanner.
+//! - [`error`], [`real`]: parameter ranges and their errors; the float type (`f32`, `f64`).
 //!
 //! Units are SI everywhere: m, s, rad, kg, N, V, A. Poses and their derivatives are in the
 //! world frame {O}; twists named `*_body` are in the body frame {R}.
@@ -46,6 +52,7 @@ pub mod estimator;
 pub mod geometry;
 pub mod model;
 pub mod odometry;
+pub mod onboard;
 pub mod params;
 pub mod plan;
 pub mod real;
@@ -61,6 +68,7 @@ pub use estimator::{EkfConfig, PoseEkf, UpdateOutcome};
 pub use geometry::{LayoutError, WheelLayout};
 pub use model::{DynamicModel, ModelVariant};
 pub use odometry::{Odometry, OdometryReading, integrate_twist};
+pub use onboard::{Estimator, Onboard};
 pub use params::RobotParams;
 pub use plan::{BangBang1d, Ends, Feasibility, FeasibleSet, MotionLimits, PlanError, PointToPoint, TimeScaling, Timed};
 pub use real::Real;

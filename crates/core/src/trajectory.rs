@@ -29,6 +29,13 @@ pub trait Trajectory<T: Real> {
     fn sample(&self, t_s: T) -> Reference<T>;
 }
 
+impl<T: Real, Tr: Trajectory<T> + ?Sized> Trajectory<T> for &Tr {
+    #[inline]
+    fn sample(&self, t_s: T) -> Reference<T> {
+        (**self).sample(t_s)
+    }
+}
+
 /// How the desired heading evolves on a circle (MODEL.md E7).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HeadingMode<T: Real> {

@@ -32,12 +32,12 @@
 //! step.
 
 use nalgebra::{SVector, Vector3};
-use omnitrack_core::Trajectory;
+use omnitrack_core::onboard::{Event, Input, Limits, Onboard, Wheels as OnboardWheels};
+use omnitrack_core::{Estimator, Trajectory};
 
+use crate::run::closed_loop::Seam;
 use crate::run::controller::Controller;
-
-use crate::sensing::feedback::{FeedbackInfo, Sensed};
-use crate::sensing::sensors::Measurements;
+use crate::sensing::feedback::{FeedbackInfo, HISTORY};
 
 /// Where the wheel information comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,8 +104,9 @@ pub enum LineError {
         /// Its unit.
         unit: &'static str,
     },
-    /// The controller's answer was not finite (its estimate had gone astray): 0 V is sent.
-    #[error("the controller's voltages were not finite; answering 0 V")]
+    /// The controller's answer was not finite (its estimate had gone astray): 0 V is sent,
+    /// and the estimator and controller restart.
+    #[error("the controller's voltages were not finite; answering 0 V; the estimator and controller restart")]
     NonFiniteCommand,
     /// A gap in the measurements longer than the watchdog: answered with 0 V, the estimate
     /// coasted over it.
@@ -240,55 +241,43 @@ impl BridgeSettings {
 /// Yaw rates beyond this are refused as corrupted, rad/s.
 pub const MAX_GYRO_RAD_S: f64 = 100.0;
 
-/// The controller and estimator behind the bridge, for a robot with N wheels.
-pub struct Bridge<const N: usize> {
+/// The controller and estimator behind the bridge, for a robot with N wheels: the line
+/// protocol around the onboard loop ([`omnitrack_core::Onboard`]), which does the checks, the
+/// watchdog, the restarts, the estimate and the control.
+pub struct Bridge<const N: usize, Tr = crate::run::scenario::TrajectorySpec> {
     columns: Columns,
-    feedback: Sensed<N>,
-    controller: Box<dyn Controller<N> + Send>,
-    rad_per_count: f64,
-    max_gap_s: f64,
-    max_wheel_rad_s: f64,
-    max_gyro_rad_s: f64,
-    t_prev: Option<f64>,
-    counts_prev: Option<[f64; N]>,
+    onboard: Onboard<f64, Seam<Box<dyn Controller<N> + Send>>, Tr, N, HISTORY>,
 }
 
-impl<const N: usize> Bridge<N> {
-    /// A bridge with `feedback` (odometry or fused) and `controller`; `rad_per_count`
-    /// converts encoder counts to wheel radians; measurements further apart than `max_gap_s`
-    /// trip the watchdog.
+/// A line's answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Answer<const N: usize> {
+    /// The voltages, V.
+    pub u_v: SVector<f64, N>,
+    /// The estimator's slip signal and counts.
+    pub info: FeedbackInfo,
+    /// When the time went back: the previous time, s (the estimator and controller restarted
+    /// at this line).
+    pub restarted_from_s: Option<f64>,
+}
+
+impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
+    /// A bridge with `estimator` (odometry or fused) and `controller` following `trajectory`;
+    /// `limits`: the watchdog, the plausible ranges and the encoder's radians per count.
     pub fn new(
         columns: Columns,
-        feedback: Sensed<N>,
+        estimator: Estimator<f64, N, HISTORY>,
         controller: Box<dyn Controller<N> + Send>,
-        rad_per_count: f64,
-        max_gap_s: f64,
+        trajectory: Tr,
+        limits: Limits<f64>,
     ) -> Self {
-        Self {
-            columns,
-            feedback,
-            controller,
-            rad_per_count,
-            max_gap_s,
-            max_wheel_rad_s: MAX_WHEEL_SPEED_RAD_S,
-            max_gyro_rad_s: MAX_GYRO_RAD_S,
-            t_prev: None,
-            counts_prev: None,
-        }
-    }
-
-    /// The same bridge refusing wheel speeds beyond `max_wheel_rad_s` and yaw rates beyond
-    /// `max_gyro_rad_s`.
-    pub fn with_limits(mut self, max_wheel_rad_s: f64, max_gyro_rad_s: f64) -> Self {
-        self.max_wheel_rad_s = max_wheel_rad_s;
-        self.max_gyro_rad_s = max_gyro_rad_s;
-        self
+        Self { columns, onboard: Onboard::new(Some(estimator), Seam(controller), trajectory, limits) }
     }
 
     /// The estimate's position uncertainty, m (one standard deviation along its worse axis);
     /// `None` for odometry, which has no covariance.
     pub fn position_sigma_m(&self) -> Option<f64> {
-        self.feedback.covariance().map(|p| p[(0, 0)].max(p[(1, 1)]).max(0.0).sqrt())
+        self.onboard.estimator().and_then(|e| e.position_sigma_m())
     }
 
     /// The column layout.
@@ -296,9 +285,10 @@ impl<const N: usize> Bridge<N> {
         &self.columns
     }
 
-    /// Replaces the layout (a header line).
+    /// Replaces the layout (a header line) and restarts.
     pub fn set_columns(&mut self, c: Columns) {
         self.columns = c;
+        self.onboard.restart();
     }
 
     /// A line's values by column, without the time check (the recording's row).
@@ -330,93 +320,41 @@ impl<const N: usize> Bridge<N> {
             }
             v.push(x);
         }
-        let t = v[self.columns.t];
-        if let Some(p) = self.t_prev
-            && t <= p
-        {
-            return Err(LineError::TimeNotIncreasing { t, previous: p });
-        }
-        Ok((t, v))
+        Ok((v[self.columns.t], v))
     }
 
     /// One control period from an input line: the voltages, or why not (then 0 V is sent).
-    pub fn line(&mut self, trajectory: &impl Trajectory<f64>, line: &str) -> Result<(SVector<f64, N>, FeedbackInfo), LineError> {
+    pub fn line(&mut self, line: &str) -> Result<Answer<N>, LineError> {
         let (t, v) = self.parse(line)?;
-        if let Some(tp) = self.t_prev
-            && t - tp > self.max_gap_s
-        {
-            // nothing is known of the gap: the estimate coasts, the counts restart from here
-            self.feedback.coast_to(t);
-            self.feedback.applied(&SVector::zeros());
-            self.t_prev = Some(t);
-            if self.columns.kind == Wheels::Counts {
-                self.counts_prev = Some(core::array::from_fn(|i| v[self.columns.wheels[i]]));
-            }
-            return Err(LineError::Gap { gap_s: t - tp, max_s: self.max_gap_s });
-        }
         let c = &self.columns;
-        let mut speeds = SVector::<f64, N>::zeros();
-        let mut counts = [0i64; N];
-        let mut counts_now = None;
-        match c.kind {
-            Wheels::Speeds => {
-                for (i, &col) in c.wheels.iter().enumerate() {
-                    speeds[i] = v[col];
-                }
-            }
-            Wheels::Counts => {
-                let now: [f64; N] = core::array::from_fn(|i| v[c.wheels[i]]);
-                if let (Some(prev), Some(tp)) = (self.counts_prev, self.t_prev) {
-                    for i in 0..N {
-                        speeds[i] = (now[i] - prev[i]) * self.rad_per_count / (t - tp);
-                    }
-                }
-                for i in 0..N {
-                    counts[i] = now[i] as i64;
-                }
-                counts_now = Some(now);
-            }
-        }
-        // refused like a malformed line, before anything is remembered of it
-        for (i, w) in speeds.iter().enumerate() {
-            if !w.is_finite() || w.abs() > self.max_wheel_rad_s {
-                return Err(LineError::Implausible {
-                    name: format!("wheel {} speed", i + 1),
-                    value: *w,
-                    limit: self.max_wheel_rad_s,
-                    unit: "rad/s",
-                });
-            }
-        }
-        if let Some(g) = c.gyro.map(|i| v[i])
-            && (!g.is_finite() || g.abs() > self.max_gyro_rad_s)
-        {
-            return Err(LineError::Implausible { name: "gyro".into(), value: g, limit: self.max_gyro_rad_s, unit: "rad/s" });
-        }
-        if let Some(now) = counts_now {
-            self.counts_prev = Some(now);
-        }
-        let mut poses = Vec::new();
+        let wheels = match c.kind {
+            Wheels::Speeds => OnboardWheels::Speeds(SVector::from_fn(|i, _| v[c.wheels[i]])),
+            Wheels::Counts => OnboardWheels::Counts(core::array::from_fn(|i| v[c.wheels[i]] as i64)),
+        };
+        let mut pose = None;
         if let Some([ix, iy, ith]) = c.pose {
             let z = Vector3::new(v[ix], v[iy], v[ith]);
-            if z.iter().all(|x| x.is_finite()) {
-                let taken = c.pose_t.map_or(t, |i| v[i]);
-                if taken.is_finite() {
-                    poses.push((taken, z));
-                }
+            let taken = c.pose_t.map_or(t, |i| v[i]);
+            if z.iter().all(|x| x.is_finite()) && taken.is_finite() {
+                pose = Some((taken, z));
             }
         }
-        let m = Measurements { t_s: t, counts, wheel_speeds_rad_s: speeds, gyro_rad_s: c.gyro.map(|i| v[i]), poses };
-        self.t_prev = Some(t);
-        let (est, info) = self.feedback.step(&m);
-        self.controller.measure_wheels(&m.wheel_speeds_rad_s);
-        let cmd = self.controller.command(t, &est, &trajectory.sample(t));
-        if !cmd.u.iter().all(|x| x.is_finite()) {
-            self.feedback.applied(&SVector::zeros());
-            return Err(LineError::NonFiniteCommand);
+        let poses = pose.as_slice();
+        let out = self.onboard.period(&Input { t_s: t, wheels, gyro_rad_s: c.gyro.map(|i| v[i]), poses, state: None });
+        let info = (&out.status.estimator).into();
+        match out.status.event {
+            Event::None => Ok(Answer { u_v: out.u_v, info, restarted_from_s: None }),
+            Event::Restarted { previous_s } => Ok(Answer { u_v: out.u_v, info, restarted_from_s: Some(previous_s) }),
+            Event::TimeNotIncreasing { previous_s } => Err(LineError::TimeNotIncreasing { t, previous: previous_s }),
+            Event::Implausible { which: 0, value, limit } => {
+                Err(LineError::Implausible { name: "gyro".into(), value, limit, unit: "rad/s" })
+            }
+            Event::Implausible { which, value, limit } => {
+                Err(LineError::Implausible { name: format!("wheel {which} speed"), value, limit, unit: "rad/s" })
+            }
+            Event::Gap { gap_s, max_s } => Err(LineError::Gap { gap_s, max_s }),
+            Event::NonFiniteCommand | Event::NoState => Err(LineError::NonFiniteCommand),
         }
-        self.feedback.applied(&cmd.u);
-        Ok((cmd.u, info))
     }
 }
 

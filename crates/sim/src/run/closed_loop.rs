@@ -1,7 +1,10 @@
 //! The control loop: a controller against a plant, following a trajectory.
 
 use nalgebra::{SVector, Vector3};
+use omnitrack_core::onboard::{Input, Limits, Onboard, Wheels};
 use omnitrack_core::{Command, Estimate, Reference, Trajectory};
+
+use crate::sensing::sensors::Measurements;
 
 use crate::plant::WheelReport;
 use crate::run::controller::Controller;
@@ -314,6 +317,8 @@ where
     let mut x = initial;
     let h = period / substeps as f64;
     let mut h_adaptive = h;
+    // the robot's side of the period: what runs on the robot, in the simulator
+    let mut onboard = Onboard::new(feedback.onboard_estimator(), Seam(controller), trajectory, Limits::unchecked());
     for k in 0..=steps {
         let t = k as f64 * period;
         let pose = plant.pose_world(&x);
@@ -324,21 +329,20 @@ where
         if let Some(what) = unphysical(&pose, &twist) {
             return Err(SimError::Unphysical { t_s: t, what });
         }
-        let reference = trajectory.sample(t);
-        let (estimate, info) = feedback.estimate(t, plant, &x);
-        controller.measure_wheels(&feedback.measured_wheel_speeds().unwrap_or_else(|| plant.wheel_speeds(&x)));
-        let command = controller.command(t, &estimate, &reference);
-        feedback.applied(&command.u);
+        let plant_wheels = plant.wheel_speeds(&x);
+        let measurements = feedback.sense(t, plant, &x);
+        let out = onboard.period(&period_input(t, measurements, &plant_wheels, Estimate { pose_world: pose, twist_body: twist }));
+        let Some(command) = out.command else { return Err(SimError::Diverged { t_s: t }) };
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         observer.observe(&Sample {
-            measurements: feedback.last_measurements(),
+            measurements,
             wheels: wheels.as_ref(),
-            estimate: &estimate,
-            feedback: info,
+            estimate: &out.estimate,
+            feedback: (&out.status.estimator).into(),
             t_s: t,
             pose_world: pose,
             twist_body: twist,
-            reference: &reference,
+            reference: &out.reference,
             command: &command,
             last: k == steps,
         });
@@ -353,6 +357,7 @@ where
                 x = hold_period(plant, integrator, substeps, t, period, &x, &command.u, &mut h_adaptive);
             }
             ControlTiming::Continuous { .. } => {
+                let controller = &mut *onboard.controller_mut().0;
                 x = rk4_step(
                     |tt, s: &P::State| {
                         let r = trajectory.sample(tt);
@@ -367,6 +372,48 @@ where
         }
     }
     Ok(SimOutcome { final_state: x, samples: steps + 1 })
+}
+
+/// The onboard loop's input at `t`: the sensors' readings, or (truth feedback) the true
+/// `state` with the plant's own wheel spins.
+pub(crate) fn period_input<'a, const N: usize>(
+    t: f64,
+    measurements: Option<&'a Measurements<N>>,
+    plant_wheels: &SVector<f64, N>,
+    state: Estimate<f64>,
+) -> Input<'a, f64, N> {
+    match measurements {
+        Some(m) => Input { t_s: t, wheels: Wheels::Speeds(m.wheel_speeds_rad_s), gyro_rad_s: m.gyro_rad_s, poses: &m.poses, state: None },
+        None => Input { t_s: t, wheels: Wheels::Speeds(*plant_wheels), gyro_rad_s: None, poses: &[], state: Some(state) },
+    }
+}
+
+/// A simulator [`Controller`] (behind `&mut` or a `Box`) at the onboard loop's controller
+/// seam: the measured wheel spins first, then the command (the slip-aware loop keeps its own
+/// clock).
+pub struct Seam<P>(pub P);
+
+impl<P, const N: usize> omnitrack_core::onboard::Controller<f64, N> for Seam<P>
+where
+    P: core::ops::DerefMut,
+    P::Target: Controller<N>,
+{
+    #[inline]
+    fn command(
+        &mut self,
+        t_s: f64,
+        _dt_s: f64,
+        estimate: &Estimate<f64>,
+        reference: &Reference<f64>,
+        w: &SVector<f64, N>,
+    ) -> Command<f64, N> {
+        self.0.measure_wheels(w);
+        self.0.command(t_s, estimate, reference)
+    }
+
+    fn restart(&mut self) {
+        self.0.restart();
+    }
 }
 
 /// Integrates `plant` over one control period `[t, t + period]` under voltages `u` held

@@ -43,6 +43,10 @@ pub trait Controller<const N: usize> {
     fn replans(&self) -> Option<usize> {
         None
     }
+
+    /// Forgets its state (the onboard loop restarts it: time went back, or its voltages
+    /// were not finite). Nothing to forget by default.
+    fn restart(&mut self) {}
 }
 
 /// A limit's volts for reports: infinite for [`VoltageLimit::unlimited`], so plots and
@@ -108,6 +112,12 @@ impl<const N: usize> Controller<N> for SlipAwareLoop<N> {
 
     fn measure_wheels(&mut self, wheel_speeds_rad_s: &SVector<f64, N>) {
         self.wheels = Some(*wheel_speeds_rad_s);
+    }
+
+    fn restart(&mut self) {
+        self.inner.reset();
+        self.t_last = None;
+        self.wheels = None;
     }
 
     fn required_voltages(&self, reference: &Reference<f64>) -> Option<SVector<f64, N>> {

@@ -51,4 +51,8 @@ impl<const N: usize> Controller<N> for Replanning<N> {
     fn replans(&self) -> Option<usize> {
         Some(self.replanner.replans())
     }
+    fn restart(&mut self) {
+        // the replanner replans from wherever the estimate now is at its next period
+        self.inner.restart()
+    }
 }

@@ -37,6 +37,20 @@ impl<const N: usize> Feedback<N> for AnyFeedback<N> {
         }
     }
 
+    fn sense<P: Plant<N>>(&mut self, t: f64, plant: &P, s: &P::State) -> Option<&crate::sensing::sensors::Measurements<N>> {
+        match self {
+            AnyFeedback::Truth => None,
+            AnyFeedback::Sensed(f) => f.sense(t, plant, s),
+        }
+    }
+
+    fn onboard_estimator(&self) -> Option<omnitrack_core::Estimator<f64, N, { crate::sensing::feedback::HISTORY }>> {
+        match self {
+            AnyFeedback::Truth => None,
+            AnyFeedback::Sensed(f) => f.onboard_estimator(),
+        }
+    }
+
     fn is_truth(&self) -> bool {
         matches!(self, AnyFeedback::Truth)
     }

@@ -1,7 +1,8 @@
 //! What the controller is shown: the true state, odometry alone, or the fused estimate.
 
 use nalgebra::{Matrix3, SVector, Vector3};
-use omnitrack_core::{EkfConfig, Estimate, Odometry, ParamError, PoseEkf, SlipCompensation, WheelLayout};
+use omnitrack_core::onboard::EstimatorStatus;
+use omnitrack_core::{EkfConfig, Estimate, Estimator, ParamError, SlipCompensation, WheelLayout};
 
 use crate::plant::Plant;
 use crate::sensing::sensors::{Measurements, SensorConfig, SensorSuite};
@@ -100,10 +101,24 @@ pub struct FeedbackInfo {
     pub covariance: Option<Matrix3<f64>>,
 }
 
-/// Turns the plant's state into what the controller sees, once per control sample.
+/// Turns the plant's state into what the controller sees, once per control sample: the
+/// sensors' readings for the onboard loop's estimator, or the true state.
 pub trait Feedback<const N: usize> {
-    /// The estimate at `t_s` (called once per sample, in time order).
+    /// The estimate at `t_s` (called once per sample, in time order), for a caller that runs
+    /// no onboard loop (the stepper): the sensors read and the estimator stepped here.
     fn estimate<P: Plant<N>>(&mut self, t_s: f64, plant: &P, state: &P::State) -> (Estimate<f64>, FeedbackInfo);
+
+    /// What the sensors read at `t_s` (called once per sample, in time order); `None` for
+    /// the truth, which has no sensors.
+    fn sense<P: Plant<N>>(&mut self, _t_s: f64, _plant: &P, _state: &P::State) -> Option<&Measurements<N>> {
+        None
+    }
+
+    /// The estimator the onboard loop runs on these sensors (`None`: the loop is shown the
+    /// true state).
+    fn onboard_estimator(&self) -> Option<Estimator<f64, N, HISTORY>> {
+        None
+    }
 
     /// Whether this is the true state (the continuous controller accepts only that).
     fn is_truth(&self) -> bool {
@@ -125,6 +140,18 @@ pub trait Feedback<const N: usize> {
     fn applied(&mut self, _u_v: &SVector<f64, N>) {}
 }
 
+impl From<&EstimatorStatus<f64>> for FeedbackInfo {
+    fn from(s: &EstimatorStatus<f64>) -> Self {
+        Self {
+            slip_signal_m_s: s.slip_signal_m_s,
+            slip: s.slip,
+            poses_applied: s.poses_applied as usize,
+            poses_rejected: s.poses_rejected as usize,
+            covariance: s.covariance,
+        }
+    }
+}
+
 /// The true state.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Truth;
@@ -140,21 +167,13 @@ impl<const N: usize> Feedback<N> for Truth {
     }
 }
 
-/// Odometry or fused feedback from simulated sensors.
+/// Odometry or fused feedback from simulated sensors: the sensors, and the onboard
+/// estimator ([`omnitrack_core::Estimator`]) they feed.
 #[derive(Debug, Clone)]
 pub struct Sensed<const N: usize> {
     sensors: SensorSuite<N>,
-    odometry: Odometry<f64, N>,
-    ekf: Option<Box<PoseEkf<f64, HISTORY>>>,
-    t_last: Option<f64>,
-    info: FeedbackInfo,
+    estimator: Estimator<f64, N, HISTORY>,
     wheels: Option<SVector<f64, N>>,
-    compensation: Option<SlipCompensation<f64, N>>,
-    applied: SVector<f64, N>,
-    /// Odometry scale estimate (1: the wheels read the floor's speed) and whether to estimate it.
-    scale: f64,
-    estimate_scale: bool,
-    t_last_pose: Option<f64>,
     last: Option<Measurements<N>>,
 }
 
@@ -168,116 +187,42 @@ impl<const N: usize> Sensed<N> {
         gear_ratio: f64,
         pose_world: Vector3<f64>,
     ) -> Result<Self, ParamError> {
-        let (sensors, thr, ekf) = match spec {
+        let (sensors, thr, ekf, scale) = match spec {
             FeedbackSpec::Truth => unreachable!("truth feedback needs no sensors"),
-            FeedbackSpec::Odometry { sensors, slip_threshold_m_s, .. } => (sensors, *slip_threshold_m_s, None),
-            FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf, .. } => {
-                let p0 = Matrix3::from_diagonal(&Vector3::new(1e-6, 1e-6, 1e-6));
-                (sensors, *slip_threshold_m_s, Some(Box::new(PoseEkf::new(*ekf, pose_world, p0, 0.0)?)))
+            FeedbackSpec::Odometry { sensors, slip_threshold_m_s, .. } => (sensors, *slip_threshold_m_s, None, false),
+            FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf, estimate_odometry_scale, .. } => {
+                (sensors, *slip_threshold_m_s, Some(*ekf), *estimate_odometry_scale)
             }
         };
         Ok(Self {
             sensors: SensorSuite::new(*sensors, gear_ratio)?,
-            odometry: Odometry::new(layout, wheel_radius_m, thr, pose_world)?,
-            ekf,
-            t_last: None,
-            info: FeedbackInfo::default(),
+            estimator: Estimator::new(layout, wheel_radius_m, thr, pose_world, ekf)?.with_scale_estimate(scale),
             wheels: None,
-            compensation: None,
-            applied: SVector::zeros(),
-            scale: 1.0,
-            estimate_scale: matches!(spec, FeedbackSpec::Fused { estimate_odometry_scale: true, .. }),
-            t_last_pose: None,
             last: None,
         })
     }
 
     /// The same feedback with the wheel speeds corrected for the traction slip `c` predicts.
     pub fn with_slip_compensation(mut self, c: SlipCompensation<f64, N>) -> Self {
-        self.compensation = Some(c);
+        self.estimator = self.estimator.with_slip_compensation(c);
         self
     }
 
-    /// The voltages applied from now on (slip compensation predicts the traction from them).
-    pub fn applied(&mut self, u_v: &SVector<f64, N>) {
-        self.applied = *u_v;
+    /// The estimator these sensors feed.
+    pub fn estimator(&self) -> &Estimator<f64, N, HISTORY> {
+        &self.estimator
     }
 
-    /// Advances to `t_s` with no measurements for the time between (a gap in a measurement
-    /// stream): the robot is taken to have stood still, and the estimate's uncertainty grows
-    /// over the gap as the filter's model says.
-    pub fn coast_to(&mut self, t_s: f64) {
-        let dt = self.t_last.map_or(0.0, |t0| t_s - t0);
-        if dt > 0.0 {
-            self.odometry.update(dt, &SVector::zeros());
-            if let Some(f) = self.ekf.as_mut() {
-                f.predict(dt, &Vector3::zeros(), false);
-            }
-        }
-        self.t_last = Some(t_s);
-    }
-
-    /// One sample from measurements already taken (the bridge's path, too).
+    /// One sample from measurements already taken.
     pub fn step(&mut self, m: &Measurements<N>) -> (Estimate<f64>, FeedbackInfo) {
-        let dt = self.t_last.map_or(0.0, |t0| m.t_s - t0);
-        self.t_last = Some(m.t_s);
         self.wheels = Some(m.wheel_speeds_rad_s);
-        let speeds = match &self.compensation {
-            Some(c) => c.floor_speeds(&m.wheel_speeds_rad_s, &self.applied),
-            None => m.wheel_speeds_rad_s,
-        };
-        let reading = if dt > 0.0 { self.odometry.update(dt, &speeds) } else { self.odometry.measure(&speeds) };
-        self.info.slip_signal_m_s = reading.slip_signal_m_s;
-        self.info.slip = reading.slip;
-        let mut twist = reading.twist_body;
-        twist.x *= self.scale;
-        twist.y *= self.scale;
-        if let Some(g) = m.gyro_rad_s {
-            twist.z = g;
-        }
-        let est = match self.ekf.as_mut() {
-            None => Estimate { pose_world: *self.odometry.pose_world(), twist_body: twist },
-            Some(f) => {
-                if dt > 0.0 {
-                    f.predict(dt, &twist, reading.slip);
-                }
-                for (taken, z) in &m.poses {
-                    let before = f.estimate().pose_world;
-                    match f.update_pose(*taken, z) {
-                        omnitrack_core::UpdateOutcome::Applied(_) => {
-                            self.info.poses_applied += 1;
-                            if self.estimate_scale {
-                                // the correction along the motion, per second since the last
-                                // one, against the speed: ≈ K (true / odometry speed − 1)
-                                let d = f.estimate().pose_world - before;
-                                let v = omnitrack_core::body_to_world(before.z, &twist);
-                                let v2 = v.x * v.x + v.y * v.y;
-                                if let Some(t0) = self.t_last_pose
-                                    && v2 > 0.01
-                                    && m.t_s > t0
-                                {
-                                    let ratio = (d.x * v.x + d.y * v.y) / (v2 * (m.t_s - t0));
-                                    self.scale = (self.scale * (1.0 + 0.035 * ratio.clamp(-1.0, 1.0))).clamp(0.5, 1.5);
-                                }
-                                self.t_last_pose = Some(m.t_s);
-                            }
-                        }
-                        omnitrack_core::UpdateOutcome::Rejected(_) => self.info.poses_rejected += 1,
-                        omnitrack_core::UpdateOutcome::OutOfWindow => {}
-                    }
-                }
-                self.info.covariance = Some(*f.covariance());
-                let mut e = f.estimate();
-                e.twist_body = twist;
-                e
-            }
-        };
-        (est, self.info)
+        let est = self.estimator.step(m.t_s, &m.wheel_speeds_rad_s, m.gyro_rad_s, &m.poses);
+        (est, self.estimator.status().into())
     }
 
     /// The filter's pose covariance, if fused.
     pub fn covariance(&self) -> Option<Matrix3<f64>> {
-        self.ekf.as_ref().map(|f| *f.covariance())
+        self.estimator.covariance()
     }
 }
 
@@ -290,6 +235,18 @@ impl<const N: usize> Feedback<N> for Sensed<N> {
         out
     }
 
+    fn sense<P: Plant<N>>(&mut self, t_s: f64, plant: &P, s: &P::State) -> Option<&Measurements<N>> {
+        let w: SVector<f64, N> = plant.wheel_speeds(s);
+        let m = self.sensors.sample(t_s, &plant.pose_world(s), &plant.twist_body(s), &w);
+        self.wheels = Some(m.wheel_speeds_rad_s);
+        self.last = Some(m);
+        self.last.as_ref()
+    }
+
+    fn onboard_estimator(&self) -> Option<Estimator<f64, N, HISTORY>> {
+        Some(self.estimator.clone())
+    }
+
     fn measured_wheel_speeds(&self) -> Option<SVector<f64, N>> {
         self.wheels
     }
@@ -299,6 +256,6 @@ impl<const N: usize> Feedback<N> for Sensed<N> {
     }
 
     fn applied(&mut self, u_v: &SVector<f64, N>) {
-        Sensed::applied(self, u_v);
+        self.estimator.applied(u_v);
     }
 }
