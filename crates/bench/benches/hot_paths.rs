@@ -235,8 +235,13 @@ fn bridge_round_trip(b: Bencher) {
     // one line in, one line out, without the pipes: parse, estimate, control, format
     let (f, c) = fused_feedback();
     let traj = Circle::<f64>::paper(HeadingMode::Fixed(0.0));
-    let limits =
-        omnitrack_core::onboard::Limits { max_gap_s: 0.05, max_wheel_speed_rad_s: 1e3, max_gyro_rad_s: 100.0, rad_per_count: 1e-4 };
+    let limits = omnitrack_core::onboard::Limits {
+        max_gap_s: 0.05,
+        max_wheel_speed_rad_s: 1e3,
+        max_gyro_rad_s: 100.0,
+        rad_per_count: 1e-4,
+        period_s: 0.0,
+    };
     let mut bridge = omnitrack_sim::run::bridge::Bridge::new(
         omnitrack_sim::run::bridge::Columns::default_for(4),
         f.estimator().clone(),

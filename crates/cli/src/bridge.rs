@@ -110,7 +110,14 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
     let period_s = s.timing.sample_period_s();
     let max_gap_s = period_s * f64::from(settings.watchdog_periods);
     let limits =
-        Limits { max_gap_s, max_wheel_speed_rad_s: settings.max_wheel_speed_rad_s, max_gyro_rad_s: settings.max_gyro_rad_s, rad_per_count };
+        // period_s 0: the stamps' own differences (f64 stamps are exact enough)
+        Limits {
+            max_gap_s,
+            max_wheel_speed_rad_s: settings.max_wheel_speed_rad_s,
+            max_gyro_rad_s: settings.max_gyro_rad_s,
+            rad_per_count,
+            period_s: 0.0,
+        };
     let fresh = |columns: Columns| -> Result<Bridge<N>> {
         Ok(Bridge::new(columns, s.sensed::<N>()?.estimator().clone(), s.controller.build::<N>(&s.robot)?, s.trajectory.clone(), limits))
     };

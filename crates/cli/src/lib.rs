@@ -8,6 +8,7 @@
 //! - [`progress`]: progress bars on stderr
 //! - [`runs`]: `omnitrack run` and `reproduce`: runs streamed into a staged folder
 //! - [`study`]: measurements to choose on evidence (integrators, robustness)
+//! - [`firmware`]: `omnitrack firmware-config`: scenarios' robot side as the firmware's source
 //! - [`identify`]: `omnitrack experiment sysid` and `omnitrack identify`: a robot's model from its measurements
 //! - [`plan`]: `omnitrack plan`: a planned trajectory against the robot's limits
 //! - [`batch`]: `omnitrack batch`: one scenario run many times, keys drawn or swept, on every core
@@ -17,6 +18,7 @@
 pub mod batch;
 pub mod bridge;
 pub mod config;
+pub mod firmware;
 pub mod identify;
 pub mod output;
 pub mod plan;

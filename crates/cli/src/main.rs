@@ -196,6 +196,26 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Write scenarios' robot side (robot, controller, estimator, trajectory, watchdog) as the
+    /// firmware's `scenarios.rs` (crates/firmware): the numbers a robot's firmware is built with.
+    FirmwareConfig {
+        /// The scenarios (TOML), e.g. configs/scenarios/fig5_slip_aware.toml; the first is the
+        /// one a board runs.
+        #[arg(required = true)]
+        scenarios: Vec<PathBuf>,
+        /// Write here (e.g. crates/firmware/src/scenarios.rs) instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run the firmware's logic (crates/firmware) on the host, in f32 as on the chip, speaking
+    /// the bridge's protocol on stdin and stdout: the firmware without the board.
+    FirmwareHost {
+        /// The shipped scenario it runs (`fig5-slip-aware`, `fig7-slip-aware-fused`).
+        scenario: String,
+        /// The same code in f64 (what f32 costs in accuracy, with the protocol's rounding).
+        #[arg(long)]
+        f64: bool,
+    },
     /// Print every number a robot file takes: key, unit, allowed range, meaning (Markdown).
     Keys,
     /// Print a shell completion script, e.g. `omnitrack completions bash > ~/.local/share/bash-completion/completions/omnitrack`.
@@ -287,17 +307,20 @@ fn shipped(file: &str, inputs: &mut Inputs) -> Result<Scenario> {
 /// Output piped into a reader that stops early (`omnitrack batch … | head -1`) ends the
 /// program quietly, as it does any Unix tool, instead of a panic in `println!`: Rust starts
 /// programs with SIGPIPE ignored, so a closed pipe would otherwise be an error on every write.
-fn quiet_on_closed_pipe() {
+/// SIGPIPE: the printing commands end quietly when their reader stops early (`keys | head`);
+/// every other command ignores it, so a pipe that closes under it (the bridge's driver, an
+/// external controller that exits) is an error with a message rather than a silent death.
+fn set_sigpipe(printing: bool) {
     #[cfg(unix)]
-    // SAFETY: restoring a signal's default disposition before any thread starts.
+    // SAFETY: setting a signal's disposition before any thread starts.
     unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::signal(libc::SIGPIPE, if printing { libc::SIG_DFL } else { libc::SIG_IGN });
     }
 }
 
 fn main() -> ExitCode {
-    quiet_on_closed_pipe();
     let cli = Cli::parse();
+    set_sigpipe(matches!(cli.command, Command::Keys | Command::Completions { .. } | Command::Model { .. }));
     // every command stops on Ctrl-C, SIGTERM or SIGHUP within the handler's grace, leaving
     // an output folder as it was; the bridge keeps the default (a signal ends it at once)
     if !matches!(cli.command, Command::Control { .. }) {
@@ -374,6 +397,26 @@ fn dispatch(cmd: Command) -> Result<()> {
             bridge::run(&s, settings, record.as_deref())
         }
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
+        Command::FirmwareHost { scenario, f64 } => {
+            if f64 {
+                omnitrack_cli::firmware::host::<f64>(&scenario)
+            } else {
+                omnitrack_cli::firmware::host::<f32>(&scenario)
+            }
+        }
+        Command::FirmwareConfig { scenarios, out } => {
+            let mut loaded = Vec::new();
+            for p in &scenarios {
+                loaded.push(config::load_bridge(p)?);
+            }
+            let names: Vec<String> = scenarios.iter().map(|p| p.display().to_string()).collect();
+            let text = omnitrack_cli::firmware::scenarios_source(&loaded, &format!("omnitrack firmware-config {}", names.join(" ")))?;
+            match out {
+                Some(path) => std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?,
+                None => print!("{text}"),
+            }
+            Ok(())
+        }
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut <Cli as clap::CommandFactory>::command(), "omnitrack", &mut std::io::stdout());
             Ok(())

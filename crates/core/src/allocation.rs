@@ -99,9 +99,24 @@ impl<T: Real> VoltageLimit<T> {
                 u.apply(|x| *x = x.clamp(-lim, lim));
             }
             SaturationPolicy::Scale => {
-                *u *= self.max_abs_v / peak;
+                self.scale(u);
             }
         }
+        true
+    }
+
+    /// Scales the whole of `u` down onto the limit if it is past it (whatever the policy);
+    /// returns whether it was. The product can round a hair past the limit
+    /// (24.000000000000004 V), so the result is clamped: the limit holds exactly.
+    #[inline]
+    pub fn scale<const N: usize>(&self, u: &mut SVector<T, N>) -> bool {
+        let peak = u.amax();
+        if peak <= self.max_abs_v {
+            return false;
+        }
+        let lim = self.max_abs_v;
+        *u *= lim / peak;
+        u.apply(|x| *x = x.clamp(-lim, lim));
         true
     }
 }
@@ -122,6 +137,23 @@ mod tests {
         let mut u = SVector::<f64, 4>::new(1.0, 2.0, -3.0, 4.0);
         assert!(!VoltageLimit::new(24.0, SaturationPolicy::Scale).unwrap().apply(&mut u));
         assert_eq!(u, SVector::<f64, 4>::new(1.0, 2.0, -3.0, 4.0));
+    }
+
+    /// Scaling never leaves a voltage past the limit by rounding (it did, by 4e-15 V).
+    #[test]
+    fn scaling_holds_the_limit_exactly() {
+        let lim = VoltageLimit::new(24.0, SaturationPolicy::Scale).unwrap();
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..100_000 {
+            let mut u = SVector::<f64, 4>::from_fn(|_, _| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 200.0
+            });
+            lim.apply(&mut u);
+            assert!(u.amax() <= 24.0, "{u}");
+        }
     }
 
     #[test]

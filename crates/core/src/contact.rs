@@ -31,7 +31,7 @@ impl SlipLaw {
                 (th, T::one() - th * th)
             }
             SlipLaw::Algebraic => {
-                let inv = T::one() / (T::one() + x * x).sqrt();
+                let inv = T::one() / (T::one() + x * x).root();
                 (x * inv, inv * inv * inv)
             }
         }
@@ -45,7 +45,7 @@ impl SlipLaw {
         let y = y.clamp(-lim, lim);
         match self {
             SlipLaw::Tanh => y.atanh(),
-            SlipLaw::Algebraic => y / (T::one() - y * y).sqrt(),
+            SlipLaw::Algebraic => y / (T::one() - y * y).root(),
         }
     }
 }

@@ -148,7 +148,7 @@ impl<T: Real, const N: usize> Ctlc<T, N> {
     /// Stateless: the CTLC has no integrator, so it needs no time step.
     #[inline]
     pub fn update(&self, estimate: &Estimate<T>, reference: &Reference<T>) -> Command<T, N> {
-        let (s, c) = estimate.pose_world.z.sin_cos();
+        let (s, c) = estimate.pose_world.z.sincos();
         self.update_with_heading(c, s, estimate, reference)
     }
 
@@ -181,7 +181,7 @@ impl<T: Real, const N: usize> Ctlc<T, N> {
     /// reference state, before the limit. What a supply must give for the motion to be
     /// followable at all.
     pub fn required_voltages(&self, reference: &Reference<T>) -> SVector<T, N> {
-        let (s, c) = reference.pose_world.z.sin_cos();
+        let (s, c) = reference.pose_world.z.sincos();
         let estimate = Estimate { pose_world: reference.pose_world, twist_body: rotate(c, -s, &reference.velocity_world) };
         self.update_with_heading(c, s, &estimate, reference).u_unlimited
     }

@@ -98,10 +98,20 @@ pub struct PoseEkf<T: Real, const H: usize> {
 
 impl<T: Real, const H: usize> PoseEkf<T, H> {
     /// A filter at `pose_world` with covariance `p0`, at time `t0_s`.
+    #[inline(always)]
     pub fn new(cfg: EkfConfig<T>, pose_world: Vector3<T>, p0: Matrix3<T>, t0_s: T) -> Result<Self, ParamError> {
         cfg.validate()?;
         let s = Step { t: t0_s, dt: T::zero(), twist: Vector3::zeros(), q_scale: T::one(), x: pose_world, p: p0 };
         Ok(Self { cfg, x: pose_world, p: p0, t: t0_s, twist: Vector3::zeros(), ring: [s; H], head: 0, len: 0, rejected_in_a_row: 0 })
+    }
+
+    /// Starts again at `pose_world` with covariance `p0`, at time `t0_s`, its history empty
+    /// (the tuning kept).
+    pub fn restart(&mut self, pose_world: Vector3<T>, p0: Matrix3<T>, t0_s: T) {
+        let s = Step { t: t0_s, dt: T::zero(), twist: Vector3::zeros(), q_scale: T::one(), x: pose_world, p: p0 };
+        (self.x, self.p, self.t, self.twist) = (pose_world, p0, t0_s, Vector3::zeros());
+        self.ring = [s; H];
+        (self.head, self.len, self.rejected_in_a_row) = (0, 0, 0);
     }
 
     /// The current estimate: pose and the last twist.
@@ -120,12 +130,12 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
     }
 
     fn sigma(&self, twist: &Vector3<T>) -> Vector3<T> {
-        let speed = (twist.x * twist.x + twist.y * twist.y).sqrt();
+        let speed = (twist.x * twist.x + twist.y * twist.y).root();
         self.cfg.twist_sigma + self.cfg.twist_sigma_per_speed * speed
     }
 
     fn propagate(x: &Vector3<T>, p: &Matrix3<T>, twist: &Vector3<T>, dt: T, q_scale: T, sigma: &Vector3<T>) -> (Vector3<T>, Matrix3<T>) {
-        let (s, c) = x.z.sin_cos();
+        let (s, c) = x.z.sincos();
         let (vx, vy) = (twist.x, twist.y);
         let mut f = Matrix3::identity();
         f[(0, 2)] = -(s * vx + c * vy) * dt;
@@ -140,12 +150,20 @@ impl<T: Real, const H: usize> PoseEkf<T, H> {
     /// Advances by `dt_s` with the body twist `twist_body` (odometry, yaw rate from the gyro
     /// if available); `slip`: the odometry flags slip.
     pub fn predict(&mut self, dt_s: T, twist_body: &Vector3<T>, slip: bool) {
+        let t = self.t + dt_s;
+        self.predict_to(t, dt_s, twist_body, slip);
+    }
+
+    /// [`PoseEkf::predict`], the filter's time then set to `t_s` (the measurement's own
+    /// stamp) rather than summed from the steps: in `f32` a sum of 1 ms steps drifts by
+    /// milliseconds over minutes, and the delayed poses are matched to these times.
+    pub fn predict_to(&mut self, t_s: T, dt_s: T, twist_body: &Vector3<T>, slip: bool) {
         let q_scale = if slip { self.cfg.slip_inflation } else { T::one() };
         let sigma = self.sigma(twist_body);
         let (x, p) = Self::propagate(&self.x, &self.p, twist_body, dt_s, q_scale, &sigma);
         self.x = x;
         self.p = p;
-        self.t += dt_s;
+        self.t = t_s;
         self.twist = *twist_body;
         if H > 0 {
             self.head = (self.head + 1) % H;

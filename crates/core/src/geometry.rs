@@ -98,7 +98,7 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
             if !(d.x.is_finite() && d.y.is_finite()) {
                 return Err(LayoutError::NonFinite { wheel: i + 1, what: "drive direction" });
             }
-            let len = d.norm();
+            let len = d.norm_squared().root();
             if len <= c(1e-9) {
                 return Err(LayoutError::ZeroDriveDirection { wheel: i + 1 });
             }
@@ -112,7 +112,7 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
             h_f[(i, 2)] = arm(&a, &r);
             positions[i] = r;
             drive[i] = d;
-            scale = scale.max(r.norm());
+            scale = scale.max(r.norm_squared().root());
         }
         check_rank(&j, scale)?;
         let jtj: Matrix3<T> = j.transpose() * j;
@@ -190,7 +190,7 @@ impl<T: Real, const N: usize> WheelLayout<T, N> {
 /// time use it directly.
 pub fn symmetric_wheel<T: Real>(i: usize, count: usize, distance_m: T, first_angle_rad: T) -> ([T; 2], [T; 2]) {
     let beta = first_angle_rad + T::two_pi() * c::<T>(i as f64) / c::<T>(count as f64);
-    let (s, co) = beta.sin_cos();
+    let (s, co) = beta.sincos();
     ([distance_m * co, distance_m * s], [-s, co])
 }
 
@@ -215,8 +215,8 @@ fn check_rank<T: Real, const N: usize>(j: &SMatrix<T, N, 3>, scale: T) -> Result
             imax = k;
         }
     }
-    let lo = eig.eigenvalues[imin].max(T::zero()).sqrt().as_f64();
-    let hi = eig.eigenvalues[imax].max(T::zero()).sqrt().as_f64();
+    let lo = eig.eigenvalues[imin].max(T::zero()).root().as_f64();
+    let hi = eig.eigenvalues[imax].max(T::zero()).root().as_f64();
     let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
     if ratio.is_nan() || ratio <= 1e-6 {
         let v = eig.eigenvectors.column(imin);

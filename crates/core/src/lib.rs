@@ -83,14 +83,14 @@ pub use nalgebra;
 /// `Ẋ_world = T(θ) V_body`. `theta` in radians.
 #[inline]
 pub fn body_to_world<T: Real>(theta: T, v_body: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = theta.sincos();
     rotate(c, s, v_body)
 }
 
 /// `T(θ)⁻¹`: world frame {O} to body frame {R}. `theta` in radians.
 #[inline]
 pub fn world_to_body<T: Real>(theta: T, v_world: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = theta.sincos();
     rotate(c, -s, v_world)
 }
 

@@ -32,11 +32,12 @@ pub fn integrate_twist<T: Real>(pose_world: &Vector3<T>, twist_body: &Vector3<T>
     let (s_over, c_over) = if a.abs() < c(1e-4) {
         (dt_s * (T::one() - a * a / c(6.0)), dt_s * a * (c::<T>(0.5) - a * a / c(24.0)))
     } else {
-        (a.sin() / w, (T::one() - a.cos()) / w)
+        let (sa, ca) = a.sincos();
+        (sa / w, (T::one() - ca) / w)
     };
     let dx_b = s_over * vx - c_over * vy;
     let dy_b = c_over * vx + s_over * vy;
-    let (s, co) = pose_world.z.sin_cos();
+    let (s, co) = pose_world.z.sincos();
     Vector3::new(pose_world.x + co * dx_b - s * dy_b, pose_world.y + s * dx_b + co * dy_b, pose_world.z + a)
 }
 
@@ -64,7 +65,7 @@ impl<T: Real, const N: usize> Odometry<T, N> {
     pub fn measure(&self, wheel_speeds_rad_s: &SVector<T, N>) -> OdometryReading<T> {
         let hub = wheel_speeds_rad_s * self.wheel_radius_m;
         let twist_body = self.layout.twist_from_hub_speeds(&hub);
-        let signal = self.layout.hub_speed_residual(&hub).norm();
+        let signal = self.layout.hub_speed_residual(&hub).norm_squared().root();
         OdometryReading { twist_body, slip_signal_m_s: signal, slip: signal > self.threshold_m_s }
     }
 

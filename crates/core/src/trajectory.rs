@@ -84,7 +84,7 @@ impl<T: Real> Circle<T> {
 impl<T: Real> Trajectory<T> for Circle<T> {
     fn sample(&self, t: T) -> Reference<T> {
         let (r, w) = (self.radius_m, self.angular_rate_rad_s);
-        let (s, co) = (w * t).sin_cos();
+        let (s, co) = (w * t).sincos();
         let (th, thd) = match self.heading {
             HeadingMode::Fixed(h) => (h, T::zero()),
             HeadingMode::AlongPath => (w * t, w),
@@ -105,6 +105,7 @@ impl<T: Real> Trajectory<T> for Circle<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StraightLine<T: Real> {
     start_pose: Vector3<T>,
+    direction_rad: T,
     direction: [T; 2],
     speed_m_s: T,
     ramp_s: T,
@@ -114,6 +115,11 @@ impl<T: Real> StraightLine<T> {
     /// The cruise speed, m/s.
     pub fn speed_m_s(&self) -> T {
         self.speed_m_s
+    }
+
+    /// What it was made of: start pose, direction (rad), cruise speed (m/s), ramp (s).
+    pub fn parts(&self) -> (Vector3<T>, T, T, T) {
+        (self.start_pose, self.direction_rad, self.speed_m_s, self.ramp_s)
     }
 
     /// A line from `start_pose` (x, y in ±1e5 m, θ in ±1e4 rad; θ is kept throughout) along
@@ -127,8 +133,8 @@ impl<T: Real> StraightLine<T> {
         check("direction_rad", direction_rad.as_f64(), "rad", Domain::Closed { min: -1e4, max: 1e4 })?;
         check("speed_m_s", speed_m_s.as_f64(), "m/s", Domain::Closed { min: 0.0, max: 100.0 })?;
         check("ramp_s", ramp_s.as_f64(), "s", Domain::Closed { min: 0.0, max: 1e4 })?;
-        let (s, co) = direction_rad.sin_cos();
-        Ok(Self { start_pose, direction: [co, s], speed_m_s, ramp_s })
+        let (s, co) = direction_rad.sincos();
+        Ok(Self { start_pose, direction_rad, direction: [co, s], speed_m_s, ramp_s })
     }
 
     /// Distance along the line, speed and acceleration at `t`.
@@ -142,7 +148,7 @@ impl<T: Real> StraightLine<T> {
             return (v * (tr / c(2.0) + (t - tr)), v, T::zero());
         }
         let k = T::two_pi() / tr;
-        let (s, co) = (k * t).sin_cos();
+        let (s, co) = (k * t).sincos();
         let dist = v * (t * t / (c::<T>(2.0) * tr) + (co - T::one()) / (k * k * tr));
         let speed = v * (t / tr - s / (k * tr));
         let accel = v / tr * (T::one() - co);

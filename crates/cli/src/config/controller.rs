@@ -32,6 +32,7 @@ pub(super) enum ControllerKind {
     Ctlc,
     SlipAware,
     OpenLoop,
+    External,
 }
 
 #[derive(Debug, Deserialize)]
@@ -69,6 +70,10 @@ pub(super) struct ControllerFile {
     pub(super) saturation: SaturationPolicy,
     #[serde(default)]
     pub(super) robot: Option<String>,
+    #[serde(default)]
+    pub(super) command: Option<Vec<String>>,
+    #[serde(default)]
+    pub(super) timeout_s: Option<f64>,
 }
 
 /// The voltage limit: `voltage_limit_v` (`inf` for none) with its `saturation` policy.
@@ -87,7 +92,11 @@ pub(super) fn law_from(
     f: &str,
     robot: &RobotSpec,
     controller_robot: Option<RobotSpec>,
+    dir: &std::path::Path,
 ) -> Result<ControlLaw, ConfigError> {
+    if (c.command.is_some() || c.timeout_s.is_some()) && c.kind != ControllerKind::External {
+        return Err(invalid(f, "controller: command and timeout_s belong to kind = \"external\""));
+    }
     let slip_aware_keys = c.ki.is_some()
         || c.observer_bandwidth_rad_s.is_some()
         || c.damping_memory_s.is_some()
@@ -102,6 +111,19 @@ pub(super) fn law_from(
     }
     Ok(match c.kind {
         ControllerKind::SlipAware => slip_aware_from(c, f, robot, controller_robot)?,
+        ControllerKind::External => {
+            if c.model.is_some() || c.kp.is_some() || c.kv.is_some() || controller_robot.is_some() || !c.segment.is_empty() {
+                return Err(invalid(f, "controller: an external controller takes only command, timeout_s, period_s and voltage_limit_v"));
+            }
+            let command = c.command.clone().unwrap_or_default();
+            if command.is_empty() || command[0].is_empty() {
+                return Err(invalid(f, "controller.command: give the program and its arguments, e.g. [\"./firmware\", \"--stdio\"]"));
+            }
+            let timeout_s = c.timeout_s.unwrap_or(10.0);
+            check("timeout_s", timeout_s, "s", Domain::Closed { min: 1e-3, max: 3600.0 })
+                .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
+            ControlLaw::External(omnitrack_sim::run::external::ExternalSpec { command, dir: dir.to_path_buf(), timeout_s, gyro: false })
+        }
         ControllerKind::Ctlc => {
             if !c.segment.is_empty() {
                 return Err(invalid(f, "controller.segment: voltage segments belong to kind = \"open-loop\""));

@@ -155,6 +155,11 @@ pub trait Source {
     /// The text of `path` (relative paths are relative to the scenario's folder), and the
     /// name to use for it in messages.
     fn read(&self, path: &str) -> Result<(String, String), ConfigError>;
+
+    /// The scenario's folder, where relative paths start (an external controller runs there).
+    fn dir(&self) -> PathBuf {
+        PathBuf::from(".")
+    }
 }
 
 /// The largest config file read, bytes: far beyond any real one, and a guard against
@@ -214,6 +219,10 @@ impl<S: Source> Source for Recording<S> {
         }
         Ok(got)
     }
+
+    fn dir(&self) -> PathBuf {
+        self.inner.dir()
+    }
 }
 
 /// Files relative to a folder.
@@ -225,5 +234,9 @@ impl Source for Folder {
         let name = p.display().to_string();
         let text = read_text(&p, &name)?;
         Ok((text, name))
+    }
+
+    fn dir(&self) -> PathBuf {
+        if self.0.as_os_str().is_empty() { PathBuf::from(".") } else { self.0.clone() }
     }
 }

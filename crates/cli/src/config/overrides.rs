@@ -192,6 +192,10 @@ impl Source for Memory<'_> {
         let text = toml::to_string(&table).map_err(|e| invalid(&name, format!("with overrides: {e}")))?;
         Ok((text, format!("{name} (with overrides)")))
     }
+
+    fn dir(&self) -> std::path::PathBuf {
+        self.folder.dir()
+    }
 }
 
 impl ScenarioFiles {

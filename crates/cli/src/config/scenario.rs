@@ -185,10 +185,24 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
     if steps > 1e8 {
         return Err(invalid(f, format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8")));
     }
-    let law = controller::law_from(c, f, &robot, controller_robot)?;
+    let mut law = controller::law_from(c, f, &robot, controller_robot, &source.dir())?;
     let terrain = terrain_from(&sf, f, robot.params.wheel_radius)?;
     let plant = plant_from(&sf, f, &robot, terrain)?;
     let feedback = feedback::feedback_from(sf.feedback.as_ref(), f)?;
+    if let omnitrack_sim::ControlLaw::External(e) = &mut law {
+        match &feedback {
+            FeedbackSpec::Truth => {
+                return Err(invalid(
+                    f,
+                    "controller: an external controller estimates from the sensors: set feedback.kind = \"odometry\" or \"fused\"",
+                ));
+            }
+            FeedbackSpec::Odometry { sensors, .. } | FeedbackSpec::Fused { sensors, .. } => e.gyro = sensors.gyro.is_some(),
+        }
+        if matches!(timing, ControlTiming::Continuous { .. }) {
+            return Err(invalid(f, "controller: an external controller runs sampled, once per period_s"));
+        }
+    }
     if feedback != FeedbackSpec::Truth && matches!(timing, ControlTiming::Continuous { .. }) {
         return Err(invalid(f, "feedback: a continuous controller needs kind = \"truth\" (sensors sample at the control period)"));
     }

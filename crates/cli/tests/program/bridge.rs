@@ -61,7 +61,7 @@ fn answer(line: &str) -> (String, Vec<f64>) {
     (t, f.map(|v| v.parse().unwrap()).collect())
 }
 
-const ZEROS: &str = "0.000 0.000 0.000 0.000";
+const ZEROS: &str = "0 0 0 0";
 
 /// This test is the robot: the model plant (with its friction scaled by `friction`), its
 /// encoders, gyro and pose sensor; the bridge process running `scenario` gets their readings

@@ -428,7 +428,7 @@ fn the_experiment_runs_through_the_bridge_and_its_recording_is_a_measurements_fi
     let answers: Vec<&str> = std::str::from_utf8(&o.stdout).unwrap().lines().filter(|l| !l.starts_with('#')).collect();
     assert_eq!(answers.len(), 400);
     // the schedule's first step, at 0.2 s
-    assert!(answers[100].ends_with("0.000 0.000 0.000 0.000") && !answers[300].ends_with("0.000 0.000 0.000 0.000"), "{}", answers[300]);
+    assert!(answers[100].ends_with(" 0 0 0 0") && !answers[300].ends_with(" 0 0 0 0"), "{}", answers[300]);
     let recorded = std::fs::read_to_string(&rec).unwrap();
     assert!(recorded.starts_with("t,w1,w2,w3,w4,gyro,u1,u2,u3,u4\n"), "{}", &recorded[..60]);
     // read as measurements: refused only for what it lacks (a robot that never moved)

@@ -16,6 +16,8 @@ fn repo() -> PathBuf {
 mod batch;
 mod bridge;
 mod config;
+mod external;
+mod firmware;
 mod identify;
 mod output;
 mod plan;

@@ -82,6 +82,10 @@ fn every_shipped_scenario_runs() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
+            if path.file_stem().unwrap().to_str().unwrap().ends_with("_firmware") {
+                // their controller is the firmware in QEMU: built first
+                crate::firmware::firmware_built();
+            }
             let out = tmp(&format!("shipped-{}", path.file_stem().unwrap().to_str().unwrap()));
             let o = bin().arg("run").arg(&path).arg("--out").arg(&out).output().unwrap();
             let (so, se) = text(&o);

@@ -38,7 +38,7 @@ impl<T: Real> Default for EstimatorStatus<T> {
 pub struct Estimator<T: Real, const N: usize, const H: usize> {
     odometry: Odometry<T, N>,
     ekf: Option<PoseEkf<T, H>>,
-    start: (Odometry<T, N>, Option<PoseEkf<T, H>>),
+    start_pose: Vector3<T>,
     compensation: Option<SlipCompensation<T, N>>,
     applied: SVector<T, N>,
     /// Odometry scale estimate (1: the wheels read the floor's speed) and whether to estimate it.
@@ -53,6 +53,7 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
     /// Odometry on `layout` (wheels of `wheel_radius_m`, slip flagged past
     /// `slip_threshold_m_s`) from `pose_world`; fused with pose measurements if `ekf` is given
     /// (initial pose covariance 10⁻⁶ per axis).
+    #[inline(always)]
     pub fn new(
         layout: WheelLayout<T, N>,
         wheel_radius_m: T,
@@ -62,14 +63,11 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
     ) -> Result<Self, ParamError> {
         let odometry = Odometry::new(layout, wheel_radius_m, slip_threshold_m_s, pose_world)?;
         let ekf = match ekf {
-            Some(cfg) => {
-                let p0 = Matrix3::from_diagonal(&Vector3::from_element(T::lit(1e-6)));
-                Some(PoseEkf::new(cfg, pose_world, p0, T::zero())?)
-            }
+            Some(cfg) => Some(PoseEkf::new(cfg, pose_world, Self::p0(), T::zero())?),
             None => None,
         };
         Ok(Self {
-            start: (odometry.clone(), ekf.clone()),
+            start_pose: pose_world,
             odometry,
             ekf,
             compensation: None,
@@ -82,6 +80,11 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
         })
     }
 
+    /// The initial pose covariance: 10⁻⁶ per axis (m², m², rad²).
+    fn p0() -> Matrix3<T> {
+        Matrix3::from_diagonal(&Vector3::from_element(T::lit(1e-6)))
+    }
+
     /// The same estimator with the wheel speeds corrected for the traction slip `c` predicts
     /// from the applied voltages.
     pub fn with_slip_compensation(mut self, c: SlipCompensation<T, N>) -> Self {
@@ -91,6 +94,7 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
 
     /// The same estimator estimating the odometry's translational scale from the pose
     /// corrections (wheels that run ahead of the floor by the traction creep read too fast).
+    #[inline(always)]
     pub fn with_scale_estimate(mut self, on: bool) -> Self {
         self.estimate_scale = on;
         self
@@ -98,7 +102,10 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
 
     /// Back to where it started (a restart).
     pub fn restart(&mut self) {
-        (self.odometry, self.ekf) = self.start.clone();
+        self.odometry.reset(self.start_pose);
+        if let Some(f) = self.ekf.as_mut() {
+            f.restart(self.start_pose, Self::p0(), T::zero());
+        }
         self.applied = SVector::zeros();
         self.scale = T::one();
         self.t_last = None;
@@ -119,7 +126,7 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
         if dt > T::zero() {
             self.odometry.update(dt, &SVector::zeros());
             if let Some(f) = self.ekf.as_mut() {
-                f.predict(dt, &Vector3::zeros(), false);
+                f.predict_to(t_s, dt, &Vector3::zeros(), false);
             }
         }
         self.t_last = Some(t_s);
@@ -147,7 +154,7 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
             return Estimate { pose_world: *self.odometry.pose_world(), twist_body: twist };
         };
         if dt > T::zero() {
-            f.predict(dt, &twist, reading.slip);
+            f.predict_to(t_s, dt, &twist, reading.slip);
         }
         for (taken, z) in poses {
             let before = f.estimate().pose_world;
@@ -193,6 +200,6 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
 
     /// The position uncertainty, m (one standard deviation along the worse axis), if fused.
     pub fn position_sigma_m(&self) -> Option<T> {
-        self.covariance().map(|p| p[(0, 0)].max(p[(1, 1)]).max(T::zero()).sqrt())
+        self.covariance().map(|p| p[(0, 0)].max(p[(1, 1)]).max(T::zero()).root())
     }
 }

@@ -168,6 +168,10 @@ pub struct Limits<T: Real> {
     pub max_gyro_rad_s: T,
     /// Wheel radians per encoder count (for [`Wheels::Counts`]).
     pub rad_per_count: T,
+    /// The control period the board's timer keeps, s: a time step within a quarter of it is
+    /// taken as exactly it (`f32` stamps lose 0.1 % of a 1 ms period by t = 10 s, and every
+    /// integrator in the loop would see it); 0: the stamps' own differences.
+    pub period_s: T,
 }
 
 impl<T: Real> Limits<T> {
@@ -175,7 +179,7 @@ impl<T: Real> Limits<T> {
     /// readings are never corrupted; non-finite readings are still refused).
     pub fn unchecked() -> Self {
         let inf = T::lit(f64::INFINITY);
-        Self { max_gap_s: inf, max_wheel_speed_rad_s: inf, max_gyro_rad_s: inf, rad_per_count: T::zero() }
+        Self { max_gap_s: inf, max_wheel_speed_rad_s: inf, max_gyro_rad_s: inf, rad_per_count: T::zero(), period_s: T::zero() }
     }
 }
 
@@ -193,6 +197,7 @@ pub struct Onboard<T: Real, C, Tr, const N: usize, const H: usize> {
 impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: usize> Onboard<T, C, Tr, N, H> {
     /// The loop of `controller` following `trajectory`, estimating with `estimator` (`None`:
     /// every input carries its state).
+    #[inline(always)]
     pub fn new(estimator: Option<Estimator<T, N, H>>, controller: C, trajectory: Tr, limits: Limits<T>) -> Self {
         Self { estimator, controller, trajectory, limits, t_prev: None, counts_prev: None }
     }
@@ -227,9 +232,12 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         self.counts_prev = None;
     }
 
-    fn refuse(&self, event: Event<T>, estimate: Estimate<T>) -> Output<T, N> {
-        let estimator = self.estimator.as_ref().map(|e| *e.status()).unwrap_or_default();
+    #[cold]
+    #[inline(never)]
+    fn refuse(&self, event: Event<T>, estimate: Option<Estimate<T>>) -> Output<T, N> {
         let nan = Vector3::from_element(T::lit(f64::NAN));
+        let estimate = estimate.unwrap_or(Estimate { pose_world: nan, twist_body: nan });
+        let estimator = self.estimator.as_ref().map(|e| *e.status()).unwrap_or_default();
         let reference = Reference { pose_world: nan, velocity_world: nan, accel_world: nan };
         Output { u_v: SVector::zeros(), command: None, estimate, reference, status: Status { event, saturated: false, estimator } }
     }
@@ -237,20 +245,23 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
     /// One period.
     pub fn period(&mut self, input: &Input<'_, T, N>) -> Output<T, N> {
         let t = input.t_s;
-        let nan = Estimate { pose_world: Vector3::from_element(T::lit(f64::NAN)), twist_body: Vector3::from_element(T::lit(f64::NAN)) };
         let mut event = Event::None;
         if !t.is_finite() {
-            return self.refuse(Event::TimeNotIncreasing { previous_s: self.t_prev.unwrap_or(T::zero()) }, nan);
+            return self.refuse(Event::TimeNotIncreasing { previous_s: self.t_prev.unwrap_or(T::zero()) }, None);
         }
         if let Some(tp) = self.t_prev {
             if t < tp {
                 self.restart();
                 event = Event::Restarted { previous_s: tp };
             } else if t == tp {
-                return self.refuse(Event::TimeNotIncreasing { previous_s: tp }, nan);
+                return self.refuse(Event::TimeNotIncreasing { previous_s: tp }, None);
             }
         }
-        let dt = self.t_prev.map_or(T::zero(), |tp| t - tp);
+        let mut dt = self.t_prev.map_or(T::zero(), |tp| t - tp);
+        let p = self.limits.period_s;
+        if p > T::zero() && (dt - p).abs() < p * T::lit(0.25) {
+            dt = p;
+        }
         if dt > self.limits.max_gap_s {
             // nothing is known of the gap: the estimate coasts, the counts restart from here
             self.t_prev = Some(t);
@@ -261,7 +272,7 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
                 e.coast_to(t);
                 e.applied(&SVector::zeros());
             }
-            return self.refuse(Event::Gap { gap_s: dt, max_s: self.limits.max_gap_s }, nan);
+            return self.refuse(Event::Gap { gap_s: dt, max_s: self.limits.max_gap_s }, None);
         }
         // the wheel spins, checked before anything is remembered of this period
         let speeds = match input.wheels {
@@ -273,13 +284,13 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         };
         for (i, w) in speeds.iter().enumerate() {
             if !(w.is_finite() && w.abs() <= self.limits.max_wheel_speed_rad_s) {
-                return self.refuse(Event::Implausible { which: i + 1, value: *w, limit: self.limits.max_wheel_speed_rad_s }, nan);
+                return self.refuse(Event::Implausible { which: i + 1, value: *w, limit: self.limits.max_wheel_speed_rad_s }, None);
             }
         }
         if let Some(g) = input.gyro_rad_s
             && !(g.is_finite() && g.abs() <= self.limits.max_gyro_rad_s)
         {
-            return self.refuse(Event::Implausible { which: 0, value: g, limit: self.limits.max_gyro_rad_s }, nan);
+            return self.refuse(Event::Implausible { which: 0, value: g, limit: self.limits.max_gyro_rad_s }, None);
         }
         if let Wheels::Counts(now) = input.wheels {
             self.counts_prev = Some(now);
@@ -288,12 +299,12 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         let estimate = match (input.state, self.estimator.as_mut()) {
             (Some(s), _) => s,
             (None, Some(e)) => e.step(t, &speeds, input.gyro_rad_s, input.poses),
-            (None, None) => return self.refuse(Event::NoState, nan),
+            (None, None) => return self.refuse(Event::NoState, None),
         };
         let reference = self.trajectory.sample(t);
         let command = self.controller.command(t, dt, &estimate, &reference, &speeds);
         if !command.u.iter().all(|x| x.is_finite()) {
-            let out = self.refuse(Event::NonFiniteCommand, estimate);
+            let out = self.refuse(Event::NonFiniteCommand, Some(estimate));
             self.restart();
             return out;
         }

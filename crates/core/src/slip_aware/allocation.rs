@@ -82,7 +82,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             let left: [T; N] = core::array::from_fn(|i| {
                 let cap = mu * loads[i];
                 let fa = self.drive.roller_force(roller[i]) / tr.roller_grip_ratio;
-                if cap > zero { ((one - (fa / cap) * (fa / cap)).max(zero).sqrt() * cap).max(floor) } else { floor }
+                if cap > zero { ((one - (fa / cap) * (fa / cap)).max(zero).root() * cap).max(floor) } else { floor }
             });
             let shared = core::array::from_fn(|i| (self.state.share[i] * left[i]).max(floor));
             (loads, left, shared)

@@ -175,7 +175,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             for q in null.iter().take(null_count) {
                 v -= q * q.dot(&v);
             }
-            let norm = v.norm();
+            let norm = v.norm_squared().root();
             if norm > T::lit(1e-6) && null_count < N.saturating_sub(3) {
                 null[null_count] = v / norm;
                 null_count += 1;
@@ -284,7 +284,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
     /// The voltages needed to follow `reference` exactly with no disturbance, before the
     /// limit (what the supply check compares with the supply).
     pub fn required_voltages(&self, reference: &Reference<T>) -> SVector<T, N> {
-        let (s, c) = reference.pose_world.z.sin_cos();
+        let (s, c) = reference.pose_world.z.sincos();
         let v = rotate(c, -s, &reference.velocity_world);
         let mut acc = rotate(c, -s, &reference.accel_world);
         acc.x += v.z * v.y;
@@ -304,7 +304,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
     ) -> Command<T, N> {
         let zero = T::zero();
         let one = T::one();
-        let (s, c) = estimate.pose_world.z.sin_cos();
+        let (s, c) = estimate.pose_world.z.sincos();
         let (e, edot) = tracking_error(c, s, estimate, reference);
         let v = estimate.twist_body;
         let g = *self.model.g();
@@ -352,10 +352,13 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
                     continue;
                 }
                 let p = self.state.damping_p[k];
-                let gain = p * phi / (lam + phi * p * phi);
+                let den = lam + phi * p * phi;
+                let gain = p * phi / den;
                 let d = self.state.damping_delta[k] + gain * (y[k] - phi * self.state.damping_delta[k]);
                 self.state.damping_delta[k] = d.clamp(-e_diag[k], T::lit(10.0) * e_diag[k]);
-                self.state.damping_p[k] = ((p - gain * phi * p) / lam).min(T::lit(1e4));
+                // (p − gain φ p) / λ = p / (λ + φ p φ), without the cancellation that costs an
+                // f32 firmware most of its digits while p is large
+                self.state.damping_p[k] = (p / den).min(T::lit(1e4));
             }
         }
 
@@ -407,7 +410,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
                             inside
                         } else {
                             let (s2, f2) = (sigma * sigma, f * f);
-                            ((f2 * s2 + (f2 * f2 * s2 * s2 + T::lit(4.0) * s2 * f2 * b * b).sqrt()) / (T::lit(2.0) * s2)).sqrt()
+                            ((f2 * s2 + (f2 * f2 * s2 * s2 + T::lit(4.0) * s2 * f2 * b * b).root()) / (T::lit(2.0) * s2)).root()
                         };
                         sum += mu_n / loads[i];
                         count += 1;
@@ -442,7 +445,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         // robot tips: a robot far behind its reference (it cannot follow it) is asked for at
         // most the smaller (with 10 % to spare for tipping), in the direction the law wants
         if let Some(tr) = self.traction {
-            let n = a_cog.norm();
+            let n = a_cog.norm_squared().root();
             let tip = if n > zero { self.split.lift_off_accel(tr.gravity_m_s2, tr.cog_height_m, &(a_cog / n)) } else { n };
             let cap = (self.state.mu * tr.gravity_m_s2).min(T::lit(0.9) * tip);
             if n > cap {
@@ -491,11 +494,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         }
         // past the limit the whole vector is scaled, whatever the limit's policy: clipping
         // single wheels turns the body force (a yaw correction can even change sign)
-        let peak = u.amax();
-        let saturated = peak > self.limit.max_abs_v();
-        if saturated {
-            u *= self.limit.max_abs_v() / peak;
-        }
+        let saturated = self.limit.scale(&mut u);
         let known = self.model.h_prime() * u - self.model.coriolis(&v) - self.damping_force(&v_ref);
         let st = &mut self.state;
         st.saturated = saturated || scale < one;

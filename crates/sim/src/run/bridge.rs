@@ -18,8 +18,8 @@
 //! Without a header the columns are `t w1..wN`.
 //!
 //! Output: exactly one answer per measurement line, in order: the measurement's time, then
-//! N voltages, e.g. `0.012 -3.210 4.005 3.210 -4.005`, so a client can tell which measurement
-//! an answer belongs to. A line that cannot be read (too few or too many columns, text, NaN or
+//! N voltages, e.g. `0.012 -3.21 4.005 3.21 -4.005` (each the shortest decimal that reads back
+//! to the same number), so a client can tell which measurement an answer belongs to. A line that cannot be read (too few or too many columns, text, NaN or
 //! infinity where a number belongs, a wheel beyond any robot's speed) is answered with 0 V
 //! (and its time, or `nan` when that cannot be read). Everything else the bridge says (why a
 //! line was refused, the watchdog, a resynchronisation) is a line starting with `#`, which a
@@ -359,13 +359,15 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
 }
 
 /// An answer line: the measurement time `t` (as the client wrote it, `nan` if unreadable)
-/// and N voltages at millivolt resolution.
+/// and N voltages, each in the shortest form that reads back to the same `f64` (so a
+/// simulator on the other side reproduces an in-process run exactly): `0.012 -3.21 4.005 …`.
 pub fn format_answer<const N: usize>(t: &str, u: &SVector<f64, N>) -> String {
     use std::fmt::Write as _;
     let mut s = String::with_capacity(8 * N + t.len() + 1);
     s.push_str(t);
     for x in u.iter() {
-        let _ = write!(s, " {x:.3}");
+        // + 0.0: no "-0"
+        let _ = write!(s, " {}", x + 0.0);
     }
     s
 }

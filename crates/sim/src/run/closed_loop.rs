@@ -198,6 +198,15 @@ pub enum SimError {
         /// When.
         t_s: f64,
     },
+    /// The controller could not answer (an external program timed out, ended or answered
+    /// nonsense).
+    #[error("the controller failed at t = {t_s} s: {why}")]
+    Controller {
+        /// When.
+        t_s: f64,
+        /// What happened, with the line and the period.
+        why: String,
+    },
     /// An observer asked to stop: the run was cancelled (Ctrl-C) or its log cannot be written.
     #[error("the run was stopped at t = {t_s} s")]
     Stopped {
@@ -331,7 +340,13 @@ where
         }
         let plant_wheels = plant.wheel_speeds(&x);
         let measurements = feedback.sense(t, plant, &x);
+        if let Some(m) = measurements {
+            onboard.controller_mut().0.measure(m);
+        }
         let out = onboard.period(&period_input(t, measurements, &plant_wheels, Estimate { pose_world: pose, twist_body: twist }));
+        if let Some(why) = onboard.controller().0.failure() {
+            return Err(SimError::Controller { t_s: t, why: why.to_string() });
+        }
         let Some(command) = out.command else { return Err(SimError::Diverged { t_s: t }) };
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         observer.observe(&Sample {

@@ -44,6 +44,16 @@ pub trait Controller<const N: usize> {
         None
     }
 
+    /// The period's raw measurements, given before [`Controller::command`] when the loop has
+    /// sensors (an external program estimates from them itself). Ignored by default.
+    fn measure(&mut self, _measurements: &crate::sensing::sensors::Measurements<N>) {}
+
+    /// Why it could not answer, once it could not (an external program that timed out or
+    /// answered nonsense); its commands are then not finite.
+    fn failure(&self) -> Option<&str> {
+        None
+    }
+
     /// Forgets its state (the onboard loop restarts it: time went back, or its voltages
     /// were not finite). Nothing to forget by default.
     fn restart(&mut self) {}

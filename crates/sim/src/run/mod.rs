@@ -5,6 +5,7 @@ pub mod bridge;
 pub mod closed_loop;
 pub mod controller;
 pub mod experiment;
+pub mod external;
 pub mod log;
 pub mod measurements;
 pub mod planned;

@@ -134,6 +134,8 @@ pub enum ControlLaw {
         /// The controller's own robot, if it differs from the plant's.
         robot: Option<Box<RobotSpec>>,
     },
+    /// Another program speaking the bridge's line protocol ([`crate::run::external`]).
+    External(crate::run::external::ExternalSpec),
     /// Voltages as a function of time: steps and ramps, for experiments on the robot itself.
     OpenLoop {
         /// The schedule (one voltage per wheel in each segment).
@@ -172,6 +174,7 @@ impl ControllerSpec {
             },
             ControlLaw::SlipAware { variant, .. } => format!("slip-aware controller on the {variant} model"),
             ControlLaw::OpenLoop { .. } => "open-loop voltage schedule".into(),
+            ControlLaw::External(e) => format!("external program `{}`", e.command.join(" ")),
         }
     }
 
@@ -179,7 +182,7 @@ impl ControllerSpec {
     pub fn own_robot(&self) -> Option<&RobotSpec> {
         match &self.law {
             ControlLaw::Ctlc { robot, .. } | ControlLaw::SlipAware { robot, .. } => robot.as_deref(),
-            ControlLaw::OpenLoop { .. } => None,
+            ControlLaw::OpenLoop { .. } | ControlLaw::External(_) => None,
         }
     }
 
@@ -199,6 +202,9 @@ impl ControllerSpec {
                     SlipAwareError::CannotStand => ScenarioError::Slip(crate::plant::slipping::SlipPlantError::CannotStand),
                 })?,
             )),
+            ControlLaw::External(e) => {
+                Box::new(crate::run::external::External::<N>::start(e, self.limit.max_abs_v(), e.gyro).map_err(ScenarioError::External)?)
+            }
             ControlLaw::OpenLoop { segments } => {
                 let mut segs = Vec::with_capacity(segments.len());
                 for (index, g) in segments.iter().enumerate() {
@@ -285,6 +291,9 @@ pub struct Scenario {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
+    /// The external controller could not be started.
+    #[error("{0}")]
+    External(String),
     /// The wheel layout is unusable.
     #[error("wheels: {0}")]
     Layout(LayoutError),
