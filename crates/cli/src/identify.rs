@@ -40,7 +40,7 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Opt
     writeln!(t, "# rotation, both signs, then translation and rotation together (omnitrack_sim::run::experiment).")?;
     writeln!(t, "# Sized to {limit_v} V and {room_m} m of free floor. `omnitrack run` writes what the sensors")?;
     writeln!(t, "# produced to measurements.csv; `omnitrack identify measurements.csv --robot robot.toml --out DIR`")?;
-    writeln!(t, "# fits the model. On a real robot: run it through the bridge with --record (README).")?;
+    writeln!(t, "# fits the model. On a real robot: run it through the bridge with --record (docs/IDENTIFICATION.md).")?;
     writeln!(t, "name = \"sysid\"")?;
     writeln!(t, "description = \"identification experiment: steps, coast-downs and ramps along x, y and rotation\"")?;
     writeln!(t, "robot = \"robot.toml\"")?;

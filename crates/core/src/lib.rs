@@ -38,9 +38,9 @@
 #[cfg(test)]
 extern crate std;
 
-/// The README's Rust examples, compiled and run as doctests.
+/// docs/CORE.md's Rust examples, compiled and run as doctests.
 #[cfg(doctest)]
-#[doc = include_str!("../../../README.md")]
+#[doc = include_str!("../../../docs/CORE.md")]
 pub struct ReadmeDoctests;
 
 pub mod allocation;

@@ -91,7 +91,7 @@ pub struct RobotKey {
     pub si_per_unit: f64,
     /// The file's unit ("" for dimensionless).
     pub unit: &'static str,
-    /// What it is, for the README's table.
+    /// What it is, for docs/CONFIG.md's table.
     pub meaning: &'static str,
 }
 

@@ -98,12 +98,12 @@ fn robot_errors_name_file_key_and_range() {
     assert!(e.contains("friction.mu_t = NaN"), "{e}");
 }
 
-/// The README's table of robot keys is `omnitrack keys`' output, made from [`robot::ROBOT_KEYS`].
+/// docs/CONFIG.md's table of robot keys is `omnitrack keys`' output, made from [`robot::ROBOT_KEYS`].
 #[test]
 fn readme_key_table_is_the_parsers_table() {
-    let readme = include_str!("../../../../README.md");
+    let readme = include_str!("../../../../docs/CONFIG.md");
     let table = robot::key_table();
-    assert!(readme.contains(&table), "README.md's robot key table differs from `omnitrack keys`; paste this in:\n{table}");
+    assert!(readme.contains(&table), "docs/CONFIG.md's robot key table differs from `omnitrack keys`; paste this in:\n{table}");
 }
 
 /// Every key of the table, set outside its range, is refused naming that key and its unit;

@@ -187,7 +187,7 @@ mod tests {
         let s = set(0.0);
         let f = s.check(&Vector3::zeros(), &Vector3::zeros());
         assert_eq!((f.voltage_use, f.traction_use), (0.0, 0.0));
-        // the consistent model's top speed along x at 24 V: 1.394 m/s (README, model.rs)
+        // the consistent model's top speed along x at 24 V: 1.394 m/s (docs/PLANNING.md, model.rs)
         let mut lo = 0.0;
         let mut hi = 5.0;
         for _ in 0..100 {

@@ -26,7 +26,7 @@ impl<T: Real> SlipAwareGains<T> {
     /// with) and more damping `K_v = (15, 15, 25)` (ζ ≈ 1.2 in x and y, 2.3 in yaw, where the
     /// paper's 2.7 gives ζ = 0.25: velocity feedback damps a kick — an obstacle's edge — while
     /// the stiffness that amplifies a camera's noise stays the paper's; a gyro measures the yaw
-    /// rate well), no integral, a 60 rad/s observer, 2 s of damping memory (README, "Tuning
+    /// rate well), no integral, a 60 rad/s observer, 2 s of damping memory (docs/FIGURES.md, "Tuning
     /// the slip-aware controller").
     pub fn default_gains() -> Self {
         Self {
