@@ -70,7 +70,7 @@ pub enum FeedbackSpec {
         /// ([`omnitrack_core::SlipCompensation`]; needs the robot's `[contact]` table).
         compensate_slip: bool,
     },
-    /// Odometry, gyro and delayed pose measurements fused by [`PoseEkf`].
+    /// Odometry, gyro and delayed pose measurements fused by [`omnitrack_core::PoseEkf`].
     Fused {
         /// Sensors.
         sensors: SensorConfig,
