@@ -146,14 +146,18 @@ pub struct Design {
     pub rows: Vec<Vec<f64>>,
 }
 
-/// The most runs one batch takes.
-pub const MAX_RUNS: usize = 10_000_000;
+/// The most runs one batch takes (each keeps its summary until the table is written: a
+/// million take about 4 GB).
+pub const MAX_RUNS: usize = 1_000_000;
 
 /// The runs: every combination of the sweeps (the first `--vary` slowest), `runs_per_point`
 /// times each, the random keys drawn in that order from one generator seeded with `seed`.
 pub fn design(varies: &[Vary], runs_per_point: usize, seed: u64) -> Result<Design> {
     if runs_per_point == 0 {
         bail!("--runs 0: at least one run");
+    }
+    if let Some((_, v)) = varies.iter().enumerate().find(|(i, v)| varies[..*i].iter().any(|w| w.key == v.key)) {
+        bail!("--vary {}: the key is given twice; give each key once", v.key);
     }
     let sweeps: Vec<Option<Vec<f64>>> = varies.iter().map(|v| v.dist.sweep()).collect();
     let points = sweeps.iter().flatten().try_fold(1usize, |acc, s| acc.checked_mul(s.len()));
@@ -276,7 +280,8 @@ impl Table {
         for o in outcomes {
             if let Outcome::Done(m) = o {
                 for (n, _) in figures(m) {
-                    if !names.contains(&n) {
+                    // a varied key the summary also reports (duration_s) is its column already
+                    if !names.contains(&n) && !design.keys.contains(&n) {
                         names.push(n);
                     }
                 }

@@ -101,6 +101,8 @@ fn bounds(plot: &Plot) -> ((f64, f64), (f64, f64)) {
         if !r.0.is_finite() {
             return (-1.0, 1.0);
         }
+        // past ±1e300 the span overflows and the axis's ticks never end: no plot shows more
+        let r = (r.0.clamp(-1e300, 1e300), r.1.clamp(-1e300, 1e300));
         let span = (r.1 - r.0).max(1e-9 * r.0.abs().max(r.1.abs())).max(1e-12);
         (r.0 - 0.05 * span, r.1 + 0.05 * span)
     };
@@ -254,7 +256,8 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
     let mut series: Vec<Series> = (1..=wheels)
         .map(|i| Ok(Series { name: format!("u{i}"), points: against(&t, &col(log, &format!("u{i}"))?), dashed: false, color: i - 1 }))
         .collect::<Result<_>>()?;
-    if limit_v.is_finite() {
+    // a limit far past any supply (1e307 V) is drawn as none: it would flatten the voltages
+    if limit_v.is_finite() && limit_v <= 1e6 {
         let (a, b) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
         series.push(Series { name: format!("+/-{limit_v} V limit"), points: vec![(a, limit_v), (b, limit_v)], dashed: true, color: 7 });
         series.push(Series { name: String::new(), points: vec![(a, -limit_v), (b, -limit_v)], dashed: true, color: 7 });

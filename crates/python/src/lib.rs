@@ -477,7 +477,7 @@ impl PyController {
         let pose = vec3_from(Some(pose), "pose")?.unwrap_or_default();
         let twist = vec3_from(Some(twist), "twist")?.unwrap_or_default();
         let mut g = self.inner.lock().unwrap_or_else(|p| p.into_inner());
-        let (u, sat) = g.0.command(t, pose, twist, wheel_speeds.as_deref());
+        let (u, sat) = g.0.command(t, pose, twist, wheel_speeds.as_deref()).map_err(|e| PyValueError::new_err(e.to_string()))?;
         g.1 = sat;
         Ok(PyArray1::from_vec(py, u))
     }

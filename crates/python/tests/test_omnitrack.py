@@ -188,3 +188,37 @@ def test_a_scenario_pickles_whole_and_runs_where_its_files_are_not(tmp_path):
     assert t.run(log=False).summary == s.run(log=False).summary
     with pytest.raises(omnitrack.ConfigError, match="not a pickled omnitrack scenario"):
         omnitrack._omnitrack._scenario_from_state("{}")
+
+
+def test_python_controller_command_refuses_nan_inf_and_wrong_wheel_speeds():
+    """Findings 9: t = nan/inf and a pose of 1e308 gave non-finite voltages; two wheel
+    speeds for four wheels, and NaN ones, were accepted."""
+    ctl = omnitrack.Controller(omnitrack.Scenario.from_file(CONFIGS / "scenarios/fig5_slip_aware.toml"))
+    pose, twist = [0.0, -0.5, 0.0], [0.0, 0.0, 0.0]
+    for t in (math.nan, math.inf, -1.0):
+        with pytest.raises(ValueError, match=r"t = .*must be a time in \[0, 1e9\] s"):
+            ctl.command(t, pose, twist)
+    with pytest.raises(ValueError, match=r"pose\[0\] \(m\) = 1e\+?308"):
+        ctl.command(0.0, [1e308, 0.0, 0.0], twist)
+    with pytest.raises(ValueError, match="wheel_speeds: 2 given for a robot with 4 wheels"):
+        ctl.command(0.0, pose, twist, [1.0, 2.0])
+    with pytest.raises(ValueError, match=r"wheel_speeds\[1\] = NaN"):
+        ctl.command(0.0, pose, twist, [1.0, math.nan, 0.0, 0.0])
+    u = ctl.command(0.0, pose, twist, [0.0, 0.0, 0.0, 0.0])
+    assert u.shape == (4,) and np.all(np.isfinite(u))
+
+
+def test_a_sim_that_failed_stays_where_it_failed_until_reset():
+    """Finding 9: after a SimulationError, Sim.step went on with t advanced and the state not."""
+    s = omnitrack.Scenario.from_file(CONFIGS / "scenarios/fig5.toml").with_overrides({"controller.voltage_limit_v": 1e6})
+    sim = omnitrack.Sim(s)
+    with pytest.raises(omnitrack.SimulationError) as first:
+        for _ in range(100_000):
+            sim.step(np.array([1e6, -1e6, 1e6, -1e6]))
+    t, state = sim.t, np.array(sim.state)
+    with pytest.raises(omnitrack.SimulationError, match=f"failed at t = .*reset"):
+        sim.step(np.zeros(4))
+    assert sim.t == t and np.array_equal(sim.state, state), str(first.value)
+    sim.reset()
+    assert sim.t == 0.0
+    sim.step(np.zeros(4))

@@ -223,3 +223,25 @@ fn batch_refuses_a_misspelt_key_before_it_starts() {
     assert!(se.contains("unknown field `mas_kg`"), "{se}");
     assert!(!out.exists(), "nothing written");
 }
+
+/// Findings 14: the same `--vary` key twice was accepted (the run used the last), a varied
+/// `duration_s` appeared twice in runs.csv, and ten million runs were accepted (~42 GB).
+#[test]
+fn batch_same_key_twice_refused_duration_once_in_the_table_and_the_run_count_capped() {
+    let v = |s: &str| s.parse::<Vary>().unwrap();
+    let e = batch::design(&[v("body.mass_kg=list:20,21"), v("body.mass_kg=list:22")], 1, 1).unwrap_err().to_string();
+    assert!(e.contains("--vary body.mass_kg: the key is given twice"), "{e}");
+    let e = batch::design(&[v("body.mass_kg=uniform:18:24")], batch::MAX_RUNS + 1, 1).unwrap_err().to_string();
+    assert!(e.contains("more than 1000000 runs"), "{e}");
+    let out = tmp("batch-duration");
+    let o = bin()
+        .args(["batch", "configs/scenarios/fig5.toml", "--vary", "duration_s=list:0.2,0.3", "--out"])
+        .arg(&out)
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.iter().filter(|h| **h == "duration_s").count(), 1, "{header:?}");
+}

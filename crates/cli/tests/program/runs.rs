@@ -567,3 +567,29 @@ fn tick_labels_never_read_minus_zero_and_fit_the_span() {
     assert_eq!(tick(1500.0, 4000.0), "1500");
     assert_eq!(tick(2e-4, 1e-3), "0.00020");
 }
+
+/// A voltage limit of 9e307 V made the voltage plot's axis span overflow and its ticks loop
+/// for ever while the report was written.
+#[test]
+fn plotting_hang_at_a_voltage_limit_of_9e307_is_gone() {
+    let dir = tmp("huge-limit");
+    std::fs::create_dir_all(dir.join("scenarios")).unwrap();
+    std::fs::create_dir_all(dir.join("robots")).unwrap();
+    std::fs::copy(repo().join("configs/robots/paper.toml"), dir.join("robots/paper.toml")).unwrap();
+    let text = std::fs::read_to_string(repo().join("configs/scenarios/fig5.toml"))
+        .unwrap()
+        .replace("duration_s = 10.0", "duration_s = 0.2")
+        .replace("voltage_limit_v = 24.0", "voltage_limit_v = 9e307");
+    std::fs::write(dir.join("scenarios/fig5.toml"), text).unwrap();
+    let mut child = bin().arg("run").arg(dir.join("scenarios/fig5.toml")).arg("--out").arg(dir.join("out")).spawn().unwrap();
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() > 60 {
+            let _ = child.kill();
+            panic!("still writing after 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(dir.join("out/voltages.png").is_file());
+}

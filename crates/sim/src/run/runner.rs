@@ -377,6 +377,12 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
     Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit, replans: c.replans() })
 }
 
+pub(super) fn set_up_n<const N: usize>(s: &Scenario) -> Result<(), ScenarioError> {
+    let _parts = build::<N>(s)?;
+    let _feedback = build_feedback::<N>(s)?;
+    Ok(())
+}
+
 pub(super) fn peak_n<const N: usize>(s: &Scenario) -> Result<Option<f64>, ScenarioError> {
     let c = s.controller.build::<N>(&s.robot)?;
     if c.required_voltages(&s.trajectory.sample(0.0)).is_none() {

@@ -291,6 +291,9 @@ pub struct Scenario {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ScenarioError {
+    /// A value handed in at run time (from Python, say) outside what it may be.
+    #[error("{0}")]
+    BadInput(String),
     /// The external controller could not be started.
     #[error("{0}")]
     External(String),
@@ -438,6 +441,14 @@ impl Scenario {
         crate::with_wheel_count!(n, run_n(self, options), n => Err(ScenarioError::WheelCount(n)))
     }
 
+    /// Everything a run does before its first sample, without the run: the plant (with the
+    /// step-stability check), the controller, the feedback. An error where the run would
+    /// fail before it starts.
+    pub fn set_up(&self) -> Result<(), ScenarioError> {
+        let n = self.check_wheels()?;
+        crate::with_wheel_count!(n, set_up_n(self), n => Err(ScenarioError::WheelCount(n)))
+    }
+
     /// The largest voltage following the reference exactly needs under the controller's
     /// model, V (`None` for a controller without a model, an open loop).
     pub fn required_peak_voltage(&self) -> Result<Option<f64>, ScenarioError> {
@@ -480,4 +491,4 @@ impl Scenario {
 
 pub use super::presets::{fig5, fig5_slip_aware, fig7, fig7_slip_aware, fig7_slip_aware_fused, slip_aware_fused_feedback, slip_aware_law};
 pub use super::runner::InitialState;
-use super::runner::{peak_n, run_n, time_n};
+use super::runner::{peak_n, run_n, set_up_n, time_n};

@@ -51,6 +51,9 @@ pub enum StepError {
     /// The run failed (diverged, left the physical ranges, the obstacle model's range).
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// An earlier step failed: the state is where it failed; reset it.
+    #[error("the simulation failed at t = {0} s: {1}; reset() to start again")]
+    Failed(f64, String),
     /// The scenario's controller cannot be driven from outside (it runs continuously).
     #[error("controller.timing = \"continuous\": a stepped plant is sampled; use timing = \"sampled\"")]
     Continuous,
@@ -88,6 +91,8 @@ struct StepN<const N: usize, P: Plant<N>> {
     feedback: AnyFeedback<N>,
     /// What the feedback showed at the current sample (drawn once), and its slip signal.
     shown: Option<(Estimate<f64>, FeedbackInfo)>,
+    /// Where and why a step failed: every later step refuses until a reset.
+    failed: Option<(f64, String)>,
 }
 
 impl<const N: usize, P: InitialState<N>> StepN<N, P> {
@@ -98,27 +103,9 @@ impl<const N: usize, P: InitialState<N>> StepN<N, P> {
         }
         self.shown.expect("drawn above")
     }
-}
 
-impl<const N: usize, P: InitialState<N> + Send> Stepping for StepN<N, P>
-where
-    P::State: Send,
-{
-    fn reset(&mut self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) {
-        let mut s = self.scenario.clone();
-        (s.initial_pose_world, s.initial_twist_body) = (pose_world, twist_body);
-        // the scenario built it once already: it builds again
-        self.feedback = build_feedback::<N>(&s).unwrap_or(AnyFeedback::Truth);
-        self.shown = None;
-        self.x0 = self.plant.initial_state(pose_world, twist_body);
-        self.x = self.x0;
-        self.k = 0;
-        self.h_adaptive = self.timing.2 / self.timing.1 as f64;
-        self.summary = SummaryAccumulator::new();
-        self.guard = self.guard0.clone();
-    }
-
-    fn step(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError> {
+    /// One period under voltages `u` (see [`Stepping::step`]).
+    fn step_once(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError> {
         let (integrator, substeps, period) = self.timing;
         let t = self.k as f64 * period;
         if self.k > self.steps {
@@ -180,6 +167,40 @@ where
         }
         self.x = x;
         Ok(())
+    }
+}
+
+impl<const N: usize, P: InitialState<N> + Send> Stepping for StepN<N, P>
+where
+    P::State: Send,
+{
+    fn reset(&mut self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) {
+        let mut s = self.scenario.clone();
+        (s.initial_pose_world, s.initial_twist_body) = (pose_world, twist_body);
+        // the scenario built it once already: it builds again
+        self.feedback = build_feedback::<N>(&s).unwrap_or(AnyFeedback::Truth);
+        self.shown = None;
+        self.x0 = self.plant.initial_state(pose_world, twist_body);
+        self.x = self.x0;
+        self.k = 0;
+        self.h_adaptive = self.timing.2 / self.timing.1 as f64;
+        self.summary = SummaryAccumulator::new();
+        self.guard = self.guard0.clone();
+        self.failed = None;
+    }
+
+    fn step(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError> {
+        if let Some((t, why)) = &self.failed {
+            return Err(StepError::Failed(*t, why.clone()));
+        }
+        let k = self.k;
+        let out = self.step_once(u, saturated);
+        if let Err(StepError::Scenario(e)) = &out {
+            // time and state stay where it failed, and it stays failed until a reset
+            self.k = k;
+            self.failed = Some((k as f64 * self.timing.2, e.to_string()));
+        }
+        out
     }
 
     fn t_s(&self) -> f64 {
@@ -271,6 +292,7 @@ fn stepper_n<const N: usize>(s: &Scenario) -> Result<Stepper, StepError> {
                 scenario: s.clone(),
                 feedback,
                 shown: None,
+                failed: None,
             })
         }
         let timing = (integrator, substeps, period_s);
@@ -358,6 +380,7 @@ pub struct ScenarioController {
 
 trait DynController: Send {
     fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>, wheels: Option<&[f64]>) -> (Vec<f64>, bool);
+    fn wheels(&self) -> usize;
 }
 
 struct ControllerN<const N: usize>(Box<dyn Controller<N> + Send>);
@@ -369,6 +392,10 @@ impl<const N: usize> DynController for ControllerN<N> {
         }
         let c = self.0.command(t_s, estimate, reference);
         (c.u.iter().copied().collect(), c.saturated)
+    }
+
+    fn wheels(&self) -> usize {
+        N
     }
 }
 
@@ -385,16 +412,48 @@ impl ScenarioController {
     }
 
     /// The voltages at `t_s` for the state shown, and whether the limit changed them;
-    /// `wheel_speeds_rad_s` (measured spins) for a controller that detects slip.
+    /// `wheel_speeds_rad_s` (measured spins) for a controller that detects slip. Refused, with
+    /// the value named: a time outside [0, 1e9] s, a pose or twist past a robot's (100 km,
+    /// 1e4 rad; 100 m/s, 1e3 rad/s) or not finite, wheel spins of the wrong count or not
+    /// finite, and voltages that come out not finite.
     pub fn command(
         &mut self,
         t_s: f64,
         pose_world: Vector3<f64>,
         twist_body: Vector3<f64>,
         wheel_speeds_rad_s: Option<&[f64]>,
-    ) -> (Vec<f64>, bool) {
+    ) -> Result<(Vec<f64>, bool), ScenarioError> {
+        let bad = |m: String| Err(ScenarioError::BadInput(m));
+        if !(0.0..=1e9).contains(&t_s) {
+            return bad(format!("t = {t_s} s: must be a time in [0, 1e9] s"));
+        }
+        for (what, v, max) in [
+            ("pose[0] (m)", pose_world.x, 1e5),
+            ("pose[1] (m)", pose_world.y, 1e5),
+            ("pose[2] (rad)", pose_world.z, 1e4),
+            ("twist[0] (m/s)", twist_body.x, 100.0),
+            ("twist[1] (m/s)", twist_body.y, 100.0),
+            ("twist[2] (rad/s)", twist_body.z, 1e3),
+        ] {
+            if !(v.abs() <= max) {
+                return bad(format!("{what} = {v}: must be a finite number within ±{max}"));
+            }
+        }
+        if let Some(w) = wheel_speeds_rad_s {
+            let n = self.inner.wheels();
+            if w.len() != n {
+                return bad(format!("wheel_speeds: {} given for a robot with {n} wheels", w.len()));
+            }
+            if let Some((i, v)) = w.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return bad(format!("wheel_speeds[{i}] = {v}: must be a finite number of rad/s"));
+            }
+        }
         let reference = self.trajectory.sample(t_s);
-        self.inner.command(t_s, &Estimate { pose_world, twist_body }, &reference, wheel_speeds_rad_s)
+        let (u, sat) = self.inner.command(t_s, &Estimate { pose_world, twist_body }, &reference, wheel_speeds_rad_s);
+        if let Some((i, v)) = u.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return bad(format!("the controller's voltage u{} came out {v} at t = {t_s} s", i + 1));
+        }
+        Ok((u, sat))
     }
 
     /// The reference at `t_s`: desired pose, its rate and its acceleration, world frame.

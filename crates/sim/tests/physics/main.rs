@@ -7,6 +7,7 @@ mod fig5;
 mod golden;
 mod model_plant;
 mod planning;
+mod setup;
 mod slip_aware;
 mod slip_plant;
 mod stepper;

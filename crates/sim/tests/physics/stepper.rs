@@ -14,7 +14,7 @@ fn stepped(s: &Scenario) -> (omnitrack_sim::Summary, usize) {
     let mut calls = 0;
     while !sim.done() {
         let (shown, w) = sim.estimate().unwrap();
-        let (u, saturated) = ctl.command(sim.t_s(), shown.pose_world, shown.twist_body, Some(&w));
+        let (u, saturated) = ctl.command(sim.t_s(), shown.pose_world, shown.twist_body, Some(&w)).unwrap();
         sim.step(&u, saturated).unwrap();
         calls += 1;
     }
