@@ -435,7 +435,7 @@ impl ScenarioController {
             ("twist[1] (m/s)", twist_body.y, 100.0),
             ("twist[2] (rad/s)", twist_body.z, 1e3),
         ] {
-            if !(v.abs() <= max) {
+            if v.is_nan() || v.abs() > max {
                 return bad(format!("{what} = {v}: must be a finite number within ±{max}"));
             }
         }
