@@ -114,17 +114,26 @@ fn set_key(text: &str, field: &str, value_si: f64) -> Result<String> {
     Ok(out)
 }
 
-/// `omnitrack identify FILES --robot GUESS --out DIR`; `fix`: `body.mass_kg=VALUE`, for the
-/// physical parameters and `DIR/robot.toml`; `counts_per_wheel_rev` for files of counts.
-pub fn run(
-    files: &[std::path::PathBuf],
-    robot_path: &Path,
-    out: Option<&Path>,
-    force: bool,
-    as_json: bool,
-    fix: Option<&str>,
-    counts_per_wheel_rev: Option<f64>,
-) -> Result<()> {
+/// What `identify` is told about the fit.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Fit<'a> {
+    /// `body.mass_kg=VALUE`, if a quantity is fixed.
+    pub fix: Option<&'a str>,
+    /// Counts per wheel revolution, for logs of encoder counts.
+    pub counts_per_wheel_rev: Option<f64>,
+    /// Write the fit even when its held-out R² is below [`MIN_R2`].
+    pub accept_poor_fit: bool,
+}
+
+/// The held-out R² below which a fit is refused: the model did not explain the log (a time
+/// axis stretched or paused, the wrong log for the robot); the shipped experiment gives 0.99.
+pub const MIN_R2: f64 = 0.9;
+
+/// `omnitrack identify FILES --robot GUESS --out DIR`; `fit.fix`: `body.mass_kg=VALUE`, for the
+/// physical parameters and `DIR/robot.toml`; `fit.counts_per_wheel_rev` for files of counts. A
+/// fit whose held-out R² is below [`MIN_R2`] is refused unless `fit.accept_poor_fit`.
+pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, force: bool, as_json: bool, fit: &Fit<'_>) -> Result<()> {
+    let (fix, counts_per_wheel_rev) = (fit.fix, fit.counts_per_wheel_rev);
     if files.is_empty() {
         bail!("give at least one measurements file");
     }
@@ -149,6 +158,15 @@ pub fn run(
     };
     let found = omnitrack_sim::identify::identify_robot(&robot, &logs, mass)?;
     let (id, phys, traction, assumed_mu) = (found.identified, found.physical, found.traction, found.assumed_mu);
+    let worst = id.r2_holdout.iter().copied().fold(f64::INFINITY, f64::min);
+    if !(worst >= MIN_R2) && !fit.accept_poor_fit {
+        bail!(
+            "the fit does not hold up: held-out R^2 x {:.3}, y {:.3}, theta {:.3} (at least {MIN_R2} is needed); a time axis stretched or paused, a sample rate that disagrees with the stamps, or a log of another robot would do this. Nothing was written; give --accept-poor-fit to write it anyway",
+            id.r2_holdout[0],
+            id.r2_holdout[1],
+            id.r2_holdout[2]
+        );
+    }
     let broke_away = traction.as_ref().is_some_and(|t| t.broke_away);
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);

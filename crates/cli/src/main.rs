@@ -115,6 +115,9 @@ enum Command {
         /// quadrature x the gear ratio).
         #[arg(long)]
         counts_per_wheel_rev: Option<f64>,
+        /// Write the fit even when it does not hold up on the held-out windows (R² below 0.9).
+        #[arg(long)]
+        accept_poor_fit: bool,
     },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
@@ -385,8 +388,9 @@ fn dispatch(cmd: Command) -> Result<()> {
         Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m, grip_mu } => {
             omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m, grip_mu)
         }
-        Command::Identify { files, robot, out, force, json, fix, counts_per_wheel_rev } => {
-            omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, fix.as_deref(), counts_per_wheel_rev)
+        Command::Identify { files, robot, out, force, json, fix, counts_per_wheel_rev, accept_poor_fit } => {
+            let fit = omnitrack_cli::identify::Fit { fix: fix.as_deref(), counts_per_wheel_rev, accept_poor_fit };
+            omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, &fit)
         }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
         Command::Control { stdio, scenario, record } => {

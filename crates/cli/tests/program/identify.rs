@@ -96,6 +96,38 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         let r2 = id["r2_holdout"][axis].as_f64().unwrap();
         assert!(r2 > 0.98, "held-out R^2 in {axis}: {r2}");
     }
+    // findings 7: the same log with its time axis stretched 1000 times, or a 600 s pause in
+    // it, exited 0 with a fit that held nothing (R^2 -1e8 and 0.35): refused, nothing written
+    let log = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
+    let retimed = |f: &dyn Fn(f64) -> f64| -> String {
+        let mut lines = log.lines();
+        let mut out = format!("{}\n", lines.next().unwrap());
+        for l in lines {
+            let (t, rest) = l.split_once(',').unwrap();
+            out.push_str(&format!("{},{rest}\n", f(t.parse::<f64>().unwrap())));
+        }
+        out
+    };
+    for (name, body) in [("stretched", retimed(&|t| 1000.0 * t)), ("paused", retimed(&|t| if t > 30.0 { t + 600.0 } else { t }))] {
+        let dir = tmp(&format!("sysid-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = dir.join("measurements.csv");
+        std::fs::write(&bad, body).unwrap();
+        let out = tmp(&format!("sysid-{name}-id"));
+        let o = bin()
+            .arg("identify")
+            .arg(&bad)
+            .arg("--robot")
+            .arg(repo().join("configs/robots/paper.toml"))
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let (_, se) = text(&o);
+        assert!(!o.status.success(), "{name}: {se}");
+        assert!(se.contains("the fit does not hold up") || se.contains("too short") || se.contains("no excitation"), "{name}: {se}");
+        assert!(!out.join("identification.json").exists() && !out.join("robot.toml").exists(), "{name}: nothing written");
+    }
     // the same log as encoder counts (2048 a motor turn, geared 14:1) gives the same fit, and a
     // counter that wraps is refused
     let measured = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
