@@ -159,7 +159,7 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
     let found = omnitrack_sim::identify::identify_robot(&robot, &logs, mass)?;
     let (id, phys, traction, assumed_mu) = (found.identified, found.physical, found.traction, found.assumed_mu);
     let worst = id.r2_holdout.iter().copied().fold(f64::INFINITY, f64::min);
-    if !(worst >= MIN_R2) && !fit.accept_poor_fit {
+    if (worst.is_nan() || worst < MIN_R2) && !fit.accept_poor_fit {
         bail!(
             "the fit does not hold up: held-out R^2 x {:.3}, y {:.3}, theta {:.3} (at least {MIN_R2} is needed); a time axis stretched or paused, a sample rate that disagrees with the stamps, or a log of another robot would do this. Nothing was written; give --accept-poor-fit to write it anyway",
             id.r2_holdout[0],
