@@ -12,6 +12,14 @@ const BAUDDIV: usize = 0x010;
 const TX_FULL: u32 = 1;
 const RX_FULL: u32 = 2;
 
+/// The board at reset: the stack painted (for [`stack_used`]), the UART on, SysTick counting.
+pub fn start() -> (Uart, Ticks) {
+    paint_stack();
+    let uart = Uart::new();
+    let peripherals = cortex_m::Peripherals::take().unwrap_or_else(|| exit(false));
+    (uart, Ticks::start(peripherals.SYST))
+}
+
 /// The board's UART.
 pub struct Uart;
 

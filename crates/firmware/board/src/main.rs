@@ -60,10 +60,7 @@ fn setup(config: &'static omnitrack_firmware::Config, uart: &mut board::Uart) ->
 
 #[entry]
 fn main() -> ! {
-    board::paint_stack();
-    let mut uart = board::Uart::new();
-    let peripherals = cortex_m::Peripherals::take().unwrap_or_else(|| board::exit(false));
-    let ticks = board::Ticks::start(peripherals.SYST);
+    let (mut uart, ticks) = board::start();
     let mut name = [0u8; 64];
     let name = board::command_line(&mut name);
     let config = if name.is_empty() { scenarios::ALL[0] } else { find(name).unwrap_or(scenarios::ALL[0]) };

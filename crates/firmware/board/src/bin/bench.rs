@@ -138,10 +138,7 @@ fn measure<T: Real>(ticks: &board::Ticks, c: &Config) -> [Cost; 4] {
 
 #[entry]
 fn main() -> ! {
-    board::paint_stack();
-    let mut uart = board::Uart::new();
-    let peripherals = cortex_m::Peripherals::take().unwrap_or_else(|| board::exit(false));
-    let ticks = board::Ticks::start(peripherals.SYST);
+    let (mut uart, ticks) = board::start();
     // calibration: 100,000 turns of a 4-instruction loop (nop, nop, subs, bne)
     let t0 = ticks.now();
     // SAFETY: a counted loop of nops; r0 is declared clobbered.
