@@ -251,3 +251,34 @@ fn a_pushed_move_is_replanned_in_the_loop_and_ends_at_the_goal_without_overshoot
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(plain.join("summary.json")).unwrap()).unwrap();
     assert!(s.get("replans").is_none(), "{s}");
 }
+
+/// Findings 6: plans past their own limits between the planner's grid points were returned
+/// with exit 0 (a 1 mm circle of 1,000 turns: traction 1.445; a 1 m lemniscate of 50 laps:
+/// voltage 1.36; 32 waypoints zigzagging 1 mm apart: traction 1.10). Every plan returned is
+/// within its limits at every sample (1 ms apart, or 20,000 over the plan), or refused.
+#[test]
+fn plans_over_their_limits_between_grid_points_are_refused() {
+    let line = "shape = \"line\"\nfrom_m = [0.0, 0.0]\nto_m = [4.5, 0.0]";
+    let zigzag: Vec<String> = (0..32).map(|k| format!("[{}, {}]", k as f64 * 1e-3, if k % 2 == 0 { 0.0 } else { 1e-3 })).collect();
+    let zigzag = format!("shape = \"waypoints\"\nwaypoints_m = [{}]", zigzag.join(", "));
+    for (name, table) in [
+        ("tiny-circle", "shape = \"circle\"\ncenter_m = [0.0, 0.001]\nradius_m = 0.001\nturns = 1000.0".to_string()),
+        ("long-eight", "shape = \"lemniscate\"\ncenter_m = [0.0, 0.0]\nhalf_width_m = 1.0\nlaps = 50.0".to_string()),
+        ("zigzag", zigzag),
+    ] {
+        let path = edited(
+            "fig7_feasible.toml",
+            &format!("plan-over-{name}"),
+            &[(line, &table), ("timing = \"speed\" ", "timing = \"fastest\" "), ("speed_m_s = 1.5\n", "")],
+        );
+        let o = bin().arg("plan").arg(&path).arg("--json").output().unwrap();
+        let (so, se) = text(&o);
+        if o.status.success() {
+            let j: serde_json::Value = serde_json::from_str(&so).unwrap();
+            let (v, g) = (j["max_voltage_use"].as_f64().unwrap(), j["max_traction_use"].as_f64().unwrap());
+            assert!(v <= 1.02 && g <= 1.02, "{name}: returned a plan at {v} of its voltage and {g} of its grip");
+        } else {
+            assert!(se.contains("too long or too tight for the planner's 256-point grid"), "{name}: {se}");
+        }
+    }
+}

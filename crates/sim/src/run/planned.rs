@@ -174,7 +174,45 @@ pub fn point_to_point(
         Ok(Motion::PointToPoint(Box::new(PointToPoint::plan(&set, &start, &goal).map_err(plan_err)?)))
     }
     let motion = crate::with_wheel_count!(robot.wheel_count(), at(robot, start, goal, limits), n => Err(ScenarioError::WheelCount(n)))?;
-    Ok(Planned { motion, limits, online: replan.map(|tolerance| Online { start, goal, tolerance }) })
+    checked(robot, Planned { motion, limits, online: replan.map(|tolerance| Online { start, goal, tolerance }) })
+}
+
+/// How far past its usable voltage or grip a returned plan may reach between the points it
+/// was planned on: 2 % (the margin for feedback, 15 % by default, stays nearly whole).
+pub const PLAN_TOLERANCE: f64 = 0.02;
+
+/// Samples per plan the audit of [`checked`] takes (at least one per millisecond for moves
+/// shorter than 20 s).
+const AUDIT_SAMPLES: f64 = 20_000.0;
+
+/// `plan`, if it stays within its limits at every sample (its voltage and every wheel's
+/// friction ellipse within the usable part, up to [`PLAN_TOLERANCE`]); else why not. The
+/// planner meets its limits on its grid of path points; a path too long or too tight for the
+/// grid (a 1 mm circle of 1,000 turns, 32 waypoints 1 mm apart) can break them between.
+pub fn checked(robot: &RobotSpec, plan: Planned) -> Result<Planned, ScenarioError> {
+    let duration = plan.duration_s();
+    if !(duration.is_finite() && duration <= 1e7) {
+        return Err(ScenarioError::Plan(format!(
+            "the plan takes {duration:.3e} s: the robot cannot move it within its limits (a floor with no grip, a motor with no torque?)"
+        )));
+    }
+    let dt = (duration / AUDIT_SAMPLES).min(1e-3).max(1e-9);
+    let rows = audit(robot, &plan, duration, dt, plan.limits)?;
+    let worst = |f: &dyn Fn(&PlanRow) -> f64| {
+        rows.iter().map(|r| (f(r), r.t_s)).fold((f64::NEG_INFINITY, 0.0), |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a })
+    };
+    let (v, tv) = worst(&|r| r.voltage_use);
+    let (g, tg) = worst(&|r| r.traction_use.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let over = 1.0 + PLAN_TOLERANCE;
+    if v.is_nan() || g.is_nan() || v > over || g > over {
+        let (what, use_, t) = if v.is_nan() || v > over { ("voltage", v, tv) } else { ("grip", g, tg) };
+        return Err(ScenarioError::Plan(format!(
+            "the plan would use {:.1} % of the usable {what} at t = {t:.3} s (at most {:.0} %): the path is too long or too tight for the planner's {PATH_GRID}-point grid; plan it in shorter pieces (fewer turns, waypoints further apart)",
+            100.0 * use_,
+            100.0 * over
+        )));
+    }
+    Ok(plan)
 }
 
 /// `shape` with `heading`, time-scaled for `robot` within `limits` from rest to rest.
@@ -226,7 +264,9 @@ pub fn path(
         };
         Ok(Planned { motion, limits, online: None })
     }
-    crate::with_wheel_count!(robot.wheel_count(), at(robot, shape, heading, timing, limits), n => Err(ScenarioError::WheelCount(n)))
+    let plan =
+        crate::with_wheel_count!(robot.wheel_count(), at(robot, shape, heading, timing, limits), n => Err(ScenarioError::WheelCount(n)))?;
+    checked(robot, plan)
 }
 
 /// One sample of a plan against the limits.
