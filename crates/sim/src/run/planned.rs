@@ -196,7 +196,7 @@ pub fn checked(robot: &RobotSpec, plan: Planned) -> Result<Planned, ScenarioErro
             "the plan takes {duration:.3e} s: the robot cannot move it within its limits (a floor with no grip, a motor with no torque?)"
         )));
     }
-    let dt = (duration / AUDIT_SAMPLES).min(1e-3).max(1e-9);
+    let dt = (duration / AUDIT_SAMPLES).clamp(1e-9, 1e-3);
     let rows = audit(robot, &plan, duration, dt, plan.limits)?;
     let worst = |f: &dyn Fn(&PlanRow) -> f64| {
         rows.iter().map(|r| (f(r), r.t_s)).fold((f64::NEG_INFINITY, 0.0), |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a })
