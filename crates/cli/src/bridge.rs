@@ -144,8 +144,21 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
     let (mut lineno, mut data_seen, mut silent_notice, mut estimate_lost) = (0usize, false, false, false);
     // a gap too long for a Duration (period_s × watchdog_periods past ~1.8e19 s) waits for ever
     let wall_watchdog = Duration::try_from_secs_f64(max_gap_s).unwrap_or(Duration::MAX);
+    // silence is judged from the last measurement line: blank, comment or keep-alive lines
+    // between do not hide it
+    let mut last_data = std::time::Instant::now();
+    let mut comments_said = false;
     loop {
-        let line = match rx.recv_timeout(wall_watchdog) {
+        let wait = wall_watchdog.saturating_sub(last_data.elapsed()).max(Duration::from_millis(1));
+        let quiet = |data_seen: bool, silent_notice: bool| data_seen && !silent_notice && last_data.elapsed() >= wall_watchdog;
+        if quiet(data_seen, silent_notice) {
+            say(
+                &mut out,
+                &format!("watchdog: no measurement for {max_gap_s:.3} s; the robot should hold 0 V (its driver's own watchdog)"),
+            )?;
+            silent_notice = true;
+        }
+        let line = match rx.recv_timeout(if silent_notice || !data_seen { wall_watchdog } else { wait }) {
             Ok(Input::Line(l)) => l,
             Ok(Input::TooLong) => {
                 lineno += 1;
@@ -154,17 +167,8 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
                 out.flush().context("writing to stdout")?;
                 continue;
             }
-            Err(RecvTimeoutError::Timeout) => {
-                // a notice, once per silence; answers only ever follow measurements
-                if data_seen && !silent_notice {
-                    say(
-                        &mut out,
-                        &format!("watchdog: no measurement for {max_gap_s:.3} s; the robot should hold 0 V (its driver's own watchdog)"),
-                    )?;
-                    silent_notice = true;
-                }
-                continue;
-            }
+            // a notice, once per silence (said above); answers only ever follow measurements
+            Err(RecvTimeoutError::Timeout) => continue,
             Err(RecvTimeoutError::Disconnected) => break,
         };
         lineno += 1;
@@ -174,7 +178,10 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         }
         if line.starts_with('#') {
             if data_seen {
-                eprintln!("line {lineno}: a comment or header after data is ignored");
+                if !comments_said {
+                    eprintln!("line {lineno}: a comment or header after data is ignored (said once)");
+                    comments_said = true;
+                }
                 continue;
             }
             match Columns::from_header(line, N) {
@@ -188,6 +195,7 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         }
         data_seen = true;
         silent_notice = false;
+        last_data = std::time::Instant::now();
         let t = time_field(bridge.columns(), line);
         let answer = bridge.line(line);
         if let Ok(Answer { restarted_from_s: Some(previous), .. }) = answer {

@@ -198,7 +198,7 @@ def test_python_controller_command_refuses_nan_inf_and_wrong_wheel_speeds():
     for t in (math.nan, math.inf, -1.0):
         with pytest.raises(ValueError, match=r"t = .*must be a time in \[0, 1e9\] s"):
             ctl.command(t, pose, twist)
-    with pytest.raises(ValueError, match=r"pose\[0\] \(m\) = 1e\+?308"):
+    with pytest.raises(ValueError, match=r"pose\[0\] \(m\) = 1e308: must be a finite number within"):
         ctl.command(0.0, [1e308, 0.0, 0.0], twist)
     with pytest.raises(ValueError, match="wheel_speeds: 2 given for a robot with 4 wheels"):
         ctl.command(0.0, pose, twist, [1.0, 2.0])
@@ -214,9 +214,10 @@ def test_a_sim_that_failed_stays_where_it_failed_until_reset():
     sim = omnitrack.Sim(s)
     with pytest.raises(omnitrack.SimulationError) as first:
         for _ in range(100_000):
-            sim.step(np.array([1e6, -1e6, 1e6, -1e6]))
+            sim.step(np.full(4, 1e6))  # a spin past 1e4 rad/s: no longer physical
     t, state = sim.t, np.array(sim.state)
-    with pytest.raises(omnitrack.SimulationError, match=f"failed at t = .*reset"):
+    assert "no longer physical" in str(first.value)
+    with pytest.raises(omnitrack.SimulationError, match="failed at t = .* s: .*no longer physical.*reset"):
         sim.step(np.zeros(4))
     assert sim.t == t and np.array_equal(sim.state, state), str(first.value)
     sim.reset()

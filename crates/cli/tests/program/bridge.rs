@@ -378,3 +378,27 @@ fn bridge_panic_on_a_watchdog_gap_past_duration_max_is_gone() {
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// Finding 12: blank, whitespace or `#` lines every 5 ms kept the silence notice from ever
+/// being said; silence is judged from the last measurement line.
+#[test]
+fn keep_alive_lines_do_not_hide_the_silence_notice() {
+    let mut child = spawn("fig5_fused.toml"); // watchdog_periods = 20 at 1 ms: 20 ms
+    let rx = lines_of(&mut child);
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "0 0 0 0 0").unwrap();
+    stdin.flush().unwrap();
+    next_answer(&rx);
+    for k in 0..60 {
+        let keep_alive = ["", "   ", "# still here"][k % 3];
+        writeln!(stdin, "{keep_alive}").unwrap();
+        stdin.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let said: Vec<String> = rx.try_iter().collect();
+    assert_eq!(said.iter().filter(|l| l.starts_with("# watchdog: no measurement")).count(), 1, "{said:?}");
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.matches("a comment or header after data is ignored").count(), 1, "{stderr}");
+}

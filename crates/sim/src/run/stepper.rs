@@ -436,6 +436,7 @@ impl ScenarioController {
             ("twist[2] (rad/s)", twist_body.z, 1e3),
         ] {
             if v.is_nan() || v.abs() > max {
+                let v = if v.abs() >= 1e6 { format!("{v:e}") } else { v.to_string() };
                 return bad(format!("{what} = {v}: must be a finite number within ±{max}"));
             }
         }
