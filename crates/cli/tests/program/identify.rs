@@ -468,3 +468,42 @@ fn the_experiment_runs_through_the_bridge_and_its_recording_is_a_measurements_fi
     let (_, se) = text(&o);
     assert!(se.contains("no excitation in x"), "{se}");
 }
+
+/// Finding 8: `experiment sysid` left the room it was given (room 0.2 m: 0.34 m; 10,000 V in
+/// 2 m: 136 m; grip 0.01: 9.9 m). Flown on the model plant it is sized on, every schedule
+/// stays within half the room.
+#[test]
+fn experiment_sysid_stays_within_half_its_room() {
+    for (name, args, room) in [
+        ("small-room", vec!["--room-m", "0.2"], 0.2),
+        ("high-supply", vec!["--voltage-limit-v", "1e4"], 2.0),
+        ("low-grip", vec!["--grip-mu", "0.01"], 2.0),
+    ] {
+        let dir = tmp(&format!("sysid-room-{name}"));
+        let o = bin()
+            .args(["experiment", "sysid"])
+            .arg(repo().join("configs/robots/paper.toml"))
+            .args(&args)
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o).1);
+        let scenario = std::fs::read_to_string(dir.join("sysid.toml")).unwrap();
+        let plant_line = scenario.lines().find(|l| l.starts_with("kind = \"slipping\"")).unwrap().to_string();
+        std::fs::write(dir.join("sysid.toml"), scenario.replace(&plant_line, "kind = \"model\"\nmodel = \"consistent\"")).unwrap();
+        let run = tmp(&format!("sysid-room-{name}-run"));
+        let o = bin().arg("run").arg(dir.join("sysid.toml")).arg("--out").arg(&run).output().unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o).1);
+        let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
+        let far = log
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<f64> = l.split(',').take(3).map(|v| v.parse().unwrap()).collect();
+                f[1].hypot(f[2])
+            })
+            .fold(0.0, f64::max);
+        assert!(far <= 0.5 * room * 1.02, "{name}: {far} m from the start in a {room} m room");
+    }
+}

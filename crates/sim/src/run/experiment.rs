@@ -24,8 +24,78 @@ pub struct Segment {
 
 /// The sysid schedule for `robot` within `limit_v` and `room_m` (the free floor's side, m);
 /// with `grip_mu`, sized for a floor of that friction coefficient (slower rises, lower switching).
+///
+/// The schedule is flown on the robot's model before it is returned: where its excursion from
+/// the start would pass half the room (a supply far above the robot's, a floor of little grip,
+/// a small room), its voltages are scaled down until it does not (the traction test, which
+/// moves nothing, keeps its own); a schedule that cannot be kept within it is refused.
 pub fn sysid(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Option<f64>) -> Result<Vec<Segment>, ScenarioError> {
-    crate::with_wheel_count!(robot.wheel_count(), sysid_n(robot, limit_v, room_m, grip_mu), n => Err(ScenarioError::WheelCount(n)))
+    crate::with_wheel_count!(robot.wheel_count(), sysid_in_room(robot, limit_v, room_m, grip_mu), n => Err(ScenarioError::WheelCount(n)))
+}
+
+fn sysid_in_room<const N: usize>(
+    robot: &RobotSpec,
+    limit_v: f64,
+    room_m: f64,
+    grip_mu: Option<f64>,
+) -> Result<Vec<Segment>, ScenarioError> {
+    let mut segs = sysid_n::<N>(robot, limit_v, room_m, grip_mu)?;
+    let plant = crate::plant::ModelPlant::new(robot.model::<N>(ModelVariant::Consistent)?);
+    // the traction test's two segments push the wheels against each other: no motion
+    let moving = segs.len().saturating_sub(2);
+    for _ in 0..12 {
+        let far = excursion_m(&plant, &segs);
+        if far <= 0.5 * room_m {
+            return Ok(segs);
+        }
+        let k = 0.9 * 0.5 * room_m / far;
+        for s in &mut segs[..moving] {
+            s.u_v.iter_mut().for_each(|u| *u *= k);
+        }
+    }
+    Err(ScenarioError::Plan(format!(
+        "experiment sysid: the schedule cannot be kept within half of a {room_m} m room on this robot even at a small part of its supply; give a larger --room-m"
+    )))
+}
+
+/// The farthest the model plant goes from its start under `segs`, m (1 ms steps).
+fn excursion_m<const N: usize>(plant: &crate::plant::ModelPlant<N>, segs: &[Segment]) -> f64 {
+    use crate::plant::Plant;
+    let h = 1e-3;
+    let end = duration_s(segs);
+    let mut x = crate::plant::ModelPlant::<N>::state(Vector3::zeros(), Vector3::zeros());
+    let mut far: f64 = 0.0;
+    // walk the segments once: `from` is where the current one started ramping from
+    let (mut next, mut from, mut held) = (0usize, SVector::<f64, N>::zeros(), SVector::<f64, N>::zeros());
+    let mut current: Option<(f64, f64, SVector<f64, N>)> = None;
+    let mut t = 0.0;
+    while t < end {
+        while next < segs.len() && segs[next].at_s <= t {
+            if let Some((_, _, target)) = current {
+                held = target;
+            }
+            from = held;
+            let s = &segs[next];
+            current = Some((s.at_s, s.ramp_s, SVector::from_column_slice(&s.u_v)));
+            next += 1;
+        }
+        let u = match current {
+            Some((at, ramp, target)) => {
+                let f = if ramp > 0.0 { ((t - at) / ramp).min(1.0) } else { 1.0 };
+                from + (target - from) * f
+            }
+            None => SVector::zeros(),
+        };
+        held = u;
+        x = plant.step(t, &x, &u, h);
+        let p = plant.pose_world(&x);
+        far = far.max(p.x.hypot(p.y));
+        if !far.is_finite() {
+            return f64::INFINITY;
+        }
+        t += h;
+    }
+    far
 }
 
 fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Option<f64>) -> Result<Vec<Segment>, ScenarioError> {
