@@ -205,6 +205,11 @@ fn col(log: &Log, name: &str) -> Result<Vec<f64>> {
     log.column(name).ok_or_else(|| anyhow!("the log has no column `{name}`"))
 }
 
+/// Values in thousandths (m to mm, rad to mrad): errors read as people write them.
+fn milli(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| x * 1e3).collect()
+}
+
 fn against(t: &[f64], v: &[f64]) -> Vec<(f64, f64)> {
     t.iter().copied().zip(v.iter().copied()).collect()
 }
@@ -244,11 +249,11 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
         stem: "tracking_errors".into(),
         title: format!("{scenario}: tracking error e = X - X_d, world frame"),
         x_label: "time t (s)".into(),
-        y_label: "error (m; rad for theta)".into(),
+        y_label: "error (mm; mrad for theta)".into(),
         series: vec![
-            Series { name: "e_x (m)".into(), points: against(&t, &col(log, "ex")?), dashed: false, color: 0 },
-            Series { name: "e_y (m)".into(), points: against(&t, &col(log, "ey")?), dashed: false, color: 1 },
-            Series { name: "e_theta (rad)".into(), points: against(&t, &col(log, "etheta")?), dashed: false, color: 2 },
+            Series { name: "e_x (mm)".into(), points: against(&t, &milli(&col(log, "ex")?)), dashed: false, color: 0 },
+            Series { name: "e_y (mm)".into(), points: against(&t, &milli(&col(log, "ey")?)), dashed: false, color: 1 },
+            Series { name: "e_theta (mrad)".into(), points: against(&t, &milli(&col(log, "etheta")?)), dashed: false, color: 2 },
         ],
         equal_aspect: false,
         marks: vec![],
@@ -276,13 +281,13 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64) -> Resul
             stem: "estimate_error".into(),
             title: format!("{scenario}: estimate minus truth, world frame"),
             x_label: "time t (s)".into(),
-            y_label: "estimate error (m; rad for theta)".into(),
+            y_label: "estimate error (mm; mrad for theta)".into(),
             series: vec![
-                Series { name: "x_hat - x (m)".into(), points: against(&t, &diff("x_hat", "x")?), dashed: false, color: 0 },
-                Series { name: "y_hat - y (m)".into(), points: against(&t, &diff("y_hat", "y")?), dashed: false, color: 1 },
+                Series { name: "x_hat - x (mm)".into(), points: against(&t, &milli(&diff("x_hat", "x")?)), dashed: false, color: 0 },
+                Series { name: "y_hat - y (mm)".into(), points: against(&t, &milli(&diff("y_hat", "y")?)), dashed: false, color: 1 },
                 Series {
-                    name: "theta_hat - theta (rad)".into(),
-                    points: against(&t, &diff("theta_hat", "theta")?),
+                    name: "theta_hat - theta (mrad)".into(),
+                    points: against(&t, &milli(&diff("theta_hat", "theta")?)),
                     dashed: false,
                     color: 2,
                 },

@@ -231,7 +231,13 @@ pub fn write_all_with(
     files.push(html);
     let copied = write_inputs(dir, inputs)?;
     if let Some(obj) = summary.as_object_mut() {
-        let names: Vec<String> = copied.iter().map(|p| format!("inputs/{}", p.file_name().unwrap_or_default().to_string_lossy())).collect();
+        let mut names: Vec<String> = Vec::new();
+        for p in &copied {
+            let n = format!("inputs/{}", p.file_name().unwrap_or_default().to_string_lossy());
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
         obj.insert("inputs".into(), json!(names));
     }
     files.extend(copied);
@@ -280,13 +286,10 @@ fn report_html(
         let _ = writeln!(h, "<p class=\"warn\">{}</p>", esc(w));
     }
     h.push_str("<h2>Summary</h2>\n<table><tr><th>figure</th><th>value</th></tr>\n");
-    if let Some(obj) = summary.as_object() {
-        for (k, v) in obj {
-            if k == "warnings" {
-                continue;
-            }
-            let _ = writeln!(h, "<tr><td>{}</td><td class=\"num\">{}</td></tr>", esc(k), esc(&v.to_string()));
-        }
+    for (label, value) in summary_rows(summary) {
+        // numbers right-aligned in figures, words as words
+        let class = if value.parse::<f64>().is_ok() { " class=\"num\"" } else { "" };
+        let _ = writeln!(h, "<tr><td>{}</td><td{class}>{}</td></tr>", esc(&label), esc(&value));
     }
     h.push_str(
         "</table>\n<p>Data: <a href=\"log.csv\">log.csv</a> (one row per control period, SI units), \
@@ -301,6 +304,93 @@ fn report_html(
     }
     h.push_str("<p><small>Written by omnitrack. Model and controller: Huang, Cao &amp; Leng (2010) with the errata of MODEL.md.</small></p>\n</body></html>\n");
     h
+}
+
+/// `x` to four significant figures, as a person writes it: `5.032`, `0.0519`, `10001`,
+/// `3.14e-16` past six decades, never `-0`.
+pub fn sig4(x: f64) -> String {
+    if !x.is_finite() {
+        return if x.is_nan() {
+            "—".into()
+        } else if x > 0.0 {
+            "∞".into()
+        } else {
+            "−∞".into()
+        };
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let e = x.abs().log10().floor() as i32;
+    let text = if (-4..6).contains(&e) {
+        let d = (3 - e).max(0) as usize;
+        let t = format!("{x:.d$}");
+        if d > 0 { t.trim_end_matches('0').trim_end_matches('.').to_string() } else { t }
+    } else {
+        format!("{x:.3e}")
+    };
+    if text.parse::<f64>().is_ok_and(|v| v == 0.0) { "0".into() } else { text }
+}
+
+/// The summary's figures for the report's table: each key as words with its unit (errors and
+/// distances in mm, fractions in %), each number to four significant figures, text as text;
+/// round-off residue (a heading error of 5e-16 rad) shown as 0.
+pub fn summary_rows(summary: &serde_json::Value) -> Vec<(String, String)> {
+    // (suffix, unit, factor): the longest suffix first
+    const UNITS: [(&str, &str, f64); 9] = [
+        ("_m_s", "m/s", 1.0),
+        ("_rad_s", "rad/s", 1.0),
+        ("_m", "mm", 1e3),
+        ("_rad", "rad", 1.0),
+        ("_v", "V", 1.0),
+        ("_s", "s", 1.0),
+        ("_fraction", "%", 100.0),
+        ("_hz", "Hz", 1.0),
+        ("_kg", "kg", 1.0),
+    ];
+    fn walk(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
+        let Some(obj) = v.as_object() else { return };
+        for (k, v) in obj {
+            if k == "warnings" || k == "omnitrack_version" {
+                continue;
+            }
+            let (base, unit, factor) = UNITS
+                .iter()
+                .find_map(|(suf, unit, f)| k.strip_suffix(suf).map(|b| (b.to_string(), *unit, *f)))
+                .unwrap_or((k.clone(), "", 1.0));
+            let words = format!("{prefix}{}", base.replace('_', " "));
+            let label = if unit.is_empty() { words } else { format!("{words} ({unit})") };
+            let value = match v {
+                serde_json::Value::Object(_) => {
+                    walk(&format!("{prefix}{}: ", k.replace('_', " ")), v, out);
+                    continue;
+                }
+                serde_json::Value::Number(n) if n.is_u64() || n.is_i64() => n.to_string(),
+                serde_json::Value::Number(n) => {
+                    let x = n.as_f64().unwrap_or(f64::NAN) * factor;
+                    // below a nanometre, a nanoradian, a nanovolt: round-off
+                    sig4(if x.abs() < 1e-9 * factor.max(1.0) && factor != 100.0 { 0.0 } else { x })
+                }
+                serde_json::Value::String(s) => s.clone(),
+                serde_json::Value::Bool(b) => if *b { "yes" } else { "no" }.into(),
+                serde_json::Value::Null => "—".into(),
+                serde_json::Value::Array(a) => {
+                    let mut seen: Vec<String> = Vec::new();
+                    for x in a {
+                        let t = x.as_str().map_or_else(|| x.to_string(), String::from);
+                        if !seen.contains(&t) {
+                            seen.push(t);
+                        }
+                    }
+                    seen.join(", ")
+                }
+            };
+            out.push((label, value));
+        }
+    }
+    let mut out = Vec::new();
+    walk("", summary, &mut out);
+    out
 }
 
 /// A matrix's rows.

@@ -593,3 +593,47 @@ fn plotting_hang_at_a_voltage_limit_of_9e307_is_gone() {
     assert!(child.wait().unwrap().success());
     assert!(dir.join("out/voltages.png").is_file());
 }
+
+/// Finding (reports): the summary table was a JSON dump (quoted strings, `null`,
+/// 0.00005188158050276876, 5.071942964002852e-16, metres beside a table in mm). Now: words
+/// with units, four significant figures, errors in mm, round-off as 0, no quotes.
+#[test]
+fn the_reports_summary_table_is_for_people() {
+    let rows = omnitrack_cli::report::summary_rows(&serde_json::json!({
+        "final_position_error_m": 0.00005188158050276876,
+        "final_heading_error_rad": 5.071942964002852e-16,
+        "rms_position_error_m": 0.005032040584113472,
+        "saturated_fraction": 0.0123,
+        "controller": "CTLC on the consistent model",
+        "preflight_peak_required_voltage_v": null,
+        "samples": 10001,
+        "after_obstacle": {"settling_time_s": 0.25},
+        "inputs": ["inputs/fig5.toml", "inputs/paper.toml", "inputs/paper.toml"],
+    }));
+    let get = |k: &str| rows.iter().find(|(l, _)| l == k).unwrap_or_else(|| panic!("{k} in {rows:?}")).1.clone();
+    assert_eq!(get("final position error (mm)"), "0.05188");
+    assert_eq!(get("final heading error (rad)"), "0");
+    assert_eq!(get("rms position error (mm)"), "5.032");
+    assert_eq!(get("saturated (%)"), "1.23");
+    assert_eq!(get("controller"), "CTLC on the consistent model");
+    assert_eq!(get("preflight peak required voltage (V)"), "—");
+    assert_eq!(get("samples"), "10001");
+    assert_eq!(get("after obstacle: settling time (s)"), "0.25");
+    assert_eq!(get("inputs"), "inputs/fig5.toml, inputs/paper.toml");
+    assert_eq!(omnitrack_cli::report::sig4(-0.000001), "-1.000e-6");
+    assert_eq!(omnitrack_cli::report::sig4(-1e-20), "-1.000e-20");
+    assert_eq!(omnitrack_cli::report::sig4(1234567.0), "1.235e6");
+    assert_eq!(omnitrack_cli::report::sig4(-0.0001), "-0.0001");
+    let out = tmp("report-table");
+    let inputs = tmp("report-table-inputs");
+    std::fs::create_dir_all(inputs.join("scenarios")).unwrap();
+    std::fs::create_dir_all(inputs.join("robots")).unwrap();
+    std::fs::copy(repo().join("configs/robots/paper.toml"), inputs.join("robots/paper.toml")).unwrap();
+    let text =
+        std::fs::read_to_string(repo().join("configs/scenarios/fig5.toml")).unwrap().replace("duration_s = 10.0", "duration_s = 0.5");
+    std::fs::write(inputs.join("scenarios/fig5.toml"), text).unwrap();
+    assert!(bin().arg("run").arg(inputs.join("scenarios/fig5.toml")).arg("--out").arg(&out).status().unwrap().success());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let table = &html[html.find("<h2>Summary</h2>").unwrap()..html.find("Data: <a").unwrap()];
+    assert!(!table.contains("&quot;") && !table.contains("null") && table.contains("max position error (mm)"), "{table}");
+}
