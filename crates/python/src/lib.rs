@@ -43,9 +43,26 @@ fn sim_err(e: impl std::fmt::Display) -> PyErr {
     SimulationError::new_err(e.to_string())
 }
 
+/// How deep an override's lists may nest (a file's deepest is 2), and how many values one may
+/// hold in all (a file's longest is a few hundred): past them, an error, never a stack overflow
+/// or the memory filled by an endless iterator.
+const MAX_DEPTH: usize = 8;
+const MAX_VALUES: usize = 100_000;
+/// The longest dotted key taken (a file's longest is about 40 characters).
+const MAX_KEY: usize = 200;
+
 /// A Python value as a TOML value, for the key `key`: bool, int, float (numpy's too), str, or a
-/// sequence of them (a list, a tuple, a numpy array).
+/// list, tuple or numpy array of them, at most [`MAX_DEPTH`] deep and [`MAX_VALUES`] in all.
 fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    let mut count = 0;
+    to_toml_at(v, key, 0, &mut count)
+}
+
+fn to_toml_at(v: &Bound<'_, PyAny>, key: &str, depth: usize, count: &mut usize) -> PyResult<toml::Value> {
+    *count += 1;
+    if *count > MAX_VALUES {
+        return Err(ConfigError::new_err(format!("override `{key}`: more than {MAX_VALUES} values; a file's keys take a few")));
+    }
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
     }
@@ -65,10 +82,17 @@ fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
             _ => Ok(toml::Value::Float(v.extract()?)),
         };
     }
-    if let Ok(items) = v.try_iter() {
+    // sequences only (a list, a tuple, an array): an iterator may never end
+    let sequence = v.is_instance_of::<PyList>() || v.is_instance_of::<pyo3::types::PyTuple>() || v.hasattr("dtype")?;
+    if sequence && let Ok(items) = v.try_iter() {
+        if depth >= MAX_DEPTH {
+            return Err(ConfigError::new_err(format!(
+                "override `{key}`: lists nested more than {MAX_DEPTH} deep (or a list that holds itself)"
+            )));
+        }
         let mut out = Vec::new();
         for item in items {
-            out.push(to_toml(&item?, key)?);
+            out.push(to_toml_at(&item?, key, depth + 1, count)?);
         }
         return Ok(toml::Value::Array(out));
     }
@@ -82,6 +106,13 @@ fn overrides_from(d: &Bound<'_, PyDict>) -> PyResult<Vec<Override>> {
     d.iter()
         .map(|(k, v)| {
             let key: String = k.extract().map_err(|_| ConfigError::new_err("override keys are dotted strings, e.g. \"body.mass_kg\""))?;
+            if key.len() > MAX_KEY || key.split('.').count() > 16 {
+                return Err(ConfigError::new_err(format!(
+                    "override key of {} characters and {} parts: at most {MAX_KEY} and 16 (e.g. \"body.mass_kg\")",
+                    key.len(),
+                    key.split('.').count()
+                )));
+            }
             let value = to_toml(&v, &key)?;
             Ok(Override { key, value })
         })

@@ -223,3 +223,26 @@ def test_a_sim_that_failed_stays_where_it_failed_until_reset():
     sim.reset()
     assert sim.t == 0.0
     sim.step(np.zeros(4))
+
+
+def test_deep_or_huge_or_endless_overrides_are_errors_not_aborts():
+    """Finding 11: a self-containing list, a 100,000-deep list and a 60,000-deep dotted key
+    aborted the process; itertools.count() filled the memory."""
+    import itertools
+
+    s = omnitrack.Scenario.from_file(CONFIGS / "scenarios/fig5.toml")
+    selfish = [1.0]
+    selfish.append(selfish)
+    deep = [0.0]
+    for _ in range(100_000):
+        deep = [deep]
+    for value, message in [
+        (selfish, "nested more than 8 deep"),
+        (deep, "nested more than 8 deep"),
+        ([0.0] * 10_000_000, "more than 100000 values"),
+        (itertools.count(), "is not a value a file can hold"),
+    ]:
+        with pytest.raises(omnitrack.ConfigError, match=message):
+            s.with_overrides({"initial.pose": value})
+    with pytest.raises(omnitrack.ConfigError, match="at most 200 and 16"):
+        s.with_overrides({"initial." + "a." * 30_000 + "b": 1.0})

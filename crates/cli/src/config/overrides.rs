@@ -83,6 +83,14 @@ enum Step<'a> {
 }
 
 fn steps(key: &str) -> Result<Vec<Step<'_>>, String> {
+    // a file's deepest key has 4 parts; a 60,000-deep key once overflowed the stack
+    if key.len() > 200 || key.split('.').count() > 16 {
+        return Err(format!(
+            "a key of {} characters and {} dotted parts: at most 200 and 16 (e.g. body.mass_kg)",
+            key.len(),
+            key.split('.').count()
+        ));
+    }
     key.split('.')
         .map(|seg| {
             if seg.is_empty() {

@@ -245,3 +245,18 @@ fn batch_same_key_twice_refused_duration_once_in_the_table_and_the_run_count_cap
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     assert_eq!(header.iter().filter(|h| **h == "duration_s").count(), 1, "{header:?}");
 }
+
+/// Finding 11: a 30,000-level dotted key in `--vary` overflowed the stack (exit 134).
+#[test]
+fn a_thirty_thousand_level_key_is_an_error_not_a_stack_overflow() {
+    let deep = format!("initial.{}b=list:1", "a.".repeat(30_000));
+    let o = bin()
+        .args(["batch", "configs/scenarios/fig5.toml", "--vary", &deep, "--out"])
+        .arg(tmp("deep-key"))
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    let (_, se) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", &se[se.len().saturating_sub(300)..]);
+    assert!(se.contains("dotted parts: at most 200 and 16"), "{}", &se[se.len().saturating_sub(300)..]);
+}
