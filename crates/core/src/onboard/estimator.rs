@@ -136,6 +136,19 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
     /// if any, and the pose measurements `(taken at, pose)` that arrived this period.
     pub fn step(&mut self, t_s: T, wheel_speeds_rad_s: &SVector<T, N>, gyro_rad_s: Option<T>, poses: &[(T, Vector3<T>)]) -> Estimate<T> {
         let dt = self.t_last.map_or(T::zero(), |t0| t_s - t0);
+        self.step_by(t_s, dt, wheel_speeds_rad_s, gyro_rad_s, poses)
+    }
+
+    /// [`Estimator::step`] `dt_s` after the previous step, as the caller's clock has it (the
+    /// onboard loop's: the board's period rather than a difference of `f32` stamps).
+    pub fn step_by(
+        &mut self,
+        t_s: T,
+        dt: T,
+        wheel_speeds_rad_s: &SVector<T, N>,
+        gyro_rad_s: Option<T>,
+        poses: &[(T, Vector3<T>)],
+    ) -> Estimate<T> {
         self.t_last = Some(t_s);
         let speeds = match &self.compensation {
             Some(c) => c.floor_speeds(wheel_speeds_rad_s, &self.applied),

@@ -298,7 +298,7 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         self.t_prev = Some(t);
         let estimate = match (input.state, self.estimator.as_mut()) {
             (Some(s), _) => s,
-            (None, Some(e)) => e.step(t, &speeds, input.gyro_rad_s, input.poses),
+            (None, Some(e)) => e.step_by(t, dt, &speeds, input.gyro_rad_s, input.poses),
             (None, None) => return self.refuse(Event::NoState, None),
         };
         let reference = self.trajectory.sample(t);
@@ -321,3 +321,6 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

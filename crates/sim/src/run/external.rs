@@ -116,7 +116,9 @@ impl<const N: usize> External<N> {
             .chain(["pose_t", "x", "y", "theta"].map(String::from))
             .collect::<Vec<_>>()
             .join(" ");
-        ext.send(&header)?;
+        // a program that has ended already is reported at the first period, with its exit
+        // status and its last words
+        let _ = ext.send(&header);
         Ok(ext)
     }
 
