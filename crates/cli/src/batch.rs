@@ -461,6 +461,20 @@ pub fn batch_and_write(
     // each key checked once before the batch: a misspelt key fails now, not in every row
     let typical: Vec<Override> = varies.iter().map(|v| Override::number(&v.key, v.dist.typical())).collect();
     let base = files.load(&typical).with_context(|| format!("--vary {}", design.keys.join(", ")))?;
+    // every value a list names, and a grid's ends, checked now: a bad one refuses the batch
+    // whichever place it has in the list (it once did only when first)
+    for (i, v) in varies.iter().enumerate() {
+        let values: Vec<f64> = match &v.dist {
+            Dist::List(vals) => vals.clone(),
+            Dist::Grid { lo, hi, .. } => vec![*lo, *hi],
+            _ => continue,
+        };
+        for x in values {
+            let mut o = typical.clone();
+            o[i] = Override::number(&v.key, x);
+            files.load(&o).with_context(|| format!("--vary {}: the value {x}", v.key))?;
+        }
+    }
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     progress.stage(&format!("{} runs of `{}`", design.rows.len(), base.name));

@@ -114,6 +114,46 @@ fn set_key(text: &str, field: &str, value_si: f64) -> Result<String> {
     Ok(out)
 }
 
+/// The largest measurements file read, bytes: an hour at 1 kHz is about 200 MB.
+pub const MAX_LOG_BYTES: u64 = 512 << 20;
+
+/// A measurements file's text, refused past [`MAX_LOG_BYTES`] without reading it all
+/// (`/dev/zero` or `/dev/urandom` once read until memory ran out) and when it is not UTF-8.
+fn read_log(path: &Path) -> Result<String> {
+    use std::io::Read as _;
+    let f = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let kind = f.metadata().with_context(|| format!("reading {}", path.display()))?.file_type();
+    if kind.is_dir() || (!kind.is_file() && !kind.is_fifo_like()) {
+        bail!("{}: not a file of measurements (a device or a folder)", path.display());
+    }
+    let mut bytes = Vec::new();
+    f.take(MAX_LOG_BYTES + 1).read_to_end(&mut bytes).with_context(|| format!("reading {}", path.display()))?;
+    if bytes.len() as u64 > MAX_LOG_BYTES {
+        bail!("{}: larger than {} MiB: not a measurements file (split a longer log into several)", path.display(), MAX_LOG_BYTES >> 20);
+    }
+    // a byte-order mark is not part of the header
+    let text = String::from_utf8(bytes)
+        .map_err(|e| anyhow::anyhow!("{}: not UTF-8 text (byte {})", path.display(), e.utf8_error().valid_up_to()))?;
+    Ok(text.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(text))
+}
+
+/// Pipes and sockets are read like files (a log streamed from a process); devices are not.
+trait FifoLike {
+    fn is_fifo_like(&self) -> bool;
+}
+
+impl FifoLike for std::fs::FileType {
+    #[cfg(unix)]
+    fn is_fifo_like(&self) -> bool {
+        use std::os::unix::fs::FileTypeExt as _;
+        self.is_fifo() || self.is_socket()
+    }
+    #[cfg(not(unix))]
+    fn is_fifo_like(&self) -> bool {
+        false
+    }
+}
+
 /// What `identify` is told about the fit.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Fit<'a> {
@@ -140,7 +180,7 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
     let robot = config::load_robot(robot_path)?;
     let mut logs = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+        let text = read_log(f)?;
         logs.push(MeasurementLog::parse_counts(&text, &f.display().to_string(), counts_per_wheel_rev)?);
     }
     let mass = match fix {

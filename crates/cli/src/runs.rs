@@ -8,7 +8,7 @@ use std::fs;
 use std::io::{BufWriter, Write as _};
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use omnitrack_core::ModelVariant;
 use omnitrack_sim::{ControlLaw, RunOptions, RunResult, Scenario};
 
@@ -51,6 +51,20 @@ pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResu
     Ok(result)
 }
 
+/// Refuses an `--mcap` path that cannot be written, before the run (it was found out only
+/// after it): a folder, or a file in a folder that does not exist.
+pub fn check_mcap_path(path: Option<&Path>) -> Result<()> {
+    let Some(p) = path else { return Ok(()) };
+    if p.is_dir() {
+        bail!("--mcap {}: is a folder; give a file name (e.g. out/run.mcap)", p.display());
+    }
+    let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        bail!("--mcap {}: the folder {} does not exist", p.display(), parent.display());
+    }
+    Ok(())
+}
+
 /// Writes the run as an MCAP file for Foxglove at `path` ([`crate::view`]), saying so.
 pub fn write_mcap(path: &Path, s: &Scenario, result: &RunResult) -> Result<()> {
     let w = crate::view::write(path, s, result).with_context(|| format!("--mcap {}", path.display()))?;
@@ -61,6 +75,7 @@ pub fn write_mcap(path: &Path, s: &Scenario, result: &RunResult) -> Result<()> {
 
 /// `omnitrack run`: one scenario into `out` (and, with `mcap`, an MCAP file of it).
 pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mcap: Option<&Path>) -> Result<()> {
+    check_mcap_path(mcap)?;
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     progress.stage(&format!("running `{}`", s.name));
@@ -79,6 +94,7 @@ pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mca
 /// Fig. 5 with truth feedback into `out`, and with fused feedback into `out/fused`, the
 /// report comparing them; `mcap`: the run on the true state as an MCAP file.
 pub fn reproduce_fig5(s: &Scenario, fused: &Scenario, inputs: &Inputs, out: &Path, force: bool, mcap: Option<&Path>) -> Result<()> {
+    check_mcap_path(mcap)?;
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     progress.stage("running Fig. 5 on the true state");
@@ -120,6 +136,7 @@ pub fn reproduce_fig7(
     force: bool,
     mcap: Option<&Path>,
 ) -> Result<()> {
+    check_mcap_path(mcap)?;
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     let mut runs = Vec::new();

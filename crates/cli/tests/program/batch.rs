@@ -260,3 +260,19 @@ fn a_thirty_thousand_level_key_is_an_error_not_a_stack_overflow() {
     assert_eq!(o.status.code(), Some(1), "{}", &se[se.len().saturating_sub(300)..]);
     assert!(se.contains("dotted parts: at most 200 and 16"), "{}", &se[se.len().saturating_sub(300)..]);
 }
+
+/// Finding 14: `list:-1,20` refused the batch while `list:20,-1` ran it with an error row.
+#[test]
+fn a_bad_list_value_refuses_the_batch_wherever_it_stands() {
+    for list in ["list:-1,20", "list:20,-1", "grid:20:-1:3"] {
+        let o = bin()
+            .args(["batch", "configs/scenarios/fig5.toml", "--vary", &format!("body.mass_kg={list}"), "--out"])
+            .arg(tmp("bad-list"))
+            .current_dir(repo())
+            .output()
+            .unwrap();
+        let (_, se) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{list}: {se}");
+        assert!(se.contains("--vary body.mass_kg") && se.contains("body.mass_kg = -1: must be"), "{list}: {se}");
+    }
+}

@@ -242,6 +242,8 @@ fn bad_logs_are_clear_errors() {
             format!("{head}\n{}", (0..50).map(|k| row(k as f64 * 1e-3, 5.0 * (k % 2) as f64) + "\n").collect::<String>()),
             "no excitation in x",
         ),
+        // finding 13: a UTF-8 byte-order mark gave "no `t` column"; it is not part of the header
+        ("bom", format!("\u{feff}{head}\n{}\n", row(0.0, 0.0)), "no excitation in x"),
     ];
     for (name, body, want) in cases {
         let path = dir.join(format!("{name}.csv"));
@@ -505,5 +507,23 @@ fn experiment_sysid_stays_within_half_its_room() {
             })
             .fold(0.0, f64::max);
         assert!(far <= 0.5 * room * 1.02, "{name}: {far} m from the start in a {room} m room");
+    }
+}
+
+/// Finding 13: `identify /dev/zero` read until memory ran out.
+#[test]
+fn identify_refuses_a_device_or_a_folder_without_reading_it() {
+    for path in ["/dev/zero", "/dev/urandom", "configs"] {
+        let o = bin()
+            .arg("identify")
+            .arg(path)
+            .arg("--robot")
+            .arg(repo().join("configs/robots/paper.toml"))
+            .current_dir(repo())
+            .output()
+            .unwrap();
+        let (_, se) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{path}: {se}");
+        assert!(se.contains("not a file of measurements (a device or a folder)"), "{path}: {se}");
     }
 }

@@ -100,3 +100,19 @@ fn a_batch_writes_the_chosen_runs_as_mcap_files() {
         .unwrap();
     assert!(text(&o).1.contains("--mcap-runs 5: the batch has runs 0 to 1"), "{}", text(&o).1);
 }
+
+/// Finding 16: a bad `--mcap` path was reported only after the run.
+#[test]
+fn a_bad_mcap_path_is_refused_before_the_run() {
+    let out = std::env::temp_dir().join(format!("omnitrack-mcap-bad-{}", std::process::id()));
+    for (bad, why) in [("/no/such/folder/run.mcap", "does not exist"), ("/tmp", "is a folder")] {
+        let t0 = std::time::Instant::now();
+        let o =
+            bin().arg("run").arg(repo().join("configs/scenarios/fig5.toml")).arg("--out").arg(&out).args(["--mcap", bad]).output().unwrap();
+        let se = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{se}");
+        assert!(se.contains(&format!("--mcap {bad}")) && se.contains(why), "{se}");
+        assert!(!out.join("summary.json").exists(), "refused before anything was written");
+        assert!(t0.elapsed().as_secs() < 30);
+    }
+}
