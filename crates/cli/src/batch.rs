@@ -513,11 +513,20 @@ pub fn batch_and_write(
         fs::create_dir_all(dir.join("mcap")).context("creating mcap/")?;
     }
     for &k in mcap_runs {
-        let s = files.load(&overrides[k]).with_context(|| format!("run {k}"))?;
-        let r = s
-            .run(RunOptions { record_log: true, cancel: Some(&output::CANCEL), ..Default::default() })
-            .with_context(|| format!("run {k}"))?;
-        crate::view::write(&dir.join(format!("mcap/run-{k}.mcap")), &s, &r).with_context(|| format!("run {k}: writing its MCAP file"))?;
+        // a run that failed (its row says why) has no log to write: said beside the others,
+        // and the finished batch is kept
+        let mcap = || -> Result<()> {
+            let s = files.load(&overrides[k])?;
+            let r = s.run(RunOptions { record_log: true, cancel: Some(&output::CANCEL), ..Default::default() })?;
+            crate::view::write(&dir.join(format!("mcap/run-{k}.mcap")), &s, &r).context("writing its MCAP file").map(drop)
+        };
+        if let Err(e) = mcap() {
+            if output::cancelled() {
+                return Err(e.context(format!("run {k}")));
+            }
+            eprintln!("warning: --mcap-runs {k}: the run failed, so it has no MCAP file ({e:#}); mcap/run-{k}.txt says so");
+            fs::write(dir.join(format!("mcap/run-{k}.txt")), format!("run {k} failed: {e:#}\n")).context("writing mcap/run-K.txt")?;
+        }
     }
     // last: a folder with statistics.json is complete
     fs::write(dir.join("statistics.json"), serde_json::to_string_pretty(&stats)?).context("writing statistics.json")?;

@@ -163,6 +163,57 @@ pub struct Fit<'a> {
     pub counts_per_wheel_rev: Option<f64>,
     /// Write the fit even when its held-out R² is below [`MIN_R2`].
     pub accept_poor_fit: bool,
+    /// The robot's sample period, s, if known: every log's median stamp step must agree.
+    pub sample_period_s: Option<f64>,
+}
+
+/// How far a log's median stamp step may be from the robot's sample period.
+const PERIOD_TOLERANCE: f64 = 0.02;
+
+/// Refuses a log whose median stamp step is not the robot's sample period.
+fn check_period(log: &MeasurementLog, file: &Path, period_s: f64) -> Result<()> {
+    if !(period_s.is_finite() && period_s > 0.0 && period_s <= 10.0) {
+        bail!("--sample-period-s {period_s}: must be a finite number in (0, 10] s");
+    }
+    let mut dt: Vec<f64> = log.t_s.windows(2).map(|w| w[1] - w[0]).collect();
+    if dt.is_empty() {
+        return Ok(());
+    }
+    dt.sort_by(f64::total_cmp);
+    let median = dt[dt.len() / 2];
+    if (median / period_s - 1.0).abs() > PERIOD_TOLERANCE {
+        bail!(
+            "{}: its stamps step by {median:.6} s (median) where the robot samples every {period_s} s (--sample-period-s); a log written at one rate and stamped at another would be fitted {:.2} times too fast or slow. Fix the stamps, or give the period the log was written at",
+            file.display(),
+            period_s / median
+        );
+    }
+    Ok(())
+}
+
+/// A fit that is the robot file's model sped up or slowed down throughout (every entry of
+/// `G⁻¹E` and `G⁻¹H'` that matters at least 1.43 times the guess's, or every one at most 0.7
+/// times) is what wrong stamps give: a log written at 500 Hz but stamped for 1 kHz fits twice
+/// the rates. The geometric mean of the ratios, when it is so.
+pub fn uniform_time_scale(fit: (&[Vec<f64>], &[Vec<f64>]), guess: (&[Vec<f64>], &[Vec<f64>])) -> Option<f64> {
+    let pairs: Vec<(f64, f64)> = fit
+        .0
+        .iter()
+        .flatten()
+        .zip(guess.0.iter().flatten())
+        .chain(fit.1.iter().flatten().zip(guess.1.iter().flatten()))
+        .map(|(a, b)| (*a, *b))
+        .collect();
+    let scale = pairs.iter().fold(0.0_f64, |m, (_, g)| m.max(g.abs()));
+    // the entries that matter (the small ones are noise on both sides), as ratios
+    let ratios: Vec<f64> = pairs.into_iter().filter(|(_, g)| g.abs() > 0.01 * scale).map(|(f, g)| f / g).collect();
+    if ratios.is_empty() || ratios.iter().any(|r| !r.is_finite() || *r <= 0.0) {
+        return None;
+    }
+    let k = (ratios.iter().map(|r| r.ln()).sum::<f64>() / ratios.len() as f64).exp();
+    let fast = ratios.iter().all(|&r| r >= 1.0 / 0.7);
+    let slow = ratios.iter().all(|&r| r <= 0.7);
+    (fast || slow).then_some(k)
 }
 
 /// The held-out R² below which a fit is refused: the model did not explain the log (a time
@@ -181,7 +232,11 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
     let mut logs = Vec::new();
     for f in files {
         let text = read_log(f)?;
-        logs.push(MeasurementLog::parse_counts(&text, &f.display().to_string(), counts_per_wheel_rev)?);
+        let log = MeasurementLog::parse_counts(&text, &f.display().to_string(), counts_per_wheel_rev)?;
+        if let Some(p) = fit.sample_period_s {
+            check_period(&log, f, p)?;
+        }
+        logs.push(log);
     }
     let mass = match fix {
         None => None,
@@ -210,6 +265,15 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
     let broke_away = traction.as_ref().is_some_and(|t| t.broke_away);
     let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
+    let time_scale = uniform_time_scale((&rows(&dm(&id.g_inv_e)), &rows(&id.g_inv_h)), (&guess.0, &guess.1));
+    let time_scale_warning = time_scale.map(|k| {
+        format!(
+            "warning: the fit is the robot file's model run {k:.2} times as fast throughout (every entry of G^-1 E and G^-1 H' at least 1.43 times the guess's, or every one at most 0.7 times; the geometric mean): that is what stamps at the wrong rate give (a log written at 500 Hz stamped for 1 kHz fits 2.00). Check the log's sample period (--sample-period-s refuses a mismatch); if the stamps are right, the robot file is far off"
+        )
+    });
+    if let Some(w) = &time_scale_warning {
+        eprintln!("{w}");
+    }
     let summary = json!({
         "robot_guess": robot.name,
         "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
@@ -234,6 +298,7 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
         },
         "per_wheel": id.per_wheel.iter().map(|(ku, ch)| json!({"force_per_volt_n_per_v": ku, "damping_n_s_per_m": ch})).collect::<Vec<_>>(),
         "guess": {"G_inv_E": guess.0, "G_inv_H_prime": guess.1},
+        "time_scale_warning": time_scale_warning,
         "traction": traction.as_ref().map(|t| json!({
             "floor_mu": t.mu,
             "per_wheel": t.per_wheel,

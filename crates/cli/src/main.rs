@@ -118,6 +118,10 @@ enum Command {
         /// Write the fit even when it does not hold up on the held-out windows (R² below 0.9).
         #[arg(long)]
         accept_poor_fit: bool,
+        /// The robot's sample period, s: a log whose stamps step by another (median) period is
+        /// refused (a log written at 500 Hz but stamped for 1 kHz).
+        #[arg(long)]
+        sample_period_s: Option<f64>,
     },
     /// Print a robot's model matrices G, E and H' (SI units).
     Model {
@@ -388,8 +392,8 @@ fn dispatch(cmd: Command) -> Result<()> {
         Command::Experiment { what: Experiment::Sysid, robot, out, force, voltage_limit_v, room_m, grip_mu } => {
             omnitrack_cli::identify::experiment_sysid(&robot, &out, force, voltage_limit_v, room_m, grip_mu)
         }
-        Command::Identify { files, robot, out, force, json, fix, counts_per_wheel_rev, accept_poor_fit } => {
-            let fit = omnitrack_cli::identify::Fit { fix: fix.as_deref(), counts_per_wheel_rev, accept_poor_fit };
+        Command::Identify { files, robot, out, force, json, fix, counts_per_wheel_rev, accept_poor_fit, sample_period_s } => {
+            let fit = omnitrack_cli::identify::Fit { fix: fix.as_deref(), counts_per_wheel_rev, accept_poor_fit, sample_period_s };
             omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, &fit)
         }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
@@ -435,6 +439,15 @@ fn dispatch(cmd: Command) -> Result<()> {
 fn print_model(path: &Path, variant: ModelVariant, as_json: bool) -> Result<()> {
     let robot = config::load_robot(path)?;
     let (g, e, h) = omnitrack_cli::report::model_rows(&robot, variant)?;
+    // numbers each in range can still overflow together (friction.mu_t = 1e308 times the gear)
+    for (name, m) in [("G", &g), ("E", &e), ("H'", &h)] {
+        if let Some(v) = m.iter().flatten().find(|v| !v.is_finite()) {
+            bail!(
+                "robot `{}`: its {name} matrix has an entry of {v}: the robot file's numbers overflow together (a mass, friction or motor constant many decades from any robot's)",
+                robot.name
+            );
+        }
+    }
     if as_json {
         println!(
             "{}",

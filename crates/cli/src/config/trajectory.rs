@@ -248,6 +248,18 @@ fn path_from(p: &PathFile, initial_pose: Vector3<f64>, f: &str) -> Result<(PathS
             return Err(invalid(f, format!("trajectory: {key} does not go with shape = \"{shape_name}\"")));
         }
     }
+    // every point of a path on the same floor as goal_pose: within 100 km of the origin
+    let points = [("from_m", p.from_m.as_slice()), ("to_m", p.to_m.as_slice()), ("center_m", p.center_m.as_slice())];
+    for (key, pts) in points.iter().copied().chain([("waypoints_m", p.waypoints_m.as_deref().unwrap_or(&[]))]) {
+        for (k, pt) in pts.iter().enumerate() {
+            for (axis, v) in pt.iter().enumerate() {
+                let name = if key == "waypoints_m" { format!("{key}[{k}][{axis}]") } else { format!("{key}[{axis}]") };
+                if !(v.is_finite() && v.abs() <= 1e5) {
+                    return Err(invalid(f, format!("trajectory: {name} = {v}: must be a finite number in [-1e5, 1e5] (m)")));
+                }
+            }
+        }
+    }
     let missing = |key: &str| invalid(f, format!("trajectory: shape = \"{shape_name}\" needs {key}"));
     let shape = match p.shape {
         ShapeKind::Line => {

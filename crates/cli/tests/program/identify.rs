@@ -128,6 +128,33 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         assert!(se.contains("the fit does not hold up") || se.contains("too short") || se.contains("no excitation"), "{name}: {se}");
         assert!(!out.join("identification.json").exists() && !out.join("robot.toml").exists(), "{name}: nothing written");
     }
+    // findings 7: a log written at 1 kHz but stamped for 2 kHz (each stamp halved) fits a model
+    // twice as fast: said loudly, and refused when the robot's period is given
+    let fast = tmp("sysid-halved");
+    std::fs::create_dir_all(&fast).unwrap();
+    let halved = fast.join("measurements.csv");
+    std::fs::write(&halved, retimed(&|t| 0.5 * t)).unwrap();
+    let paper = repo().join("configs/robots/paper.toml");
+    let o = bin().arg("identify").arg(&halved).arg("--robot").arg(&paper).arg("--sample-period-s").arg("0.001").output().unwrap();
+    let (_, se) = text(&o);
+    assert!(!o.status.success() && se.contains("stamps step by 0.000500 s") && se.contains("--sample-period-s"), "{se}");
+    let o = bin().arg("identify").arg(&halved).arg("--robot").arg(&paper).arg("--json").output().unwrap();
+    let (so, se) = text(&o);
+    assert!(se.contains("the fit is the robot file's model run 2.") && se.contains("stamps at the wrong rate"), "{se}");
+    let v: serde_json::Value = serde_json::from_str(&so).unwrap();
+    assert!(v["time_scale_warning"].is_string(), "{so}");
+    // the right period passes, with no warning on the true log
+    let o = bin()
+        .arg("identify")
+        .arg(run.join("measurements.csv"))
+        .arg("--robot")
+        .arg(&paper)
+        .arg("--sample-period-s")
+        .arg("0.001")
+        .output()
+        .unwrap();
+    let (_, se) = text(&o);
+    assert!(o.status.success() && !se.contains("warning"), "{se}");
     // the same log as encoder counts (2048 a motor turn, geared 14:1) gives the same fit, and a
     // counter that wraps is refused
     let measured = std::fs::read_to_string(run.join("measurements.csv")).unwrap();

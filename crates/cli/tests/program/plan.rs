@@ -214,6 +214,24 @@ fn bad_plan_tables_are_clear_errors() {
         "waypoint 0 and the next coincide",
     );
     bad_scenario_file("fig7_feasible.toml", "path-shape", "shape = \"line\"", "shape = \"spiral\"", "unknown variant `spiral`");
+    // finding 15: a goal twist past the motors was planned to end at 1.17 m/s; a path's end
+    // 1e6 m away was accepted (1e300: "from_m and to_m must differ")
+    bad_scenario_file(
+        "p2p.toml",
+        "p2p-twist-fast",
+        "goal_twist = [0.0, 0.0, 0.0]",
+        "goal_twist = [100.0, 0.0, 0.0]",
+        "the goal twist is outside the limits: the path reaches 0.0",
+    );
+    for far in ["1e6", "1e300"] {
+        bad_scenario_file(
+            "fig7_feasible.toml",
+            &format!("path-far-{far}"),
+            "to_m = [4.5, 0.0]",
+            &format!("to_m = [{far}, 0.0]"),
+            &format!("trajectory: to_m[0] = {}: must be a finite number in [-1e5, 1e5] (m)", far.parse::<f64>().unwrap()),
+        );
+    }
 }
 
 #[test]

@@ -287,6 +287,22 @@ fn every_shipped_robot_prints_its_model() {
     }
 }
 
+/// Finding 15: `model` with `mu_t = 1e308` printed E as inf (JSON null) and exited 0.
+#[test]
+fn a_model_that_overflows_is_refused_not_printed_as_inf() {
+    let text_in = std::fs::read_to_string(repo().join("configs/robots/paper.toml")).unwrap();
+    let dir = tmp("model-overflow");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("robot.toml");
+    std::fs::write(&path, text_in.replace("mu_t = 0.38", "mu_t = 1e308")).unwrap();
+    for json in [false, true] {
+        let o = bin().arg("model").arg(&path).args(if json { &["--json"][..] } else { &[][..] }).output().unwrap();
+        let (so, se) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{so}{se}");
+        assert!(se.contains("its E matrix has an entry of inf") && so.is_empty(), "{se}");
+    }
+}
+
 #[test]
 fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them() {
     let out = tmp("fig7");

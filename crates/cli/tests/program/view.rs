@@ -101,6 +101,26 @@ fn a_batch_writes_the_chosen_runs_as_mcap_files() {
     assert!(text(&o).1.contains("--mcap-runs 5: the batch has runs 0 to 1"), "{}", text(&o).1);
 }
 
+/// Finding 14: `--mcap-runs K` with a run K that fails discarded the finished batch.
+#[test]
+fn a_failing_mcap_run_keeps_the_batch_and_says_why() {
+    let out = tmp("mcap-batch-failing").join("b");
+    // run 1 samples too slowly for the gains: its closed loop is unstable (an error row)
+    let o = bin()
+        .arg("batch")
+        .arg(repo().join("configs/scenarios/fig5.toml"))
+        .args(["--vary", "controller.period_s=list:0.001,0.3", "--mcap-runs", "0,1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let (_, se) = text(&o);
+    assert!(o.status.success(), "{se}");
+    assert!(out.join("runs.csv").is_file() && out.join("statistics.json").is_file(), "the batch is kept");
+    assert!(out.join("mcap/run-0.mcap").is_file() && !out.join("mcap/run-1.mcap").exists());
+    let why = std::fs::read_to_string(out.join("mcap/run-1.txt")).unwrap();
+    assert!(why.starts_with("run 1 failed: ") && se.contains("--mcap-runs 1: the run failed"), "{why} / {se}");
+}
+
 /// Finding 16: a bad `--mcap` path was reported only after the run.
 #[test]
 fn a_bad_mcap_path_is_refused_before_the_run() {

@@ -226,6 +226,20 @@ mod tests {
     }
 
     #[test]
+    fn a_goal_twist_past_the_motors_is_refused_not_lowered() {
+        // 100 m/s at the goal: the paper's motors give ~1.4 m/s at 24 V; the plan used to end
+        // at 1.17 m/s and say nothing
+        let start = State::at_rest(Vector3::zeros());
+        let fast = State { pose: Vector3::new(2.0, 0.0, 0.0), twist: Vector3::new(100.0, 0.0, 0.0) };
+        assert!(matches!(PointToPoint::plan(&set(1.5), &start, &fast), Err(PlanError::GoalTooFast { reached }) if reached < 0.05));
+        // one it can reach still plans, and ends at it
+        let fine = State { pose: Vector3::new(2.0, 0.0, 0.0), twist: Vector3::new(0.6, 0.0, 0.0) };
+        let p = PointToPoint::plan(&set(1.5), &start, &fine).unwrap();
+        let end = p.sample(p.duration_s());
+        assert!((end.velocity_world - fine.twist).norm() < 0.6 * 0.02, "{end:?}");
+    }
+
+    #[test]
     fn the_rest_to_rest_move_along_an_axis_meets_the_closed_form_of_the_voltage_limit() {
         // on a floor with ample grip and no margin, the move along x is the voltage's
         // bang-bang: g v̇ = h s − e v with the consistent model's x row (all four wheels bind

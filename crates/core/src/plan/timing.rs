@@ -48,6 +48,15 @@ pub enum PlanError {
         /// The largest share of the start speed the path allows.
         allowed: f64,
     },
+    /// The goal's speed cannot be reached along the path within the limits (it is above what
+    /// the motors and the grip allow there, or the path is too short to get up to it).
+    #[error(
+        "the goal twist is outside the limits: the path reaches {reached:.3} of the goal's speed (ask for a slower goal twist or a longer move)"
+    )]
+    GoalTooFast {
+        /// The share of the goal speed the path reaches.
+        reached: f64,
+    },
     /// A speed cap outside (0, 1e3] m/s.
     #[error("speed_m_s = {0}: must be a finite number in (0, 1000]")]
     Speed(f64),
@@ -392,6 +401,12 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
                 }
             }
             sd[i + 1] = reach(a).min(ctl[i + 1]);
+        }
+        // a goal speed the path cannot reach is refused, not quietly lowered (2 % as the start)
+        if let Some(want) = ends.end_speed.filter(|&v| v > zero)
+            && sd[K - 1] < want / T::lit(1.02)
+        {
+            return Err(PlanError::GoalTooFast { reached: (sd[K - 1] / want).as_f64() });
         }
         let mut t = [zero; K];
         for i in 0..K - 1 {

@@ -135,4 +135,9 @@ fn a_speed_cap_holds_and_a_finer_grid_converges() {
         Timed::<_, f64, 32>::fastest(&s, line, Ends { start_speed: Some(3.0), ..Ends::rest_to_rest() }),
         Err(PlanError::StartTooFast { .. })
     ));
+    // and ending at 3 m/s too: refused, not quietly lowered to what the motors give
+    match Timed::<_, f64, 32>::fastest(&s, line, Ends { end_speed: Some(3.0), ..Ends::rest_to_rest() }) {
+        Err(PlanError::GoalTooFast { reached }) => assert!(reached > 0.1 && reached < 0.98, "{reached}"),
+        other => panic!("{other:?}"),
+    }
 }

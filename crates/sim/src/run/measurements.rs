@@ -243,13 +243,26 @@ impl MeasurementLog {
             log.t_s.push(t);
             log.wheel_speeds_rad_s.push(w_cols.iter().map(|&c| finite(c)).collect::<Result<_, _>>()?);
             log.voltages_v.push(u_cols.iter().map(|&c| finite(c)).collect::<Result<_, _>>()?);
+            // `nan` says "none this period"; an infinity is a broken sensor or writer, refused
+            let maybe = |c: usize| -> Result<f64, MeasurementError> {
+                let v = num(c)?;
+                if v.is_infinite() {
+                    Err(MeasurementError::Row {
+                        file: file.into(),
+                        row,
+                        why: format!("{} = {v}: must be finite, or nan for none", header[c]),
+                    })
+                } else {
+                    Ok(v)
+                }
+            };
             log.gyro_rad_s.push(match gyro {
-                Some(c) => num(c)?,
+                Some(c) => maybe(c)?,
                 None => f64::NAN,
             });
             log.poses.push(match pose {
                 Some(cols) => {
-                    let v = [num(cols[0])?, num(cols[1])?, num(cols[2])?, num(cols[3])?];
+                    let v = [maybe(cols[0])?, maybe(cols[1])?, maybe(cols[2])?, maybe(cols[3])?];
                     v.iter().all(|x| x.is_finite()).then_some(v)
                 }
                 None => None,
@@ -266,5 +279,25 @@ impl MeasurementLog {
     /// Whether it has no rows.
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_infinite_gyro_or_pose_is_refused_and_nan_means_none() {
+        let head = "t,w1,w2,w3,w4,gyro,pose_t,x,y,theta,u1,u2,u3,u4\n";
+        let row = |gyro: &str, x: &str| format!("0.001,1,2,3,4,{gyro},0.001,{x},0,0,1,1,1,1\n");
+        let text = format!("{head}{}{}", row("nan", "nan"), row("0.5", "0.2").replacen("0.001", "0.002", 1));
+        let log = MeasurementLog::parse(&text, "m.csv").unwrap();
+        assert!(log.gyro_rad_s[0].is_nan() && log.poses[0].is_none());
+        assert_eq!((log.gyro_rad_s[1], log.poses[1]), (0.5, Some([0.001, 0.2, 0.0, 0.0])));
+        for (gyro, x, column) in [("inf", "0", "gyro"), ("-inf", "0", "gyro"), ("0", "inf", "x")] {
+            let text = format!("{head}{}", row(gyro, x));
+            let e = MeasurementLog::parse(&text, "m.csv").unwrap_err().to_string();
+            assert!(e.contains(&format!("{column} = ")) && e.contains("must be finite, or nan for none") && e.contains("m.csv"), "{e}");
+        }
     }
 }

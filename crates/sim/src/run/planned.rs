@@ -151,6 +151,12 @@ fn motion_limits(robot: &RobotSpec, limits: PlanLimits) -> MotionLimits<f64> {
 }
 
 pub(crate) fn feasible_set<const N: usize>(robot: &RobotSpec, limits: PlanLimits) -> Result<FeasibleSet<f64, N>, ScenarioError> {
+    if let Some(c) = robot.contact.filter(|c| c.floor_mu < 1e-3) {
+        return Err(ScenarioError::Plan(format!(
+            "contact.floor_mu = {}: a plan needs a floor with grip, at least 0.001 (on this floor no wheel can push; a plan would take days)",
+            c.floor_mu
+        )));
+    }
     let model = robot.model::<N>(ModelVariant::Consistent)?;
     FeasibleSet::new(model, Drive::new(&robot.params), robot.layout::<N>()?, motion_limits(robot, limits))
         .map_err(|e| ScenarioError::Plan(e.to_string()))
@@ -360,4 +366,30 @@ pub fn proposal(robot: &RobotSpec, trajectory: &crate::run::scenario::Trajectory
     };
     let plan = path(robot, &shape, heading, timing, limits).ok()?;
     Some(format!("the same path time-scaled within {limit_v} V takes {:.3} s: [trajectory] {table}", plan.duration_s()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use omnitrack_core::nalgebra::Vector3;
+
+    /// Finding 15: a floor with μ = 0 gave a 15-day plan and exit 0.
+    #[test]
+    fn a_floor_without_grip_is_refused_and_a_little_grip_plans() {
+        let goal = State::at_rest(Vector3::new(1.0, 0.0, 0.0));
+        let start = State::at_rest(Vector3::zeros());
+        let limits = PlanLimits { voltage_limit_v: 24.0, margin: 0.15 };
+        let mut robot = RobotSpec::paper();
+        for mu in [0.0, 1e-4] {
+            robot.contact = Some(SlipParams { floor_mu: mu, ..SlipParams::default() });
+            let e = match point_to_point(&robot, start, goal, limits, None) {
+                Ok(_) => panic!("floor_mu {mu} planned"),
+                Err(e) => e.to_string(),
+            };
+            assert!(e.contains(&format!("contact.floor_mu = {mu}: a plan needs a floor with grip")), "{e}");
+        }
+        robot.contact = Some(SlipParams { floor_mu: 0.05, ..SlipParams::default() });
+        let p = point_to_point(&robot, start, goal, limits, None).unwrap();
+        assert!(p.duration_s() > 1.0 && p.duration_s() < 100.0, "{}", p.duration_s());
+    }
 }
