@@ -133,6 +133,7 @@ pub fn config_source(s: &Scenario, bridge: &BridgeFile) -> Result<String> {
                 lit(ramp)
             )
         }
+        TrajectorySpec::Commanded(_) => bail!("{}: the firmware follows a circle or a line (commanded twists are not carried yet)", s.name),
         TrajectorySpec::Planned(_) => bail!("{}: the firmware follows a circle or a line (a planned move is not carried yet)", s.name),
     };
     let positions: Vec<String> = r.wheel_positions_m.iter().map(|p| arr(p)).collect();

@@ -25,6 +25,7 @@ pub mod plan;
 pub mod plots;
 pub mod progress;
 pub mod report;
+pub mod ros2;
 pub mod runs;
 pub mod study;
 pub mod view;

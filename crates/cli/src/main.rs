@@ -37,6 +37,41 @@ enum Command {
         /// Also write the run as an MCAP file for Foxglove (3-D scene, paths, time series).
         #[arg(long)]
         mcap: Option<PathBuf>,
+        /// Also write the run as a ROS 2 bag (rosbag2 MCAP: /odom, /joint_states, /imu, /tf,
+        /// /diagnostics, /clock, /omnitrack/reference, /omnitrack/truth).
+        #[arg(long)]
+        ros2_bag: Option<PathBuf>,
+        /// Messages per topic per second in the bag (the last sample always).
+        #[arg(long, default_value_t = 100.0)]
+        ros2_bag_rate_hz: f64,
+    },
+    /// The simulated robot as a ROS 2 mobile base: follows /cmd_vel, publishes /odom,
+    /// /joint_states, /imu, /tf, /diagnostics and /clock (no ROS installation needed).
+    Ros2 {
+        /// A scenario whose `[trajectory]` is kind = "twist", e.g. configs/scenarios/ros2.toml.
+        scenario: PathBuf,
+        /// Stop after this many seconds of wall time (default: until Ctrl-C).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// /odom (and the other topics) per second.
+        #[arg(long, default_value_t = 50.0)]
+        odom_rate_hz: f64,
+        /// /cmd_vel carries geometry_msgs/TwistStamped (ros2_controllers' default since Jazzy)
+        /// instead of geometry_msgs/Twist.
+        #[arg(long)]
+        stamped: bool,
+        /// Simulated seconds per wall second (1: real time).
+        #[arg(long, default_value_t = 1.0)]
+        realtime_factor: f64,
+        /// Write the run's report (JSON) here instead of stdout.
+        #[arg(long)]
+        report: Option<PathBuf>,
+    },
+    /// ros2_controllers' omni_wheel_drive_controller or mecanum_drive_controller parameters
+    /// into a robot file's wheels, or a robot file's wheels out as them.
+    Ros2Params {
+        #[command(subcommand)]
+        action: Ros2ParamsAction,
     },
     /// Run one of the paper's experiments as shipped with omnitrack.
     Reproduce {
@@ -232,6 +267,37 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum Ros2ParamsAction {
+    /// A parameter file's wheels into a copy of a robot file (its motors, body, friction and
+    /// floor kept), checked to read back.
+    Import {
+        /// The ros2_controllers parameter file (YAML).
+        file: PathBuf,
+        /// The robot file whose wheels are replaced.
+        #[arg(long)]
+        robot: PathBuf,
+        /// The robot file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace --out if it exists.
+        #[arg(long)]
+        force: bool,
+    },
+    /// A robot file's wheels as a parameter file, to stdout; what the controller cannot say
+    /// is written as notes (a layout it cannot hold is refused).
+    Export {
+        /// The robot file.
+        robot: PathBuf,
+        /// `omni` (omni_wheel_drive_controller) or `mecanum` (mecanum_drive_controller).
+        #[arg(long, default_value = "omni")]
+        controller: String,
+        /// The controller's name in the file.
+        #[arg(long, default_value = "omnitrack_base_controller")]
+        name: String,
+    },
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum Figure {
     /// Fig. 5: the CTLC follows a circle (MODEL.md section 6).
@@ -354,9 +420,26 @@ fn main() -> ExitCode {
 
 fn dispatch(cmd: Command) -> Result<()> {
     match cmd {
-        Command::Run { scenario, out, force, mcap } => {
+        Command::Run { scenario, out, force, mcap, ros2_bag, ros2_bag_rate_hz } => {
             let (s, inputs) = config::load_scenario_with_inputs(&scenario)?;
-            runs::run_and_write(&s, &inputs, &out, force, mcap.as_deref())
+            let bag = ros2_bag.as_deref().map(|p| (p, ros2_bag_rate_hz));
+            runs::run_and_write(&s, &inputs, &out, force, mcap.as_deref(), bag)
+        }
+        Command::Ros2 { scenario, duration, odom_rate_hz, stamped, realtime_factor, report } => {
+            let opts = omnitrack_ros2::node::Options {
+                duration_s: duration,
+                odom_rate_hz,
+                stamped,
+                realtime_factor,
+                ..omnitrack_ros2::node::Options::from_env()?
+            };
+            omnitrack_cli::ros2::node(&scenario, opts, report.as_deref())
+        }
+        Command::Ros2Params { action: Ros2ParamsAction::Import { file, robot, out, force } } => {
+            omnitrack_cli::ros2::import(&file, &robot, &out, force)
+        }
+        Command::Ros2Params { action: Ros2ParamsAction::Export { robot, controller, name } } => {
+            omnitrack_cli::ros2::export(&robot, &controller, &name)
         }
         Command::Reproduce { figure: Figure::Fig5, out, force, mcap } => {
             let mut inputs = Inputs::default();

@@ -23,6 +23,16 @@ pub const MAX_ROWS_IN_MEMORY: usize = 50_000;
 /// Runs `s`, streaming its log to `dir/log.csv` (and, for a scenario with sensors, what they
 /// produced to `dir/measurements.csv`).
 pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResult> {
+    run_into_with(s, dir, progress, None)
+}
+
+/// [`run_into`], every sample also given to `frames` (a ROS 2 bag).
+pub fn run_into_with(
+    s: &Scenario,
+    dir: &Path,
+    progress: &Progress,
+    frames: Option<&mut dyn omnitrack_sim::run::sink::FrameSink>,
+) -> Result<RunResult> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("log.csv");
     let file = fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
@@ -40,6 +50,7 @@ pub fn run_into(s: &Scenario, dir: &Path, progress: &Progress) -> Result<RunResu
             log_stride: samples.div_ceil(MAX_ROWS_IN_MEMORY),
             stream_csv: Some(&mut csv),
             measurements_csv: measured.as_mut().map(|w| w as &mut dyn std::io::Write),
+            frames: frames.map(|f| &mut *f as &mut dyn omnitrack_sim::run::sink::FrameSink),
             progress: Some(&mut report),
             cancel: Some(&output::CANCEL),
         })
@@ -73,13 +84,43 @@ pub fn write_mcap(path: &Path, s: &Scenario, result: &RunResult) -> Result<()> {
     Ok(())
 }
 
-/// `omnitrack run`: one scenario into `out` (and, with `mcap`, an MCAP file of it).
-pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mcap: Option<&Path>) -> Result<()> {
+/// `omnitrack run`: one scenario into `out` (and, with `mcap`, an MCAP file of it; with
+/// `bag`, a ROS 2 bag at that many messages per topic per second).
+pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mcap: Option<&Path>, bag: Option<(&Path, f64)>) -> Result<()> {
     check_mcap_path(mcap)?;
+    if let Some((p, _)) = bag {
+        check_mcap_path(Some(p)).map_err(|e| anyhow::anyhow!("{}", e.to_string().replace("--mcap", "--ros2-bag")))?;
+    }
     let staging = Staging::begin(out, force)?;
     let progress = Progress::new();
     progress.stage(&format!("running `{}`", s.name));
-    let result = run_into(s, staging.path(), &progress)?;
+    // the bag is written beside its final name and renamed when the run is done
+    let mut writer = match bag {
+        Some((p, rate)) => {
+            let partial = p.with_extension("mcap.partial");
+            Some((omnitrack_ros2::bag::BagWriter::create(&partial, omnitrack_ros2::topics::Robot::of(s), rate)?, partial, p))
+        }
+        None => None,
+    };
+    let ran =
+        run_into_with(s, staging.path(), &progress, writer.as_mut().map(|w| &mut w.0 as &mut dyn omnitrack_sim::run::sink::FrameSink));
+    let result = match ran {
+        Ok(r) => r,
+        Err(e) => {
+            if let Some((_, partial, _)) = &writer {
+                let _ = fs::remove_file(partial);
+            }
+            return Err(e);
+        }
+    };
+    let bag_written = match writer {
+        Some((w, partial, p)) => {
+            let counts = w.finish().with_context(|| format!("--ros2-bag {}", p.display()))?;
+            fs::rename(&partial, p).with_context(|| format!("--ros2-bag {}", p.display()))?;
+            Some((p, counts))
+        }
+        None => None,
+    };
     progress.stage("writing results");
     let files = report::write_all(staging.path(), s, &result, inputs, &mut |w| progress.stage(w))?;
     progress.finish();
@@ -87,6 +128,10 @@ pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mca
     print_run(s, &result, files.len(), out);
     if let Some(p) = mcap {
         write_mcap(p, s, &result)?;
+    }
+    if let Some((p, counts)) = bag_written {
+        let total: usize = counts.values().sum();
+        println!("wrote {} (a ROS 2 bag: {total} messages on {} topics; `ros2 bag info` or rosbags reads it)", p.display(), counts.len());
     }
     Ok(())
 }

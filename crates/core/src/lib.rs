@@ -22,6 +22,8 @@
 //! - [`slip_aware`]: the slip-aware controller: reference-twist feedforward, a disturbance
 //!   observer, traction-aware allocation, slip detection, online damping and μ estimates.
 //! - [`trajectory`]: desired motions (circle of eq. (21), straight line with a ramp).
+//! - [`twist`]: a reference driven by commanded body twists (`/cmd_vel`), with acceleration
+//!   limits, a command timeout and a leash to the estimate.
 //! - [`estimator`], [`odometry`]: the pose EKF with its delay buffer; wheel odometry with its
 //!   slip signal.
 //! - [`onboard`]: the robot's whole control period (checks, watchdog, estimate, control),
@@ -58,6 +60,7 @@ pub mod plan;
 pub mod real;
 pub mod slip_aware;
 pub mod trajectory;
+pub mod twist;
 
 pub use allocation::{SaturationPolicy, VoltageLimit};
 pub use contact::{LoadSplit, SlipCompensation, SlipLaw};
@@ -74,6 +77,7 @@ pub use plan::{BangBang1d, Ends, Feasibility, FeasibleSet, MotionLimits, PlanErr
 pub use real::Real;
 pub use slip_aware::{SlipAware, SlipAwareGains, TractionModel};
 pub use trajectory::{Circle, HeadingMode, Reference, StraightLine, Trajectory};
+pub use twist::{CommandOutcome, TwistFollow, TwistLimits};
 
 /// Re-export of the linear-algebra crate, so users build vectors of the same version.
 pub use nalgebra;

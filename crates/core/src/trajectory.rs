@@ -27,6 +27,12 @@ impl<T: Real> Reference<T> {
 pub trait Trajectory<T: Real> {
     /// The reference at time `t_s`, seconds from the start.
     fn sample(&self, t_s: T) -> Reference<T>;
+
+    /// Moves a reference that has state of its own on to `t_s`, given the period's estimate
+    /// (a [`crate::twist::TwistFollow`] integrates its commanded twist); the loop calls it once
+    /// a period, before [`Trajectory::sample`]. A function of time alone does nothing.
+    #[inline]
+    fn advance(&mut self, _t_s: T, _estimate: &crate::ctlc::Estimate<T>) {}
 }
 
 impl<T: Real, Tr: Trajectory<T> + ?Sized> Trajectory<T> for &Tr {

@@ -70,6 +70,65 @@ pub(super) enum TrajectoryFile {
         replan: Option<ReplanFile>,
     },
     Path(Box<PathFile>),
+    Twist(TwistFile),
+}
+
+/// `kind = "twist"`: commanded body twists (a schedule here, `/cmd_vel` under `omnitrack
+/// ros2`), followed within these limits.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct TwistFile {
+    #[serde(default = "twist_defaults::speed")]
+    max_speed_m_s: f64,
+    #[serde(default = "twist_defaults::rate")]
+    max_rate_rad_s: f64,
+    #[serde(default = "twist_defaults::accel")]
+    max_accel_m_s2: f64,
+    #[serde(default = "twist_defaults::alpha")]
+    max_alpha_rad_s2: f64,
+    #[serde(default = "twist_defaults::timeout")]
+    timeout_s: f64,
+    #[serde(default = "twist_defaults::leash")]
+    leash_m: f64,
+    #[serde(default = "twist_defaults::leash_rad")]
+    leash_rad: f64,
+    #[serde(default)]
+    command: Vec<TwistCommandFile>,
+}
+
+/// `[[trajectory.command]]`: from `at_s` on, move at `twist` (body frame: V_x, V_y m/s; ω rad/s).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TwistCommandFile {
+    at_s: f64,
+    #[serde(deserialize_with = "omnitrack_sim::de::array")]
+    twist: [f64; 3],
+}
+
+/// The defaults of a commanded twist: ros2_controllers' 0.5 s timeout; speeds and
+/// accelerations the paper's robot follows at 24 V with room for feedback.
+mod twist_defaults {
+    pub fn speed() -> f64 {
+        1.0
+    }
+    pub fn rate() -> f64 {
+        4.0
+    }
+    pub fn accel() -> f64 {
+        1.5
+    }
+    pub fn alpha() -> f64 {
+        15.0
+    }
+    pub fn timeout() -> f64 {
+        0.5
+    }
+    pub fn leash() -> f64 {
+        0.1
+    }
+    pub fn leash_rad() -> f64 {
+        0.3
+    }
 }
 
 /// `[trajectory.replan]`: replan in the loop when the estimate is off the plan by more than
@@ -157,6 +216,22 @@ pub(super) fn trajectory_from(
     let margin_ok =
         |m: f64| check("margin", m, "", Domain::Closed { min: 0.0, max: 0.9 }).map_err(|e| range_err(f, "trajectory", e, 1.0, ""));
     Ok(match t {
+        TrajectoryFile::Twist(tw) => {
+            let limits = omnitrack_core::TwistLimits {
+                max_speed_m_s: tw.max_speed_m_s,
+                max_rate_rad_s: tw.max_rate_rad_s,
+                max_accel_m_s2: tw.max_accel_m_s2,
+                max_alpha_rad_s2: tw.max_alpha_rad_s2,
+                timeout_s: tw.timeout_s,
+                leash_m: tw.leash_m,
+                leash_rad: tw.leash_rad,
+            };
+            limits.validate().map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?;
+            let schedule = tw.command.iter().map(|c| (c.at_s, Vector3::from(c.twist))).collect();
+            TrajectorySpec::Commanded(Box::new(
+                omnitrack_sim::run::commanded::Commanded::new(initial_pose, limits, schedule).map_err(|e| invalid(f, e.to_string()))?,
+            ))
+        }
         TrajectoryFile::Circle { radius_m, angular_rate_rad_s, center_m, heading, heading_rad } => {
             let mode = match (heading, heading_rad) {
                 (HeadingKind::Fixed, h) => HeadingMode::Fixed(h.unwrap_or(0.0)),

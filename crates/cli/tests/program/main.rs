@@ -21,5 +21,6 @@ mod firmware;
 mod identify;
 mod output;
 mod plan;
+mod ros2;
 mod runs;
 mod view;

@@ -222,6 +222,11 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         &self.trajectory
     }
 
+    /// The trajectory, to change (a [`crate::twist::TwistFollow`] takes its commands here).
+    pub fn trajectory_mut(&mut self) -> &mut Tr {
+        &mut self.trajectory
+    }
+
     /// Starts afresh: the estimator at its start, the controller without state.
     pub fn restart(&mut self) {
         if let Some(e) = self.estimator.as_mut() {
@@ -301,6 +306,7 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
             (None, Some(e)) => e.step_by(t, dt, &speeds, input.gyro_rad_s, input.poses),
             (None, None) => return self.refuse(Event::NoState, None),
         };
+        self.trajectory.advance(t, &estimate);
         let reference = self.trajectory.sample(t);
         let command = self.controller.command(t, dt, &estimate, &reference, &speeds);
         if !command.u.iter().all(|x| x.is_finite()) {

@@ -266,7 +266,7 @@ pub fn simulate<const N: usize, P, C, Tr, O>(
 where
     P: Plant<N>,
     C: Controller<N> + ?Sized,
-    Tr: Trajectory<f64> + ?Sized,
+    Tr: Trajectory<f64> + Clone,
     O: Observer<N> + ?Sized,
 {
     simulate_with(plant, controller, &mut Truth, trajectory, initial, duration_s, timing, observer)
@@ -290,7 +290,7 @@ where
     P: Plant<N>,
     C: Controller<N> + ?Sized,
     F: Feedback<N>,
-    Tr: Trajectory<f64> + ?Sized,
+    Tr: Trajectory<f64> + Clone,
     O: Observer<N> + ?Sized,
 {
     if matches!(timing, ControlTiming::Continuous { .. }) && !feedback.is_truth() {
@@ -327,7 +327,8 @@ where
     let h = period / substeps as f64;
     let mut h_adaptive = h;
     // the robot's side of the period: what runs on the robot, in the simulator
-    let mut onboard = Onboard::new(feedback.onboard_estimator(), Seam(controller), trajectory, Limits::unchecked());
+    // (its own copy of the trajectory: a commanded one keeps state as it advances)
+    let mut onboard = Onboard::new(feedback.onboard_estimator(), Seam(controller), trajectory.clone(), Limits::unchecked());
     for k in 0..=steps {
         let t = k as f64 * period;
         let pose = plant.pose_world(&x);

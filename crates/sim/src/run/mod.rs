@@ -3,6 +3,7 @@
 
 pub mod bridge;
 pub mod closed_loop;
+pub mod commanded;
 pub mod controller;
 pub mod experiment;
 pub mod external;
@@ -15,6 +16,7 @@ pub mod replanning;
 pub mod robustness;
 mod runner;
 pub mod scenario;
+pub mod sink;
 pub mod stepper;
 pub mod study;
 pub mod summary;

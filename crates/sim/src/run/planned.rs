@@ -362,7 +362,7 @@ pub fn proposal(robot: &RobotSpec, trajectory: &crate::run::scenario::Trajectory
             );
             (PathShape::Line { from_m: [a.x, a.y], to_m: [b.x, b.y] }, Heading::Fixed(a.z), PathTiming::Speed(v), table)
         }
-        TrajectorySpec::Planned(_) => return None,
+        TrajectorySpec::Planned(_) | TrajectorySpec::Commanded(_) => return None,
     };
     let plan = path(robot, &shape, heading, timing, limits).ok()?;
     Some(format!("the same path time-scaled within {limit_v} V takes {:.3} s: [trajectory] {table}", plan.duration_s()))

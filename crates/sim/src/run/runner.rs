@@ -180,6 +180,13 @@ pub(crate) fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioEr
         let inner = controller;
         controller = Box::new(crate::run::replanning::Replanning::new(inner, robot, p)?.expect("online settings checked above"));
     }
+    if matches!(s.trajectory, crate::run::scenario::TrajectorySpec::Commanded(_)) && matches!(s.timing, ControlTiming::Continuous { .. }) {
+        return Err(ScenarioError::Sim(SimError::BadTiming {
+            field: "controller.timing",
+            value: 0.0,
+            why: "a commanded twist moves on once a period: the controller runs sampled, not continuous",
+        }));
+    }
     if controller.is_stateful() && matches!(s.timing, ControlTiming::Continuous { .. }) {
         return Err(ScenarioError::Sim(SimError::BadTiming {
             field: "controller.timing",
@@ -336,7 +343,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
     };
     let (summary, log) = with_plant!(&plant, |p| {
         let x0 = initial(p, s);
-        if keep.is_some() || options.stream_csv.is_some() {
+        if keep.is_some() || options.stream_csv.is_some() || options.frames.is_some() {
             let mut rec = LogRecorder::<N>::new(wheels, estimates).keep_every(keep);
             if let Some(w) = options.stream_csv.take() {
                 rec = rec.streaming(w);
@@ -345,11 +352,15 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
                 Some(w) if estimates => Some(MeasurementRecorder::<N>::new(w).map_err(|e| ScenarioError::LogWrite(e.to_string()))?),
                 _ => None,
             };
-            let mut obs = (SummaryAccumulator::new(), rec, (progress, guard, measured));
+            let frames = options.frames.take().map(crate::run::sink::SinkObserver::new);
+            let mut obs = (SummaryAccumulator::new(), rec, ((progress, guard, measured), frames));
             let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
-            let (summary, rec, (_, guard, measured)) = obs;
+            let (summary, rec, ((_, guard, measured), frames)) = obs;
             let (log, written) = rec.finish();
             written.map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            if let Some(f) = frames {
+                f.finish().map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
+            }
             if let Some(m) = measured {
                 m.finish().map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
             }

@@ -95,6 +95,9 @@ pub enum TrajectorySpec {
     Line(StraightLine<f64>),
     /// A move or a path planned within the robot's limits ([`crate::run::planned`]).
     Planned(crate::run::planned::Planned),
+    /// Commanded twists: a schedule, or commands from outside (`omnitrack ros2`)
+    /// ([`crate::run::commanded`]).
+    Commanded(Box<crate::run::commanded::Commanded>),
 }
 
 impl Trajectory<f64> for TrajectorySpec {
@@ -104,6 +107,14 @@ impl Trajectory<f64> for TrajectorySpec {
             TrajectorySpec::Circle(c) => c.sample(t),
             TrajectorySpec::Line(l) => l.sample(t),
             TrajectorySpec::Planned(p) => p.sample(t),
+            TrajectorySpec::Commanded(c) => c.sample(t),
+        }
+    }
+
+    #[inline]
+    fn advance(&mut self, t: f64, estimate: &omnitrack_core::Estimate<f64>) {
+        if let TrajectorySpec::Commanded(c) = self {
+            c.advance(t, estimate);
         }
     }
 }
@@ -399,6 +410,9 @@ pub struct RunOptions<'a> {
     /// What the sensors produced, as `measurements.csv` rows ([`crate::run::measurements`]),
     /// written here while the run goes; only for a scenario with sensors (`[feedback]`).
     pub measurements_csv: Option<&'a mut dyn std::io::Write>,
+    /// Every sample as a [`crate::run::sink::Frame`], given here while the run goes (the ROS 2
+    /// bag); an error it returns stops the run.
+    pub frames: Option<&'a mut dyn crate::run::sink::FrameSink>,
     /// Called now and then with the fraction of simulated time done, [0, 1].
     pub progress: Option<&'a mut dyn FnMut(f64)>,
     /// Set (e.g. by a Ctrl-C handler) to stop the run at the next sample.

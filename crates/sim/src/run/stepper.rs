@@ -69,6 +69,9 @@ trait Stepping: Send {
     fn twist_body(&self) -> Vector3<f64>;
     fn wheel_speeds(&self) -> Vec<f64>;
     fn estimate(&mut self) -> Result<(Estimate<f64>, Vec<f64>), StepError>;
+    fn trajectory_mut(&mut self) -> &mut TrajectorySpec;
+    fn shown_info(&mut self) -> Result<(FeedbackInfo, Option<f64>), StepError>;
+    fn reference_now(&mut self) -> Result<Reference<f64>, StepError>;
     fn done(&self) -> bool;
     fn summary(&self) -> Summary;
 }
@@ -121,8 +124,10 @@ impl<const N: usize, P: InitialState<N>> StepN<N, P> {
         let held = given.map(|v| v.clamp(-self.limit_v, self.limit_v));
         let pose = self.plant.pose_world(&self.x);
         let twist = self.plant.twist_body(&self.x);
-        let reference: Reference<f64> = self.trajectory.sample(t);
         let (estimate, info) = self.shown(t);
+        // a commanded reference moves on with the estimate (idempotent at one time)
+        self.trajectory.advance(t, &estimate);
+        let reference: Reference<f64> = self.trajectory.sample(t);
         self.shown = None;
         self.feedback.applied(&held);
         let command = Command {
@@ -187,6 +192,10 @@ where
         self.summary = SummaryAccumulator::new();
         self.guard = self.guard0.clone();
         self.failed = None;
+        if let TrajectorySpec::Commanded(c) = &mut self.trajectory {
+            c.restart();
+            c.follow_mut().restart(pose_world, 0.0);
+        }
     }
 
     fn step(&mut self, u: &[f64], saturated: bool) -> Result<(), StepError> {
@@ -214,6 +223,28 @@ where
         let (e, _) = self.shown(self.t_s());
         let w = self.feedback.measured_wheel_speeds().unwrap_or_else(|| self.plant.wheel_speeds(&self.x));
         Ok((e, w.iter().copied().collect()))
+    }
+
+    fn trajectory_mut(&mut self) -> &mut TrajectorySpec {
+        &mut self.trajectory
+    }
+
+    fn shown_info(&mut self) -> Result<(FeedbackInfo, Option<f64>), StepError> {
+        if self.k > self.steps {
+            return Err(StepError::Done(self.steps as f64 * self.timing.2));
+        }
+        let (_, info) = self.shown(self.t_s());
+        Ok((info, self.feedback.last_measurements().and_then(|m| m.gyro_rad_s)))
+    }
+
+    fn reference_now(&mut self) -> Result<Reference<f64>, StepError> {
+        if self.k > self.steps {
+            return Err(StepError::Done(self.steps as f64 * self.timing.2));
+        }
+        let t = self.t_s();
+        let (e, _) = self.shown(t);
+        self.trajectory.advance(t, &e);
+        Ok(self.trajectory.sample(t))
     }
 
     fn pose_world(&self) -> Vector3<f64> {
@@ -346,6 +377,23 @@ impl Stepper {
         self.inner.estimate()
     }
 
+    /// The scenario's trajectory (a commanded one takes its twists here).
+    pub fn trajectory_mut(&mut self) -> &mut TrajectorySpec {
+        self.inner.trajectory_mut()
+    }
+
+    /// The reference at [`Stepper::t_s`], a commanded one first moved on to it with what the
+    /// feedback shows (the sample [`Stepper::step`] records has this reference).
+    pub fn reference_now(&mut self) -> Result<Reference<f64>, StepError> {
+        self.inner.reference_now()
+    }
+
+    /// What the feedback adds at this sample (slip signal, the fused covariance) and the
+    /// gyro's reading, if the robot has one.
+    pub fn shown_info(&mut self) -> Result<(FeedbackInfo, Option<f64>), StepError> {
+        self.inner.shown_info()
+    }
+
     /// Whether the end time's sample has been recorded.
     pub fn done(&self) -> bool {
         self.inner.done()
@@ -449,8 +497,23 @@ impl ScenarioController {
                 return bad(format!("wheel_speeds[{i}] = {v}: must be a finite number of rad/s"));
             }
         }
+        let estimate = Estimate { pose_world, twist_body };
+        self.trajectory.advance(t_s, &estimate);
         let reference = self.trajectory.sample(t_s);
-        let (u, sat) = self.inner.command(t_s, &Estimate { pose_world, twist_body }, &reference, wheel_speeds_rad_s);
+        self.command_to(t_s, &estimate, &reference, wheel_speeds_rad_s)
+    }
+
+    /// [`ScenarioController::command`] towards a given reference (one kept outside, such as
+    /// a [`Stepper`]'s commanded twist), the inputs already checked.
+    pub fn command_to(
+        &mut self,
+        t_s: f64,
+        estimate: &Estimate<f64>,
+        reference: &Reference<f64>,
+        wheel_speeds_rad_s: Option<&[f64]>,
+    ) -> Result<(Vec<f64>, bool), ScenarioError> {
+        let bad = |m: String| Err(ScenarioError::BadInput(m));
+        let (u, sat) = self.inner.command(t_s, estimate, reference, wheel_speeds_rad_s);
         if let Some((i, v)) = u.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return bad(format!("the controller's voltage u{} came out {v} at t = {t_s} s", i + 1));
         }
