@@ -31,7 +31,94 @@ const READ_AHEAD_LINES: usize = 256;
 /// Runs the bridge until stdin closes; `record`: also write every measurement and its
 /// answer to this CSV file.
 pub fn run(s: &Scenario, settings: BridgeFile, record: Option<&Path>) -> Result<()> {
-    omnitrack_sim::with_wheel_count!(s.robot.wheel_count(), run_n(s, settings, record), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))
+    run_with(s, settings, record, None)
+}
+
+/// [`run`], and with `ros2` a ROS 2 mobile base in front of it: `/cmd_vel` drives the scenario's
+/// `kind = "twist"` trajectory in measurement time, and `/odom`, `/joint_states`, `/imu`, `/tf`,
+/// `/diagnostics` and `/clock` are published from the loop's estimate (docs/ROS2.md).
+pub fn run_with(s: &Scenario, settings: BridgeFile, record: Option<&Path>, ros2: Option<omnitrack_ros2::node::Options>) -> Result<()> {
+    if ros2.is_some() && !matches!(s.trajectory, omnitrack_sim::TrajectorySpec::Commanded(_)) {
+        bail!("scenario `{}`: --ros2 follows /cmd_vel; its [trajectory] must be kind = \"twist\" (configs/scenarios/ros2.toml)", s.name);
+    }
+    // under ROS 2 the commands come from /cmd_vel: the file's schedule is left to `omnitrack run`
+    let mut s = s.clone();
+    if ros2.is_some()
+        && let omnitrack_sim::TrajectorySpec::Commanded(c) = &s.trajectory
+    {
+        s.trajectory = omnitrack_sim::TrajectorySpec::Commanded(Box::new((**c).clone().without_schedule()));
+    }
+    let s = &s;
+    omnitrack_sim::with_wheel_count!(s.robot.wheel_count(), run_n(s, settings, record, ros2), n => bail!("{n} wheels: omnitrack runs robots with 3 to 8 wheels"))
+}
+
+/// The ROS 2 side of a bridge: the endpoints, the topics, when to publish next.
+struct Ros2Side {
+    ends: omnitrack_ros2::node::Endpoints,
+    topics: omnitrack_ros2::topics::Topics,
+    report: omnitrack_ros2::node::Report,
+    state: String,
+    every_s: f64,
+    next_s: f64,
+}
+
+impl Ros2Side {
+    fn open(s: &Scenario, opts: &omnitrack_ros2::node::Options) -> Result<Self> {
+        if !(opts.odom_rate_hz.is_finite() && opts.odom_rate_hz > 0.0 && opts.odom_rate_hz <= 1000.0) {
+            bail!("--odom-rate-hz {}: must be a finite number in (0, 1000]", opts.odom_rate_hz);
+        }
+        Ok(Self {
+            ends: omnitrack_ros2::node::Endpoints::open(opts)?,
+            topics: omnitrack_ros2::topics::Topics::new(omnitrack_ros2::topics::Robot::of(s)),
+            report: Default::default(),
+            state: "no command yet".into(),
+            every_s: 1.0 / opts.odom_rate_hz,
+            next_s: f64::NEG_INFINITY,
+        })
+    }
+
+    /// The commands that arrived, into the bridge's trajectory at measurement time `t`.
+    fn take<const N: usize>(&mut self, bridge: &mut Bridge<N>, t: f64) {
+        if let omnitrack_sim::TrajectorySpec::Commanded(c) = bridge.trajectory_mut() {
+            self.ends.take_commands(t, c, &mut self.report, &mut self.state);
+        }
+    }
+
+    /// The period just controlled (at measurement time `t`), published when it is time.
+    fn after<const N: usize>(&mut self, bridge: &mut Bridge<N>, t: f64) {
+        let Some((out, spins)) = bridge.last().copied() else { return };
+        let Some(command) = out.command else { return };
+        let frame = omnitrack_sim::run::sink::Frame {
+            t_s: t,
+            // a real robot's truth is not known here: the estimate stands for it
+            pose_world: out.estimate.pose_world,
+            twist_body: out.estimate.twist_body,
+            reference: &out.reference,
+            u_v: command.u.as_slice(),
+            saturated: out.status.saturated,
+            estimate: &out.estimate,
+            covariance: out.status.estimator.covariance,
+            slip_signal_m_s: out.status.estimator.slip_signal_m_s,
+            slip: out.status.estimator.slip,
+            wheel_speeds_rad_s: spins.as_slice(),
+            wheels_measured: true,
+            gyro_rad_s: None,
+            last: false,
+        };
+        let frame_t = t;
+        self.topics.observe(&frame);
+        if frame_t + 1e-12 >= self.next_s {
+            self.next_s = if self.next_s.is_finite() { self.next_s + self.every_s } else { frame_t + self.every_s };
+            let timed_out = match bridge.trajectory_mut() {
+                omnitrack_sim::TrajectorySpec::Commanded(c) => c.follow().timed_out(frame_t),
+                _ => false,
+            };
+            let state = omnitrack_ros2::node::command_state(timed_out, self.report.first_command_s.is_some(), &self.state).to_string();
+            if self.ends.publish(&self.topics, &frame, &state) {
+                self.report.odom_published += 1;
+            }
+        }
+    }
 }
 
 enum Input {
@@ -97,7 +184,12 @@ fn spawn_reader() -> mpsc::Receiver<Input> {
     rx
 }
 
-fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Path>) -> Result<()> {
+fn run_n<const N: usize>(
+    s: &Scenario,
+    settings: BridgeFile,
+    record: Option<&Path>,
+    ros2: Option<omnitrack_ros2::node::Options>,
+) -> Result<()> {
     // an open-loop schedule runs too (in measurement time): an identification experiment on a
     // real robot, recorded with --record
     let sensors = match &s.feedback {
@@ -122,6 +214,7 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         Ok(Bridge::new(columns, s.sensed::<N>()?.estimator().clone(), s.controller.build::<N>(&s.robot)?, s.trajectory.clone(), limits))
     };
     let mut bridge = fresh(Columns::default_for(N))?;
+    let mut ros = ros2.as_ref().map(|o| Ros2Side::open(s, o)).transpose()?;
     let limit_v = s.controller.limit.max_abs_v();
     let mut recorder: Option<CsvRows<std::io::BufWriter<std::fs::File>>> = None;
     let open_record = |columns: &Columns| -> Result<Option<CsvRows<std::io::BufWriter<std::fs::File>>>> {
@@ -197,7 +290,14 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
         silent_notice = false;
         last_data = std::time::Instant::now();
         let t = time_field(bridge.columns(), line);
+        let t_s = t.parse::<f64>().ok().filter(|v| v.is_finite());
+        if let (Some(r), Some(t_s)) = (ros.as_mut(), t_s) {
+            r.take(&mut bridge, t_s);
+        }
         let answer = bridge.line(line);
+        if let (Some(r), Some(t_s), Ok(_)) = (ros.as_mut(), t_s, &answer) {
+            r.after(&mut bridge, t_s);
+        }
         if let Ok(Answer { restarted_from_s: Some(previous), .. }) = answer {
             say(
                 &mut out,
@@ -246,6 +346,14 @@ fn run_n<const N: usize>(s: &Scenario, settings: BridgeFile, record: Option<&Pat
     }
     if let Some(r) = recorder {
         r.finish().context("writing the recording")?;
+    }
+    if let Some(r) = ros {
+        let rep = &r.report;
+        eprintln!(
+            "ROS 2: {} commands ({} refused, {} scaled into the limits); {} odometry messages",
+            rep.commands, rep.commands_refused, rep.commands_clipped, rep.odom_published
+        );
+        r.ends.close();
     }
     Ok(())
 }

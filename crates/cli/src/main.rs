@@ -226,6 +226,16 @@ enum Command {
         /// read, then u1..uN).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Also a ROS 2 mobile base in front of the robot: /cmd_vel drives a `kind = "twist"`
+        /// scenario; /odom, /joint_states, /imu, /tf, /diagnostics, /clock from its estimate.
+        #[arg(long)]
+        ros2: bool,
+        /// With --ros2: /odom and the other topics per second of measurement time.
+        #[arg(long, default_value_t = 50.0)]
+        odom_rate_hz: f64,
+        /// With --ros2: /cmd_vel carries geometry_msgs/TwistStamped.
+        #[arg(long)]
+        stamped: bool,
     },
     /// Time the closed loop of a scenario, in process, without file output.
     Bench {
@@ -480,12 +490,17 @@ fn dispatch(cmd: Command) -> Result<()> {
             omnitrack_cli::identify::run(&files, &robot, out.as_deref(), force, json, &fit)
         }
         Command::Model { robot, variant, json } => print_model(&robot, variant.into(), json),
-        Command::Control { stdio, scenario, record } => {
+        Command::Control { stdio, scenario, record, ros2, odom_rate_hz, stamped } => {
             if !stdio {
                 bail!("give --stdio: the bridge speaks over stdin and stdout");
             }
             let (s, settings) = config::load_bridge(&scenario)?;
-            bridge::run(&s, settings, record.as_deref())
+            let ros2 = if ros2 {
+                Some(omnitrack_ros2::node::Options { odom_rate_hz, stamped, ..omnitrack_ros2::node::Options::from_env()? })
+            } else {
+                None
+            };
+            bridge::run_with(&s, settings, record.as_deref(), ros2)
         }
         Command::Bench { scenario, repeat, json } => bench(&scenario, repeat, json),
         Command::FirmwareHost { scenario, f64 } => {

@@ -161,6 +161,128 @@ impl Sub {
     }
 }
 
+/// The node's ROS 2 side: `/cmd_vel` in, every published topic out (from a thread of its own:
+/// a send over loopback costs the loop's period many times, serialization and a datagram per
+/// reader, and the loop must keep its clock).
+pub struct Endpoints {
+    sub: Sub,
+    tx: Option<std::sync::mpsc::SyncSender<Batch>>,
+    publisher: Option<std::thread::JoinHandle<u64>>,
+    // kept alive while the endpoints are
+    _node: ros2_client::Node,
+}
+
+impl Endpoints {
+    /// A node `omnitrack` on `opts`' domain with every topic of the [module](self).
+    pub fn open(opts: &Options) -> Result<Self> {
+        let mut builder = DomainParticipantBuilder::new(opts.domain_id);
+        if opts.localhost_only {
+            builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+        }
+        let participant = builder.build().context("starting DDS")?;
+        let context = Context::from_domain_participant(participant).context("starting the ROS 2 context")?;
+        let mut node = context
+            .new_node(NodeName::new("/", "omnitrack").expect("a valid name"), NodeOptions::new().enable_rosout(false))
+            .map_err(|e| anyhow::anyhow!("creating the node: {e:?}"))?;
+        let q = qos();
+        let topic = |node: &mut ros2_client::Node, name: &str, t: &MsgType| {
+            node.create_topic(&Name::new("/", name).expect("a valid topic name"), type_name(t), &q)
+                .map_err(|e| anyhow::anyhow!("topic /{name}: {e:?}"))
+        };
+        let cmd_type = if opts.stamped { msg::TWIST_STAMPED } else { msg::TWIST };
+        let cmd_topic = topic(&mut node, "cmd_vel", &cmd_type)?;
+        let sub = if opts.stamped {
+            Sub::Stamped(node.create_subscription(&cmd_topic, None).map_err(|e| anyhow::anyhow!("subscribing /cmd_vel: {e:?}"))?)
+        } else {
+            Sub::Plain(node.create_subscription(&cmd_topic, None).map_err(|e| anyhow::anyhow!("subscribing /cmd_vel: {e:?}"))?)
+        };
+        macro_rules! publisher {
+            ($name:literal, $t:expr) => {{
+                let t = topic(&mut node, $name, &$t)?;
+                node.create_publisher(&t, None).map_err(|e| anyhow::anyhow!(concat!("publishing /", $name, ": {:?}"), e))?
+            }};
+        }
+        let pubs = Pubs {
+            odom: publisher!("odom", msg::ODOMETRY),
+            joints: publisher!("joint_states", msg::JOINT_STATE),
+            imu: publisher!("imu", msg::IMU),
+            tf: publisher!("tf", msg::TF_MESSAGE),
+            diagnostics: publisher!("diagnostics", msg::DIAGNOSTIC_ARRAY),
+            clock: publisher!("clock", msg::CLOCK),
+        };
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(64);
+        let publisher = std::thread::spawn(move || {
+            let mut dropped = 0u64;
+            for b in rx {
+                dropped += publish(&pubs, b);
+            }
+            dropped
+        });
+        Ok(Self { sub, tx: Some(tx), publisher: Some(publisher), _node: node })
+    }
+
+    /// Takes every `/cmd_vel` that arrived (at most 1,000: a flood waits in DDS's KeepLast
+    /// history) into `c` at time `t_s`, counting them in `report`; `state`: what became of the
+    /// last one, for `/diagnostics`.
+    pub fn take_commands(&mut self, t_s: f64, c: &mut omnitrack_sim::run::commanded::Commanded, report: &mut Report, state: &mut String) {
+        for _ in 0..1000 {
+            let Some(got) = self.sub.take() else { break };
+            report.commands += 1;
+            let Ok(tw) = got else {
+                report.commands_unreadable += 1;
+                *state = "an unreadable /cmd_vel".into();
+                continue;
+            };
+            let v = Vector3::new(tw.linear.x, tw.linear.y, tw.angular.z);
+            let what = match c.follow_mut().command(t_s, v) {
+                CommandOutcome::Accepted => "ok".to_string(),
+                CommandOutcome::Clipped { factor } => {
+                    report.commands_clipped += 1;
+                    format!("a /cmd_vel beyond the limits, scaled by {factor:.3e}")
+                }
+                CommandOutcome::Refused { which } => {
+                    report.commands_refused += 1;
+                    format!("a /cmd_vel with a non-finite component ({}) refused", ["linear.x", "linear.y", "angular.z", "time"][which])
+                }
+            };
+            report.first_command_s.get_or_insert(t_s);
+            if report.command_log.len() < 100_000 {
+                report.command_log.push((t_s, v.x, v.y, v.z, what.clone()));
+            }
+            *state = what;
+        }
+    }
+
+    /// Hands a period's topics to the publisher thread; false when it is too far behind (the
+    /// period's messages are dropped, the loop goes on).
+    pub fn publish(&self, topics: &Topics, frame: &Frame<'_>, command: &str) -> bool {
+        let batch = Batch {
+            odom: topics.odometry(frame),
+            joints: topics.joint_states(frame),
+            imu: topics.imu(frame),
+            tf: topics.tf(frame),
+            diagnostics: topics.diagnostics(frame, Some(command)),
+            clock: msg::Clock { clock: Time::from_s(frame.t_s) },
+        };
+        self.tx.as_ref().is_some_and(|tx| tx.try_send(batch).is_ok())
+    }
+
+    /// Stops publishing; the messages a full send window refused.
+    pub fn close(mut self) -> u64 {
+        drop(self.tx.take());
+        self.publisher.take().and_then(|p| p.join().ok()).unwrap_or(0)
+    }
+}
+
+/// What became of the commands, for `/diagnostics`: the last one's fate, or that they stopped.
+pub fn command_state(timed_out: bool, any_yet: bool, last: &str) -> &str {
+    match (timed_out, any_yet) {
+        (true, true) => "commands stopped: at rest after the timeout",
+        (true, false) => "no command yet",
+        (false, _) => last,
+    }
+}
+
 /// Runs the node for `s` until `stop` is set or the duration is over; see the [module](self).
 pub fn run(s: &Scenario, opts: &Options, stop: &AtomicBool) -> Result<Report> {
     if !(opts.odom_rate_hz.is_finite() && opts.odom_rate_hz > 0.0 && opts.odom_rate_hz <= 1000.0) {
@@ -188,53 +310,7 @@ pub fn run(s: &Scenario, opts: &Options, stop: &AtomicBool) -> Result<Report> {
     let mut controller = ScenarioController::new(&s).with_context(|| format!("scenario `{}`", s.name))?;
     let period = stepper.period_s();
 
-    // DDS
-    let mut builder = DomainParticipantBuilder::new(opts.domain_id);
-    if opts.localhost_only {
-        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
-    }
-    let participant = builder.build().context("starting DDS")?;
-    let context = Context::from_domain_participant(participant).context("starting the ROS 2 context")?;
-    let mut node = context
-        .new_node(NodeName::new("/", "omnitrack").expect("a valid name"), NodeOptions::new().enable_rosout(false))
-        .map_err(|e| anyhow::anyhow!("creating the node: {e:?}"))?;
-    let q = qos();
-    let topic = |node: &mut ros2_client::Node, name: &str, t: &MsgType| {
-        node.create_topic(&Name::new("/", name).expect("a valid topic name"), type_name(t), &q)
-            .map_err(|e| anyhow::anyhow!("topic /{name}: {e:?}"))
-    };
-    let cmd_type = if opts.stamped { msg::TWIST_STAMPED } else { msg::TWIST };
-    let cmd_topic = topic(&mut node, "cmd_vel", &cmd_type)?;
-    let sub = if opts.stamped {
-        Sub::Stamped(node.create_subscription(&cmd_topic, None).map_err(|e| anyhow::anyhow!("subscribing /cmd_vel: {e:?}"))?)
-    } else {
-        Sub::Plain(node.create_subscription(&cmd_topic, None).map_err(|e| anyhow::anyhow!("subscribing /cmd_vel: {e:?}"))?)
-    };
-    macro_rules! publisher {
-        ($name:literal, $t:expr) => {{
-            let t = topic(&mut node, $name, &$t)?;
-            node.create_publisher(&t, None).map_err(|e| anyhow::anyhow!(concat!("publishing /", $name, ": {:?}"), e))?
-        }};
-    }
-    let pubs = Pubs {
-        odom: publisher!("odom", msg::ODOMETRY),
-        joints: publisher!("joint_states", msg::JOINT_STATE),
-        imu: publisher!("imu", msg::IMU),
-        tf: publisher!("tf", msg::TF_MESSAGE),
-        diagnostics: publisher!("diagnostics", msg::DIAGNOSTIC_ARRAY),
-        clock: publisher!("clock", msg::CLOCK),
-    };
-
-    // publishing is a thread of its own: a send over loopback costs the loop's period many
-    // times (serialization, one datagram per reader), and the loop must keep its clock
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(64);
-    let publisher = std::thread::spawn(move || {
-        let mut dropped = 0u64;
-        for b in rx {
-            dropped += publish(&pubs, b);
-        }
-        dropped
-    });
+    let mut ends = Endpoints::open(opts)?;
     let mut topics = Topics::new(Robot::of(&s));
     let mut report = Report::default();
     let publish_every = ((1.0 / opts.odom_rate_hz) / period).round().max(1.0) as u64;
@@ -264,33 +340,8 @@ pub fn run(s: &Scenario, opts: &Options, stop: &AtomicBool) -> Result<Report> {
         let t = stepper.t_s();
         let tick = Instant::now();
         // every command that arrived (at most 1,000 a period: a flood waits, the loop goes on)
-        for _ in 0..1000 {
-            let Some(got) = sub.take() else { break };
-            report.commands += 1;
-            let Ok(tw) = got else {
-                report.commands_unreadable += 1;
-                last_state = "an unreadable /cmd_vel".into();
-                continue;
-            };
-            let v = Vector3::new(tw.linear.x, tw.linear.y, tw.angular.z);
-            let TrajectorySpec::Commanded(c) = stepper.trajectory_mut() else { unreachable!("set above") };
-            let outcome = c.follow_mut().command(t, v);
-            let what = match outcome {
-                CommandOutcome::Accepted => "ok".to_string(),
-                CommandOutcome::Clipped { factor } => {
-                    report.commands_clipped += 1;
-                    format!("a /cmd_vel beyond the limits, scaled by {factor:.3e}")
-                }
-                CommandOutcome::Refused { which } => {
-                    report.commands_refused += 1;
-                    format!("a /cmd_vel with a non-finite component ({}) refused", ["linear.x", "linear.y", "angular.z", "time"][which])
-                }
-            };
-            report.first_command_s.get_or_insert(t);
-            if report.command_log.len() < 100_000 {
-                report.command_log.push((t, v.x, v.y, v.z, what.clone()));
-            }
-            last_state = what;
+        if let TrajectorySpec::Commanded(c) = stepper.trajectory_mut() {
+            ends.take_commands(t, c, &mut report, &mut last_state);
         }
         let (estimate, wheels) = stepper.estimate()?;
         let reference = stepper.reference_now()?;
@@ -318,25 +369,11 @@ pub fn run(s: &Scenario, opts: &Options, stop: &AtomicBool) -> Result<Report> {
         };
         topics.observe(&frame);
         if k.is_multiple_of(publish_every) {
-            let state = if timed_out && report.first_command_s.is_some() {
-                "commands stopped: at rest after the timeout"
-            } else if timed_out {
-                "no command yet"
+            let state = command_state(timed_out, report.first_command_s.is_some(), &last_state);
+            if ends.publish(&topics, &frame, state) {
+                report.odom_published += 1;
             } else {
-                last_state.as_str()
-            };
-            let batch = Batch {
-                odom: topics.odometry(&frame),
-                joints: topics.joint_states(&frame),
-                imu: topics.imu(&frame),
-                tf: topics.tf(&frame),
-                diagnostics: topics.diagnostics(&frame, Some(state)),
-                clock: msg::Clock { clock: Time::from_s(t) },
-            };
-            // a publisher that cannot keep up loses this period's messages, not the loop its time
-            match tx.try_send(batch) {
-                Ok(()) => report.odom_published += 1,
-                Err(_) => report.publish_dropped += 6,
+                report.publish_dropped += 6;
             }
         }
         stepper.step(&u, saturated).with_context(|| format!("at t = {t} s"))?;
@@ -344,8 +381,7 @@ pub fn run(s: &Scenario, opts: &Options, stop: &AtomicBool) -> Result<Report> {
         report.periods += 1;
         k += 1;
     }
-    drop(tx);
-    report.publish_dropped += publisher.join().unwrap_or(0);
+    report.publish_dropped += ends.close();
     report.compute_mean_s = compute_s / report.periods.max(1) as f64;
     let total: u64 = lateness.iter().sum();
     let quantile = |q: f64| {
@@ -368,7 +404,7 @@ pub fn run(s: &Scenario, opts: &Options, stop: &AtomicBool) -> Result<Report> {
 }
 
 /// One period's messages, on their way to the publisher thread.
-struct Batch {
+pub struct Batch {
     odom: msg::Odometry,
     joints: msg::JointState,
     imu: msg::Imu,

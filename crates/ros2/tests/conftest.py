@@ -26,7 +26,7 @@ def program() -> pathlib.Path:
     candidates = [pathlib.Path(env)] if env else [REPO / "target/release/omnitrack", REPO / "target/debug/omnitrack"]
     for c in candidates:
         if c.is_file():
-            return c
+            return c.resolve()
     found = shutil.which("omnitrack")
     if found:
         return pathlib.Path(found)

@@ -295,3 +295,46 @@ def test_the_fig5_bag_opens_in_rosbags_with_every_message(tmp_path):
     ep = odom.pose.pose.position
     assert math.hypot(ep.x - tp.x, ep.y - tp.y) < 0.01
     assert odom.pose.covariance[0] > 0.0
+
+
+def test_a_robot_behind_the_bridge_becomes_a_ros2_base_driven_by_cmd_vel(tmp_path, domain_id):
+    """`omnitrack control --stdio --ros2` in front of a robot's driver: here the driver is the
+    simulated robot of another omnitrack run (`kind = "external"`), which measures and applies
+    what the bridge answers; /cmd_vel from Cyclone DDS drives it, /odom comes back."""
+    text = SCENARIO.read_text().replace('robot = "../robots/paper.toml"', f'robot = "{(CONFIGS / "robots/paper.toml").as_posix()}"')
+    head, _, _ = text.partition("[[trajectory.command]]")
+    tail = text[text.index("[plant]") :]
+    controller = (
+        '[controller]\nkind = "external"\n'
+        f'command = ["{program()}", "control", "--stdio", "{SCENARIO.as_posix()}", "--ros2"]\n'
+        "timeout_s = 30.0\nperiod_s = 0.001\nvoltage_limit_v = 24.0\n\n"
+    )
+    plant = tmp_path / "robot.toml"
+    plant.write_text(re.sub(r"duration_s = [0-9.]+", "duration_s = 6.0", head, count=1) + controller + tail)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    out = tmp_path / "run"
+    run = subprocess.Popen([str(program()), "run", str(plant), "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    peer = Peer(domain_id)
+    try:
+        assert peer.wait_for("odom", 30.0), "no /odom from the bridge"
+        while run.poll() is None:
+            peer.send(0.3, 0.0, 0.0)
+            time.sleep(0.02)
+        so, se = run.communicate(timeout=60)
+    finally:
+        peer.stop()
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 0, se
+    rows = (out / "log.csv").read_text().strip().splitlines()
+    cols = rows[0].split(",")
+    last = [float(v) for v in rows[-1].split(",")]
+    x, y = last[cols.index("x")], last[cols.index("y")]
+    print(f"behind the bridge, /cmd_vel of 0.3 m/s drove the robot to ({x:.3f}, {y:.3f}) m")
+    assert x > 0.2 and abs(y) < 0.05, (x, y)
+    odom = [o for _, o in peer.got["odom"]]
+    xs = [o.pose.pose.position.x for o in odom]
+    assert xs[-1] > xs[0] + 0.1, (xs[0], xs[-1])
+    assert all(b >= a - 1e-12 for a, b in zip([m.stamp_s(o.header) for o in odom], [m.stamp_s(o.header) for o in odom][1:]))
+    states = {command_state(d) for _, d in peer.got["diagnostics"]}
+    assert "ok" in states, states

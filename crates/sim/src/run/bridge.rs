@@ -247,6 +247,11 @@ pub const MAX_GYRO_RAD_S: f64 = 100.0;
 pub struct Bridge<const N: usize, Tr = crate::run::scenario::TrajectorySpec> {
     columns: Columns,
     onboard: Onboard<f64, Seam<Box<dyn Controller<N> + Send>>, Tr, N, HISTORY>,
+    /// The last period the loop controlled, and the wheel spins it was given (rad/s; from
+    /// counts, their differences over the period).
+    last: Option<(omnitrack_core::onboard::Output<f64, N>, SVector<f64, N>)>,
+    counts_prev: Option<(f64, [i64; N])>,
+    rad_per_count: f64,
 }
 
 /// A line's answer.
@@ -271,7 +276,24 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
         trajectory: Tr,
         limits: Limits<f64>,
     ) -> Self {
-        Self { columns, onboard: Onboard::new(Some(estimator), Seam(controller), trajectory, limits) }
+        Self {
+            columns,
+            onboard: Onboard::new(Some(estimator), Seam(controller), trajectory, limits),
+            last: None,
+            counts_prev: None,
+            rad_per_count: limits.rad_per_count,
+        }
+    }
+
+    /// The trajectory (a commanded twist takes its commands here: `omnitrack control --ros2`).
+    pub fn trajectory_mut(&mut self) -> &mut Tr {
+        self.onboard.trajectory_mut()
+    }
+
+    /// The last period the loop controlled (its estimate, reference, voltages and status) and
+    /// the wheel spins it was given, rad/s.
+    pub fn last(&self) -> Option<&(omnitrack_core::onboard::Output<f64, N>, SVector<f64, N>)> {
+        self.last.as_ref()
     }
 
     /// The estimate's position uncertainty, m (one standard deviation along its worse axis);
@@ -341,6 +363,22 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
         }
         let poses = pose.as_slice();
         let out = self.onboard.period(&Input { t_s: t, wheels, gyro_rad_s: c.gyro.map(|i| v[i]), poses, state: None });
+        let spins = match wheels {
+            OnboardWheels::Speeds(w) => w,
+            OnboardWheels::Counts(now) => {
+                let w = match self.counts_prev {
+                    Some((tp, prev)) if t > tp => {
+                        SVector::from_fn(|i, _| now[i].wrapping_sub(prev[i]) as f64 * self.rad_per_count / (t - tp))
+                    }
+                    _ => SVector::zeros(),
+                };
+                self.counts_prev = Some((t, now));
+                w
+            }
+        };
+        if out.command.is_some() {
+            self.last = Some((out, spins));
+        }
         let info = (&out.status.estimator).into();
         match out.status.event {
             Event::None => Ok(Answer { u_v: out.u_v, info, restarted_from_s: None }),
