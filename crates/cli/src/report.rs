@@ -107,7 +107,7 @@ pub fn write_comparison(
     h.push_str("<h2>After the obstacle</h2>\n<table><tr><th>run</th><th>controller</th><th>peak |y - y_d| (mm)</th><th>y - y_d at the end (mm)</th>\
                 <th>peak heading error (rad)</th><th>settling time (s)</th><th>peak voltage (V)</th><th>saturated</th></tr>\n");
     for (label, controller, summary, response) in &table {
-        let cell = |v: Option<f64>, k: f64, d: usize| v.map_or("-".into(), |x| format!("{:.*}", d, x * k));
+        let cell = |v: Option<f64>, k: f64, d: usize| v.map_or("-".into(), |x| fixed(x * k, d));
         let _ = writeln!(
             h,
             "<tr><td><a href=\"{l}/report.html\">{l}</a></td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{:.2}</td><td class=\"num\">{:.1}%</td></tr>",
@@ -124,7 +124,7 @@ pub fn write_comparison(
     h.push_str("</table>\n");
     let truth_rows: Vec<Row> =
         table.iter().zip(runs).filter(|(_, (_, s, _))| s.feedback == omnitrack_sim::FeedbackSpec::Truth).map(|(r, _)| r.clone()).collect();
-    let _ = writeln!(h, "<p class=\"verdict\">{}</p>", esc(&verdict(&truth_rows)));
+    let _ = writeln!(h, "<p class=\"verdict\">{}</p>", code_spans(&esc(&verdict(&truth_rows))));
     if runs.iter().any(|(_, s, _)| s.feedback != omnitrack_sim::FeedbackSpec::Truth) {
         let links: Vec<String> = runs.iter().map(|(l, _, _)| format!("{l}/report.html")).collect();
         let rows: Vec<(&str, &RunResult, Option<&str>)> =
@@ -187,16 +187,39 @@ pub fn verdict(table: &[Row]) -> String {
     }
     measured.sort_by(|a, b| a.1.total_cmp(&b.1));
     let (best, worst) = (measured[0], measured[measured.len() - 1]);
+    // a settling time of 0: the run never left the band
+    let settle = |s: f64| if s > 0.0 { format!("settling in {s:.3} s") } else { "never leaving the band".to_string() };
     format!(
-        "As measured, fed the true state: `{}` deviated least sideways after the obstacle, peak {:.2} mm against {:.2} mm for `{}` ({:.0}% less), settling in {:.3} s against {:.3} s.",
+        "As measured, fed the true state: `{}` deviated least sideways after the obstacle, peak {:.2} mm against {:.2} mm for `{}` ({:.0}% less), {} against {}.",
         best.0,
         best.1 * 1e3,
         worst.1 * 1e3,
         worst.0,
         100.0 * (1.0 - best.1 / worst.1),
-        best.2,
-        worst.2
+        settle(best.2),
+        settle(worst.2).replace("settling in ", "")
     )
+}
+
+/// `x` with `d` decimals, never "-0.00": a value that rounds to zero is written as zero.
+pub fn fixed(x: f64, d: usize) -> String {
+    let t = format!("{x:.d$}");
+    if t.starts_with('-') && t[1..].chars().all(|c| c == '0' || c == '.') { t[1..].to_string() } else { t }
+}
+
+/// `name` in backticks (text for a terminal) as `<code>name</code>` (already escaped HTML).
+pub fn code_spans(html: &str) -> String {
+    let mut out = String::with_capacity(html.len() + 16);
+    for (i, part) in html.split('`').enumerate() {
+        if i % 2 == 1 {
+            out.push_str("<code>");
+            out.push_str(part);
+            out.push_str("</code>");
+        } else {
+            out.push_str(part);
+        }
+    }
+    out
 }
 
 /// Writes the plots (PNG + SVG), `report.html`, `inputs/` and, last, `summary.json` into `dir`

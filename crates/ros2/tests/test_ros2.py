@@ -258,7 +258,11 @@ def test_nonsense_commands_floods_and_a_vanishing_publisher_leave_the_node_servi
     # it never went faster than its limit (1 m/s) and is at rest at the end
     speeds = [math.hypot(o.twist.twist.linear.x, o.twist.twist.linear.y) for _, o in peer.got["odom"]]
     assert max(speeds) < 1.0 * 1.1, max(speeds)
-    assert speeds[-1] < 0.01, speeds[-1]
+    # at rest: over the last 0.5 s the estimate moved under 5 mm (its twist alone shows the
+    # encoders' quantum, one count a period: 17.5 mm/s)
+    tail = [o.pose.pose.position for _, o in peer.got["odom"][-25:]]
+    moved = math.hypot(tail[-1].x - tail[0].x, tail[-1].y - tail[0].y)
+    assert moved < 0.005, moved
     # and kept publishing through the flood, at its rate
     during = [w for w, _ in peer.got["odom"] if flood_end - 0.5 <= w <= flood_end]
     assert len(during) >= 0.5 * 50 * 0.8, len(during)
