@@ -86,7 +86,7 @@ impl Ros2Side {
 
     /// The period just controlled (at measurement time `t`), published when it is time.
     fn after<const N: usize>(&mut self, bridge: &mut Bridge<N>, t: f64) {
-        let Some((out, spins)) = bridge.last().copied() else { return };
+        let Some(out) = bridge.last().copied() else { return };
         let Some(command) = out.command else { return };
         let frame = omnitrack_sim::run::sink::Frame {
             t_s: t,
@@ -100,7 +100,7 @@ impl Ros2Side {
             covariance: out.status.estimator.covariance,
             slip_signal_m_s: out.status.estimator.slip_signal_m_s,
             slip: out.status.estimator.slip,
-            wheel_speeds_rad_s: spins.as_slice(),
+            wheel_speeds_rad_s: out.wheel_speeds_rad_s.as_slice(),
             wheels_measured: true,
             gyro_rad_s: None,
             last: false,

@@ -39,6 +39,22 @@ pub struct TwistLimits<T: Real> {
     pub leash_rad: T,
 }
 
+impl<T: Real> Default for TwistLimits<T> {
+    /// What the paper's robot follows at 24 V with room for feedback: 1 m/s, 4 rad/s,
+    /// 1.5 m/s², 15 rad/s²; ros2_controllers' 0.5 s timeout; a leash of 0.1 m and 0.3 rad.
+    fn default() -> Self {
+        Self {
+            max_speed_m_s: T::lit(1.0),
+            max_rate_rad_s: T::lit(4.0),
+            max_accel_m_s2: T::lit(1.5),
+            max_alpha_rad_s2: T::lit(15.0),
+            timeout_s: T::lit(0.5),
+            leash_m: T::lit(0.1),
+            leash_rad: T::lit(0.3),
+        }
+    }
+}
+
 impl<T: Real> TwistLimits<T> {
     /// Every limit checked against its range.
     pub fn validate(&self) -> Result<(), ParamError> {
@@ -230,15 +246,7 @@ mod tests {
     use super::*;
 
     fn limits() -> TwistLimits<f64> {
-        TwistLimits {
-            max_speed_m_s: 1.5,
-            max_rate_rad_s: 6.0,
-            max_accel_m_s2: 2.0,
-            max_alpha_rad_s2: 20.0,
-            timeout_s: 0.5,
-            leash_m: 0.1,
-            leash_rad: 0.3,
-        }
+        TwistLimits { max_speed_m_s: 1.5, max_rate_rad_s: 6.0, max_accel_m_s2: 2.0, max_alpha_rad_s2: 20.0, ..Default::default() }
     }
 
     fn at(pose: Vector3<f64>) -> Estimate<f64> {

@@ -139,14 +139,17 @@ def test_a_cyclone_dds_peer_drives_the_square_and_the_path_matches_the_run_witho
         sent = []
         for k, (at, v) in enumerate(LEGS):
             end = LEGS[k + 1][0] if k + 1 < len(LEGS) else at + 1.0
-            first = True
-            while time.monotonic() - t0 < end:
-                if time.monotonic() - t0 >= at:
-                    w = peer.send(*v)
-                    if first:
-                        sent.append(w)
-                        first = False
-                time.sleep(0.02)
+            # each leg's first command at its time exactly, then at 50 Hz until the next leg
+            k_send = 0
+            while True:
+                due = t0 + at + 0.02 * k_send
+                if due - t0 >= end:
+                    break
+                time.sleep(max(0.0, due - time.monotonic()))
+                w = peer.send(*v)
+                if k_send == 0:
+                    sent.append(w)
+                k_send += 1
         # then silence: the node's timeout holds it at rest
         _, err = p.communicate(timeout=60)
     finally:

@@ -105,29 +105,32 @@ struct TwistCommandFile {
     twist: [f64; 3],
 }
 
-/// The defaults of a commanded twist: ros2_controllers' 0.5 s timeout; speeds and
-/// accelerations the paper's robot follows at 24 V with room for feedback.
+/// The defaults of a commanded twist: the core's ([`omnitrack_core::TwistLimits`]).
 mod twist_defaults {
+    use omnitrack_core::TwistLimits;
+    fn d() -> TwistLimits<f64> {
+        TwistLimits::default()
+    }
     pub fn speed() -> f64 {
-        1.0
+        d().max_speed_m_s
     }
     pub fn rate() -> f64 {
-        4.0
+        d().max_rate_rad_s
     }
     pub fn accel() -> f64 {
-        1.5
+        d().max_accel_m_s2
     }
     pub fn alpha() -> f64 {
-        15.0
+        d().max_alpha_rad_s2
     }
     pub fn timeout() -> f64 {
-        0.5
+        d().timeout_s
     }
     pub fn leash() -> f64 {
-        0.1
+        d().leash_m
     }
     pub fn leash_rad() -> f64 {
-        0.3
+        d().leash_rad
     }
 }
 

@@ -153,6 +153,9 @@ pub struct Output<T: Real, const N: usize> {
     pub estimate: Estimate<T>,
     /// The reference at this period's time (NaN when the period was refused).
     pub reference: Reference<T>,
+    /// The wheel spins the period was given, rad/s (from counts, their differences over the
+    /// period; 0 when the period was refused).
+    pub wheel_speeds_rad_s: SVector<T, N>,
     /// How the period went.
     pub status: Status<T>,
 }
@@ -244,7 +247,14 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         let estimate = estimate.unwrap_or(Estimate { pose_world: nan, twist_body: nan });
         let estimator = self.estimator.as_ref().map(|e| *e.status()).unwrap_or_default();
         let reference = Reference { pose_world: nan, velocity_world: nan, accel_world: nan };
-        Output { u_v: SVector::zeros(), command: None, estimate, reference, status: Status { event, saturated: false, estimator } }
+        Output {
+            u_v: SVector::zeros(),
+            command: None,
+            estimate,
+            reference,
+            wheel_speeds_rad_s: SVector::zeros(),
+            status: Status { event, saturated: false, estimator },
+        }
     }
 
     /// One period.
@@ -323,6 +333,7 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
             command: Some(command),
             estimate,
             reference,
+            wheel_speeds_rad_s: speeds,
             status: Status { event, saturated: command.saturated, estimator },
         }
     }

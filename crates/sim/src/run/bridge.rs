@@ -247,11 +247,8 @@ pub const MAX_GYRO_RAD_S: f64 = 100.0;
 pub struct Bridge<const N: usize, Tr = crate::run::scenario::TrajectorySpec> {
     columns: Columns,
     onboard: Onboard<f64, Seam<Box<dyn Controller<N> + Send>>, Tr, N, HISTORY>,
-    /// The last period the loop controlled, and the wheel spins it was given (rad/s; from
-    /// counts, their differences over the period).
-    last: Option<(omnitrack_core::onboard::Output<f64, N>, SVector<f64, N>)>,
-    counts_prev: Option<(f64, [i64; N])>,
-    rad_per_count: f64,
+    /// The last period the loop controlled.
+    last: Option<omnitrack_core::onboard::Output<f64, N>>,
 }
 
 /// A line's answer.
@@ -276,13 +273,7 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
         trajectory: Tr,
         limits: Limits<f64>,
     ) -> Self {
-        Self {
-            columns,
-            onboard: Onboard::new(Some(estimator), Seam(controller), trajectory, limits),
-            last: None,
-            counts_prev: None,
-            rad_per_count: limits.rad_per_count,
-        }
+        Self { columns, onboard: Onboard::new(Some(estimator), Seam(controller), trajectory, limits), last: None }
     }
 
     /// The trajectory (a commanded twist takes its commands here: `omnitrack control --ros2`).
@@ -290,9 +281,9 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
         self.onboard.trajectory_mut()
     }
 
-    /// The last period the loop controlled (its estimate, reference, voltages and status) and
-    /// the wheel spins it was given, rad/s.
-    pub fn last(&self) -> Option<&(omnitrack_core::onboard::Output<f64, N>, SVector<f64, N>)> {
+    /// The last period the loop controlled: its estimate, reference, voltages, the wheel spins
+    /// it was given and its status.
+    pub fn last(&self) -> Option<&omnitrack_core::onboard::Output<f64, N>> {
         self.last.as_ref()
     }
 
@@ -363,21 +354,8 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
         }
         let poses = pose.as_slice();
         let out = self.onboard.period(&Input { t_s: t, wheels, gyro_rad_s: c.gyro.map(|i| v[i]), poses, state: None });
-        let spins = match wheels {
-            OnboardWheels::Speeds(w) => w,
-            OnboardWheels::Counts(now) => {
-                let w = match self.counts_prev {
-                    Some((tp, prev)) if t > tp => {
-                        SVector::from_fn(|i, _| now[i].wrapping_sub(prev[i]) as f64 * self.rad_per_count / (t - tp))
-                    }
-                    _ => SVector::zeros(),
-                };
-                self.counts_prev = Some((t, now));
-                w
-            }
-        };
         if out.command.is_some() {
-            self.last = Some((out, spins));
+            self.last = Some(out);
         }
         let info = (&out.status.estimator).into();
         match out.status.event {

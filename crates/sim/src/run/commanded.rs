@@ -100,15 +100,7 @@ mod tests {
     use super::*;
 
     fn limits() -> TwistLimits<f64> {
-        TwistLimits {
-            max_speed_m_s: 1.5,
-            max_rate_rad_s: 6.0,
-            max_accel_m_s2: 2.0,
-            max_alpha_rad_s2: 20.0,
-            timeout_s: 0.5,
-            leash_m: 0.1,
-            leash_rad: 0.3,
-        }
+        TwistLimits { max_speed_m_s: 1.5, max_accel_m_s2: 2.0, ..Default::default() }
     }
 
     #[test]
