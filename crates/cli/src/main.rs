@@ -71,7 +71,7 @@ enum Command {
     /// into a robot file's wheels, or a robot file's wheels out as them.
     Ros2Params {
         #[command(subcommand)]
-        action: Ros2ParamsAction,
+        action: omnitrack_cli::ros2::ParamsAction,
     },
     /// Run one of the paper's experiments as shipped with omnitrack.
     Reproduce {
@@ -277,37 +277,6 @@ enum Command {
     },
 }
 
-#[derive(Subcommand)]
-enum Ros2ParamsAction {
-    /// A parameter file's wheels into a copy of a robot file (its motors, body, friction and
-    /// floor kept), checked to read back.
-    Import {
-        /// The ros2_controllers parameter file (YAML).
-        file: PathBuf,
-        /// The robot file whose wheels are replaced.
-        #[arg(long)]
-        robot: PathBuf,
-        /// The robot file to write.
-        #[arg(long)]
-        out: PathBuf,
-        /// Replace --out if it exists.
-        #[arg(long)]
-        force: bool,
-    },
-    /// A robot file's wheels as a parameter file, to stdout; what the controller cannot say
-    /// is written as notes (a layout it cannot hold is refused).
-    Export {
-        /// The robot file.
-        robot: PathBuf,
-        /// `omni` (omni_wheel_drive_controller) or `mecanum` (mecanum_drive_controller).
-        #[arg(long, default_value = "omni")]
-        controller: String,
-        /// The controller's name in the file.
-        #[arg(long, default_value = "omnitrack_base_controller")]
-        name: String,
-    },
-}
-
 #[derive(Clone, Copy, ValueEnum)]
 enum Figure {
     /// Fig. 5: the CTLC follows a circle (MODEL.md section 6).
@@ -445,10 +414,10 @@ fn dispatch(cmd: Command) -> Result<()> {
             };
             omnitrack_cli::ros2::node(&scenario, opts, report.as_deref())
         }
-        Command::Ros2Params { action: Ros2ParamsAction::Import { file, robot, out, force } } => {
+        Command::Ros2Params { action: omnitrack_cli::ros2::ParamsAction::Import { file, robot, out, force } } => {
             omnitrack_cli::ros2::import(&file, &robot, &out, force)
         }
-        Command::Ros2Params { action: Ros2ParamsAction::Export { robot, controller, name } } => {
+        Command::Ros2Params { action: omnitrack_cli::ros2::ParamsAction::Export { robot, controller, name } } => {
             omnitrack_cli::ros2::export(&robot, &controller, &name)
         }
         Command::Reproduce { figure: Figure::Fig5, out, force, mcap } => {

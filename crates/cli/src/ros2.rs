@@ -9,6 +9,38 @@ use omnitrack_ros2::params::{self, Controller};
 use crate::config;
 use crate::output;
 
+/// `omnitrack ros2-params import | export`.
+#[derive(clap::Subcommand)]
+pub enum ParamsAction {
+    /// A parameter file's wheels into a copy of a robot file (its motors, body, friction and
+    /// floor kept), checked to read back.
+    Import {
+        /// The ros2_controllers parameter file (YAML).
+        file: std::path::PathBuf,
+        /// The robot file whose wheels are replaced.
+        #[arg(long)]
+        robot: std::path::PathBuf,
+        /// The robot file to write.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Replace --out if it exists.
+        #[arg(long)]
+        force: bool,
+    },
+    /// A robot file's wheels as a parameter file, to stdout; what the controller cannot say
+    /// is written as notes (a layout it cannot hold is refused).
+    Export {
+        /// The robot file.
+        robot: std::path::PathBuf,
+        /// `omni` (omni_wheel_drive_controller) or `mecanum` (mecanum_drive_controller).
+        #[arg(long, default_value = "omni")]
+        controller: String,
+        /// The controller's name in the file.
+        #[arg(long, default_value = "omnitrack_base_controller")]
+        name: String,
+    },
+}
+
 /// `omnitrack ros2 SCENARIO`: the node until Ctrl-C or `--duration`; the report to stdout as
 /// one JSON line (or to `report` as a file).
 pub fn node(scenario: &Path, opts: omnitrack_ros2::node::Options, report: Option<&Path>) -> Result<()> {
