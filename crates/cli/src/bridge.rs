@@ -105,12 +105,13 @@ impl Ros2Side {
             gyro_rad_s: None,
             last: false,
         };
-        let frame_t = t;
         self.topics.observe(&frame);
-        if frame_t + 1e-12 >= self.next_s {
-            self.next_s = if self.next_s.is_finite() { self.next_s + self.every_s } else { frame_t + self.every_s };
+        if t + 1e-12 >= self.next_s {
+            // on the rate's grid; after a gap in the lines, from this one (no burst to catch up)
+            let next = self.next_s + self.every_s;
+            self.next_s = if next > t { next } else { t + self.every_s };
             let timed_out = match bridge.trajectory_mut() {
-                omnitrack_sim::TrajectorySpec::Commanded(c) => c.follow().timed_out(frame_t),
+                omnitrack_sim::TrajectorySpec::Commanded(c) => c.follow().timed_out(t),
                 _ => false,
             };
             let state = omnitrack_ros2::node::command_state(timed_out, self.report.first_command_s.is_some(), &self.state).to_string();

@@ -92,7 +92,8 @@ impl Topics {
         for (r, c) in [(2, 2), (3, 3), (4, 4)] {
             pc[6 * r + c] = UNUSED;
         }
-        let mut tc = pc;
+        // the twist's spread is not estimated: unknown (0) but for the unused rows
+        let tc = pc;
         if let Some(p) = covariance {
             for (i, &r) in idx.iter().enumerate() {
                 for (j, &c) in idx.iter().enumerate() {
@@ -100,8 +101,6 @@ impl Topics {
                 }
             }
         }
-        // the twist's own spread is not estimated: its diagonal unknown (0) but for the unused
-        tc[0] = 0.0;
         Odometry {
             header: self.header(t_s, &self.robot.odom_frame),
             child_frame_id: self.robot.base_frame.clone(),

@@ -195,10 +195,12 @@ def test_a_cyclone_dds_peer_drives_the_square_and_the_path_matches_the_run_witho
         f"command to odometry over {len(latency)} commands: median {q(latency, 0.5) * 1e3:.2f} ms, 90th percentile {q(latency, 0.9) * 1e3:.2f} ms; "
         f"beyond the wait for the next odometry period: median {q(beyond, 0.5) * 1e3:.2f} ms, 90th percentile {q(beyond, 0.9) * 1e3:.2f} ms"
     )
-    # the target: within one odometry period and 2 ms. The median is; the tail carries this
-    # machine's scheduling jitter (periods start up to 15 ms late at the 99th percentile, as a
-    # bare sleep loop does here), so the guard is the period and 7 ms at the 90th percentile
-    assert q(latency, 0.5) <= 0.020 / 2 + 0.005, q(latency, 0.5)
+    # the target: within one odometry period and 2 ms. The peer sends on a fixed 20 ms grid,
+    # so the wait for the next odometry period is its phase against the node's (0 to 20 ms,
+    # the same for every command): the path's own latency is what is left beyond that wait.
+    # The guards leave room for a busier machine's scheduling (periods start up to 15 ms late
+    # at the 99th percentile under a build here)
+    assert q(beyond, 0.5) <= 0.005, q(beyond, 0.5)
     assert q(latency, 0.9) <= 0.020 + 0.007, q(latency, 0.9)
     first_x = [c for c in log if c[1] > 0.0][0][0]
     # rates: /odom and /joint_states at 50 Hz in simulated and in wall time
