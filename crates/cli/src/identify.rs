@@ -322,6 +322,9 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
     if let Some(out) = out {
         let staging = Staging::begin(out, force)?;
         std::fs::write(staging.path().join("identification.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+        let plot = ratio_plot(&summary);
+        crate::plots::write(&plot, staging.path())?;
+        std::fs::write(staging.path().join("report.html"), report_html(&summary, &plot.stem, &plot.title))?;
         if let Some(p) = &phys {
             let mut text = std::fs::read_to_string(robot_path).with_context(|| format!("reading {}", robot_path.display()))?;
             for (field, v) in [
@@ -388,6 +391,110 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
 }
 
 type Rows = Vec<Vec<f64>>;
+
+/// A summary's matrix by name, as rows.
+fn matrix(v: &serde_json::Value) -> Rows {
+    v.as_array().map_or_else(Vec::new, |r| {
+        r.iter().map(|row| row.as_array().map_or_else(Vec::new, |c| c.iter().filter_map(|x| x.as_f64()).collect())).collect()
+    })
+}
+
+/// The fitted matrices' entries over the robot file's (each nonzero entry of the guess): how far
+/// the file was from the robot, entry by entry.
+fn ratio_plot(summary: &serde_json::Value) -> crate::plots::Plot {
+    use crate::plots::{Plot, Series, Stroke};
+    let mut names = Vec::new();
+    let mut pts = Vec::new();
+    for (key, short) in [("G_inv_E", "G^-1 E"), ("G_inv_H_prime", "G^-1 H'")] {
+        let (fit, guess) = (matrix(&summary[key]), matrix(&summary["guess"][key]));
+        let big = guess.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        for (r, (f, g)) in fit.iter().zip(&guess).enumerate() {
+            for (c, (a, b)) in f.iter().zip(g).enumerate() {
+                if b.abs() > 1e-6 * big {
+                    names.push(format!("{short} [{},{}]", r + 1, c + 1));
+                    pts.push(a / b);
+                }
+            }
+        }
+    }
+    let n = names.len();
+    let points: Vec<(f64, f64)> = pts.iter().enumerate().map(|(i, &x)| (x, (n - 1 - i) as f64)).collect();
+    let ones = vec![(1.0, -0.5), (1.0, n as f64 - 0.5)];
+    Plot {
+        stem: "fit_over_guess".into(),
+        title: "identified over the robot file's model, entry by entry".into(),
+        x_label: "identified / robot file (1 = as the file says)".into(),
+        y_label: "entry (row, column)".into(),
+        series: vec![
+            Series { name: "identified / file".into(), points, stroke: Stroke::Markers, color: 0 },
+            Series::dashed("the file's value", ones, 7),
+        ],
+        y_categories: names.into_iter().rev().collect(),
+        ..Default::default()
+    }
+}
+
+/// `report.html` of an identification: the fit's quality, the matrices against the robot
+/// file's, what it found of the robot, every warning.
+fn report_html(summary: &serde_json::Value, stem: &str, title: &str) -> String {
+    use crate::report::{esc, figures_html, page, sig4, summary_rows, table_html};
+    let mut h = format!(
+        "<p>Fitted from {} against the guess <b>{}</b>; all figures in <a href=\"identification.json\">identification.json</a>.</p>\n",
+        summary["files"].as_array().map_or(String::new(), |f| f
+            .iter()
+            .filter_map(|x| x.as_str())
+            .map(|x| format!("<code>{}</code>", esc(x)))
+            .collect::<Vec<_>>()
+            .join(", ")),
+        esc(summary["robot_guess"].as_str().unwrap_or(""))
+    );
+    if let Some(w) = summary["time_scale_warning"].as_str() {
+        let _ = writeln!(h, "<p class=\"warn\">{}</p>", esc(w));
+    }
+    let r2 = &summary["r2_holdout"];
+    let w = &summary["windows"];
+    h.push_str("<h2>How well the fit predicts windows it did not see</h2>\n");
+    h.push_str(&table_html(&[
+        ("held-out R² of x".into(), sig4(r2["x"].as_f64().unwrap_or(f64::NAN))),
+        ("held-out R² of y".into(), sig4(r2["y"].as_f64().unwrap_or(f64::NAN))),
+        ("held-out R² of theta".into(), sig4(r2["theta"].as_f64().unwrap_or(f64::NAN))),
+        ("windows fitted".into(), w["fitted"].to_string()),
+        ("windows held out".into(), w["held_out"].to_string()),
+        ("windows left out for slip".into(), w["left_out_for_slip"].to_string()),
+    ]));
+    for (key, name, unit) in [("G_inv_E", "G<sup>-1</sup> E", "1/s"), ("G_inv_H_prime", "G<sup>-1</sup> H'", "per V")] {
+        let (fit, sd, guess) = (matrix(&summary[key]), matrix(&summary[format!("{key}_std")]), matrix(&summary["guess"][key]));
+        let _ = writeln!(h, "<h2>{name} ({unit}): identified ± one standard deviation (the robot file's)</h2>\n<table>");
+        // the file's round-off residue (1e-16 of the diagonal) is a zero
+        let big = guess.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+        let guess: Rows = guess.iter().map(|r| r.iter().map(|&x| if x.abs() < 1e-12 * big { 0.0 } else { x }).collect()).collect();
+        for (r, row) in fit.iter().enumerate() {
+            h.push_str("<tr>");
+            for (c, a) in row.iter().enumerate() {
+                let at = |m: &Rows| m.get(r).and_then(|x| x.get(c)).copied().unwrap_or(f64::NAN);
+                let _ = write!(h, "<td class=\"num\">{} ± {} ({})</td>", sig4(*a), sig4(at(&sd)), sig4(at(&guess)));
+            }
+            h.push_str("</tr>\n");
+        }
+        h.push_str("</table>\n");
+    }
+    for (key, heading) in [
+        ("physical", "The robot's parameters, from the matrices"),
+        ("creep", "Creep (the rims ahead of the floor)"),
+        ("traction", "The traction test"),
+    ] {
+        if summary[key].is_object() {
+            let rows: Vec<(String, String)> =
+                summary_rows(&summary[key]).into_iter().filter(|(k, _)| !k.starts_with("per wheel") && k != "note").collect();
+            let _ = writeln!(h, "<h2>{heading}</h2>\n{}", table_html(&rows));
+            if let Some(note) = summary[key]["note"].as_str() {
+                let _ = writeln!(h, "<p>{}</p>", esc(note));
+            }
+        }
+    }
+    h.push_str(&figures_html(&[(stem.to_string(), title.to_string())]));
+    page("identification", &h)
+}
 
 fn guess_matrices<const N: usize>(robot: &RobotSpec) -> Result<(Rows, Rows)> {
     let m = robot.model::<N>(ModelVariant::Consistent)?;

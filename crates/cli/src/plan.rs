@@ -10,7 +10,7 @@ use omnitrack_sim::{Scenario, TrajectorySpec};
 use serde_json::json;
 
 use crate::output::Staging;
-use crate::plots::{self, Plot, Series};
+use crate::plots::{self, Plot, Series, Stroke};
 
 /// Samples of the plan: one per millisecond, at most this many.
 const MAX_ROWS: usize = 200_000;
@@ -50,9 +50,12 @@ pub fn run(s: &Scenario, out: Option<&Path>, force: bool, as_json: bool) -> Resu
     if let Some(out) = out {
         let staging = Staging::begin(out, force)?;
         write_csv(&staging.path().join("plan.csv"), &rows)?;
+        let mut figures = Vec::new();
         for plot in plan_plots(&s.name, p, &rows) {
             plots::write(&plot, staging.path())?;
+            figures.push((plot.stem.clone(), plot.title.clone()));
         }
+        std::fs::write(staging.path().join("report.html"), report_html(s, &summary, &figures))?;
         std::fs::write(staging.path().join("plan.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
         staging.commit()?;
     }
@@ -71,6 +74,21 @@ pub fn run(s: &Scenario, out: Option<&Path>, force: bool, as_json: bool) -> Resu
         );
     }
     Ok(())
+}
+
+/// `report.html`: what was planned, the summary with units, the plots.
+fn report_html(s: &Scenario, summary: &serde_json::Value, figures: &[(String, String)]) -> String {
+    use crate::report::{esc, figures_html, page, summary_rows, table_html};
+    let body = format!(
+        "<p>{}</p>\n<p>The trajectory of <b>{}</b> planned by time-optimal scaling within the supply and the floor's grip \
+         less a margin, on the controller's model; every sample audited (<a href=\"plan.csv\">plan.csv</a>, \
+         <a href=\"plan.json\">plan.json</a>). A use of 1 is the limit less the margin.</p>\n{}{}",
+        esc(&s.description),
+        esc(&s.name),
+        table_html(&summary_rows(summary)),
+        figures_html(figures)
+    );
+    page(&format!("plan: {}", s.name), &body)
 }
 
 fn write_csv(path: &Path, rows: &[PlanRow]) -> Result<()> {
@@ -105,17 +123,18 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
     let full = 1.0 / (1.0 - p.limits.margin);
     let n = rows.first().map_or(0, |r| r.voltages_v.len());
     let usable_v = (1.0 - p.limits.margin) * p.limits.voltage_limit_v;
-    let mut voltages: Vec<Series> =
-        (0..n).map(|i| Series { name: format!("u{}", i + 1), points: line(&|r| r.voltages_v[i]), dashed: false, color: i % 7 }).collect();
+    let mut voltages: Vec<Series> = (0..n)
+        .map(|i| Series { name: format!("u{}", i + 1), points: line(&|r| r.voltages_v[i]), stroke: Stroke::Solid, color: i % 7 })
+        .collect();
     voltages.push(Series {
         name: format!("+/-{} V supply", p.limits.voltage_limit_v),
         points: flat(p.limits.voltage_limit_v),
-        dashed: true,
+        stroke: Stroke::Dashed,
         color: 7,
     });
-    voltages.push(Series { name: String::new(), points: flat(-p.limits.voltage_limit_v), dashed: true, color: 7 });
-    voltages.push(Series { name: format!("+/-{usable_v:.1} V planned within"), points: flat(usable_v), dashed: true, color: 6 });
-    voltages.push(Series { name: String::new(), points: flat(-usable_v), dashed: true, color: 6 });
+    voltages.push(Series { name: String::new(), points: flat(-p.limits.voltage_limit_v), stroke: Stroke::Dashed, color: 7 });
+    voltages.push(Series { name: format!("+/-{usable_v:.1} V planned within"), points: flat(usable_v), stroke: Stroke::Dashed, color: 6 });
+    voltages.push(Series { name: String::new(), points: flat(-usable_v), stroke: Stroke::Dashed, color: 6 });
     vec![
         Plot {
             stem: "plan_speed".into(),
@@ -126,13 +145,14 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
                 Series {
                     name: "|v| translation (m/s)".into(),
                     points: line(&|r| r.reference.velocity_world.xy().norm()),
-                    dashed: false,
+                    stroke: Stroke::Solid,
                     color: 0,
                 },
-                Series { name: "omega (rad/s)".into(), points: line(&|r| r.reference.velocity_world.z), dashed: false, color: 2 },
+                Series { name: "omega (rad/s)".into(), points: line(&|r| r.reference.velocity_world.z), stroke: Stroke::Solid, color: 2 },
             ],
             equal_aspect: false,
             marks: vec![],
+            ..Default::default()
         },
         Plot {
             stem: "plan_limits".into(),
@@ -140,18 +160,19 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             x_label: "time t (s)".into(),
             y_label: "use of the limit".into(),
             series: vec![
-                Series { name: "voltage, worst wheel".into(), points: line(&|r| r.voltage_use), dashed: false, color: 0 },
+                Series { name: "voltage, worst wheel".into(), points: line(&|r| r.voltage_use), stroke: Stroke::Solid, color: 0 },
                 Series {
                     name: "traction, worst wheel".into(),
                     points: line(&|r| r.traction_use.iter().copied().fold(0.0, f64::max)),
-                    dashed: false,
+                    stroke: Stroke::Solid,
                     color: 1,
                 },
-                Series { name: "planned within".into(), points: flat(1.0), dashed: true, color: 6 },
-                Series { name: "supply / grip".into(), points: flat(full), dashed: true, color: 7 },
+                Series { name: "planned within".into(), points: flat(1.0), stroke: Stroke::Dashed, color: 6 },
+                Series { name: "supply / grip".into(), points: flat(full), stroke: Stroke::Dashed, color: 7 },
             ],
             equal_aspect: false,
             marks: vec![],
+            ..Default::default()
         },
         Plot {
             stem: "plan_voltages".into(),
@@ -161,6 +182,7 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             series: voltages,
             equal_aspect: false,
             marks: vec![],
+            ..Default::default()
         },
         Plot {
             stem: "plan_path".into(),
@@ -170,11 +192,12 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             series: vec![Series {
                 name: "plan".into(),
                 points: rows.iter().map(|r| (r.reference.pose_world.x, r.reference.pose_world.y)).collect(),
-                dashed: false,
+                stroke: Stroke::Solid,
                 color: 0,
             }],
             equal_aspect: true,
             marks: vec![],
+            ..Default::default()
         },
     ]
 }

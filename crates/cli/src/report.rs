@@ -222,6 +222,44 @@ pub fn code_spans(html: &str) -> String {
     out
 }
 
+/// The Markdown omnitrack writes (paragraphs, `|` tables, backticks) as HTML: what a
+/// study's `.md` says, for its `report.html`.
+pub fn markdown_html(md: &str) -> String {
+    let mut out = String::new();
+    let mut table = false;
+    for block in md.split("\n\n") {
+        for line in block.lines().filter(|l| !l.trim().is_empty()) {
+            let cells: Vec<&str> = line.trim().trim_matches('|').split('|').map(str::trim).collect();
+            if line.trim_start().starts_with('|') {
+                if cells.iter().all(|c| c.chars().all(|ch| ch == '-' || ch == ':')) {
+                    continue;
+                }
+                let tag = if table { "td" } else { "th" };
+                if !table {
+                    out.push_str("<table>\n");
+                    table = true;
+                }
+                out.push_str("<tr>");
+                for c in cells {
+                    let _ = write!(out, "<{tag}>{}</{tag}>", code_spans(&esc(c)));
+                }
+                out.push_str("</tr>\n");
+            } else {
+                if table {
+                    out.push_str("</table>\n");
+                    table = false;
+                }
+                let _ = writeln!(out, "<p>{}</p>", code_spans(&esc(line.trim())));
+            }
+        }
+        if table {
+            out.push_str("</table>\n");
+            table = false;
+        }
+    }
+    out
+}
+
 /// Writes the plots (PNG + SVG), `report.html`, `inputs/` and, last, `summary.json` into `dir`
 /// (where the run streamed `log.csv`). Returns the files written.
 pub fn write_all(dir: &Path, scenario: &Scenario, result: &RunResult, inputs: &Inputs, note: &mut dyn FnMut(&str)) -> Result<Vec<PathBuf>> {
@@ -241,7 +279,8 @@ pub fn write_all_with(
     let mut files = vec![dir.join("log.csv")];
     let mut summary = summary_json(scenario, result);
     note("drawing plots");
-    let plots = plots::standard(&result.log, &scenario.name, result.wheel_count, result.voltage_limit_v)?;
+    let follows = !matches!(scenario.controller.law, omnitrack_sim::ControlLaw::OpenLoop { .. });
+    let plots = plots::standard(&result.log, &scenario.name, result.wheel_count, result.voltage_limit_v, follows)?;
     let mut svgs = Vec::new();
     for p in &plots {
         let (png, svg) = plots::write(p, dir)?;
@@ -271,8 +310,42 @@ pub fn write_all_with(
     Ok(files)
 }
 
-fn esc(s: &str) -> String {
+/// `s` as HTML text.
+pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// A whole HTML page in the reports' style: `title` as its heading, `body` (HTML) below.
+pub fn page(title: &str, body: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>omnitrack: {t}</title>\n<style>\
+         body{{font-family:sans-serif;max-width:1000px;margin:2em auto;padding:0 1em;color:#222}}\
+         table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:4px 10px;text-align:left}}\
+         td.num{{text-align:right;font-family:monospace}}.warn{{background:#fff3cd;padding:8px;border:1px solid #e0c060}}\
+         figure{{margin:1.5em 0}}figure img,figure svg{{max-width:100%;height:auto}}</style></head><body>\n\
+         <h1>{t}</h1>\n{body}\n<p><small>Written by omnitrack {v}.</small></p>\n</body></html>\n",
+        t = esc(title),
+        v = env!("CARGO_PKG_VERSION"),
+    )
+}
+
+/// Rows of (label, value) as a two-column table, the values right-aligned.
+pub fn table_html(rows: &[(String, String)]) -> String {
+    let mut h = String::from("<table>\n");
+    for (k, v) in rows {
+        let _ = writeln!(h, "<tr><td>{}</td><td class=\"num\">{}</td></tr>", esc(k), esc(v));
+    }
+    h.push_str("</table>\n");
+    h
+}
+
+/// The figures written beside a page, each by its SVG file and its title as caption.
+pub fn figures_html(figures: &[(String, String)]) -> String {
+    let mut h = String::new();
+    for (stem, title) in figures {
+        let _ = writeln!(h, "<figure><img src=\"{stem}.svg\" alt=\"{t}\"><figcaption>{t}</figcaption></figure>", t = esc(title));
+    }
+    h
 }
 
 /// One self-contained HTML page: the plots inline as SVG, the summary, the warnings.
@@ -355,33 +428,54 @@ pub fn sig4(x: f64) -> String {
     if text.parse::<f64>().is_ok_and(|v| v == 0.0) { "0".into() } else { text }
 }
 
+/// (suffix, unit shown, factor from SI): the longest suffix first.
+const UNITS: [(&str, &str, f64); 15] = [
+    ("_ohm", "Ω", 1.0),
+    ("_v_s_per_rad", "V s/rad", 1.0),
+    ("_nm_per_a", "N m/A", 1.0),
+    ("_m_s2", "m/s²", 1.0),
+    ("_rad_s2", "rad/s²", 1.0),
+    ("_m_s", "m/s", 1.0),
+    ("_rad_s", "rad/s", 1.0),
+    ("_m", "mm", 1e3),
+    ("_rad", "rad", 1.0),
+    ("_v", "V", 1.0),
+    ("_s", "s", 1.0),
+    ("_fraction", "%", 100.0),
+    ("_hz", "Hz", 1.0),
+    ("_kg", "kg", 1.0),
+    ("_kg_m2", "kg m²", 1.0),
+];
+
+/// A summary key as words, the unit it is shown in and the factor from its SI value:
+/// `max_position_error_m` is ("max position error", "mm", 1000); a dotted key's parts are
+/// joined by ": " (`after_obstacle.peak_lateral_deviation_m`).
+pub fn unit_of(key: &str) -> (String, &'static str, f64) {
+    let last = key.rsplit('.').next().unwrap_or(key);
+    let (base, unit, factor) = UNITS
+        .iter()
+        .filter_map(|(suf, unit, f)| last.strip_suffix(suf).map(|b| (b, *unit, *f, suf.len())))
+        .max_by_key(|c| c.3)
+        .map_or((last, "", 1.0), |(b, u, f, _)| (b, u, f));
+    let mut words: Vec<String> = key.split('.').map(|p| p.replace('_', " ")).collect();
+    if let Some(w) = words.last_mut() {
+        *w = base.replace('_', " ");
+    }
+    (words.join(": "), unit, factor)
+}
+
 /// The summary's figures for the report's table: each key as words with its unit (errors and
 /// distances in mm, fractions in %), each number to four significant figures, text as text;
 /// round-off residue (a heading error of 5e-16 rad) shown as 0.
 pub fn summary_rows(summary: &serde_json::Value) -> Vec<(String, String)> {
-    // (suffix, unit, factor): the longest suffix first
-    const UNITS: [(&str, &str, f64); 9] = [
-        ("_m_s", "m/s", 1.0),
-        ("_rad_s", "rad/s", 1.0),
-        ("_m", "mm", 1e3),
-        ("_rad", "rad", 1.0),
-        ("_v", "V", 1.0),
-        ("_s", "s", 1.0),
-        ("_fraction", "%", 100.0),
-        ("_hz", "Hz", 1.0),
-        ("_kg", "kg", 1.0),
-    ];
     fn walk(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
         let Some(obj) = v.as_object() else { return };
         for (k, v) in obj {
             if k == "warnings" || k == "omnitrack_version" {
                 continue;
             }
-            let (base, unit, factor) = UNITS
-                .iter()
-                .find_map(|(suf, unit, f)| k.strip_suffix(suf).map(|b| (b.to_string(), *unit, *f)))
-                .unwrap_or((k.clone(), "", 1.0));
-            let words = format!("{prefix}{}", base.replace('_', " "));
+            let (words, unit, factor) = unit_of(k);
+            let words = format!("{prefix}{words}");
             let label = if unit.is_empty() { words } else { format!("{words} ({unit})") };
             let value = match v {
                 serde_json::Value::Object(_) => {

@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use omnitrack_sim::Scenario;
 
-use crate::plots::{self, Plot, Series};
+use crate::plots::{self, Plot, Series, Stroke};
 
 /// Runs the study, writes `integrators.csv`, `integrators.md` and the plot, prints the table.
 pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: usize) -> Result<()> {
@@ -54,26 +54,28 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
     }
     fs::write(out.join("integrators.csv"), csv)?;
     fs::write(out.join("integrators.md"), &md)?;
+    // accuracy against cost on log axes, each measured setting a dot
     let mut series = Vec::new();
     for (k, m) in ["rk4", "semi-implicit-euler", "rosenbrock-w2", "rosenbrock-w2-adaptive", "dormand-prince"].iter().enumerate() {
         let pts: Vec<(f64, f64)> = rows
             .iter()
             .filter(|r| r.method == *m && r.max_position_error_m > 0.0 && r.median_run_s.is_finite())
-            .map(|r| ((r.median_run_s * 1e3).log10(), r.max_position_error_m.max(1e-15).log10()))
+            .map(|r| (r.median_run_s * 1e3, r.max_position_error_m * 1e3))
             .collect();
-        series.push(Series { name: (*m).to_string(), points: pts, dashed: false, color: k });
+        series.push(Series { name: (*m).to_string(), points: pts, stroke: Stroke::SolidMarkers, color: k });
     }
-    let t0 = rows.iter().filter(|r| r.median_run_s.is_finite()).map(|r| (r.median_run_s * 1e3).log10()).fold(f64::INFINITY, f64::min);
-    let t1 = rows.iter().filter(|r| r.median_run_s.is_finite()).map(|r| (r.median_run_s * 1e3).log10()).fold(f64::NEG_INFINITY, f64::max);
-    series.push(Series { name: "0.1 mm".into(), points: vec![(t0, -4.0), (t1, -4.0)], dashed: true, color: 7 });
+    let times = rows.iter().filter(|r| r.median_run_s.is_finite()).map(|r| r.median_run_s * 1e3);
+    let (t0, t1) = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
+    series.push(Series { name: "0.1 mm".into(), points: vec![(t0, 0.1), (t1, 0.1)], stroke: Stroke::Dashed, color: 7 });
     let plot = Plot {
         stem: "integrators".into(),
         title: format!("{}: integrator accuracy against cost", s.name),
-        x_label: "log10(median wall time per run / ms)".into(),
-        y_label: "log10(max position error / m)".into(),
+        x_label: "median wall time per run (ms)".into(),
+        y_label: "max position error against the reference (mm)".into(),
         series,
-        equal_aspect: false,
-        marks: vec![],
+        log_x: true,
+        log_y: true,
+        ..Default::default()
     };
     plots::write(&plot, out)?;
     print!("{md}");
@@ -95,7 +97,7 @@ pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
         String::from("variation,controller,max_error_after_settling_m,max_heading_error_rad,saturated_fraction,plant_needs_v,supply_v\n");
     let mut md = format!(
         "Scenario `{}`: {} on {}; every controller keeps the scenario's robot as its model, the plant's robot \
-         varies. Error: the largest distance from the reference after the first {:.1} s. \"needs\": the voltage \
+         varies. Error: the largest distance from the reference after the first {:.1} s. Needs: the voltage \
          the varied robot needs to follow the reference exactly (its own `consistent` model); above the supply no \
          controller can track.\n\n| variation | needs (V) |",
         s.name,
@@ -133,7 +135,10 @@ pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
     }
     fs::write(out.join("robustness.csv"), &csv)?;
     fs::write(out.join("robustness.md"), &md)?;
-    // one line per controller over the variations: log10 of the error in mm
+    // one row per variation (the first at the top), one dot per controller, the error in mm
+    // on a log axis; a diverged run is drawn at 10 m
+    let variations: Vec<String> = rows.chunks(Candidate::ALL.len()).map(|c| c[0].variation.label()).collect();
+    let n = variations.len();
     let series: Vec<Series> = Candidate::ALL
         .iter()
         .enumerate()
@@ -143,28 +148,31 @@ pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
                 .iter()
                 .filter(|r| r.candidate == *c)
                 .enumerate()
-                .map(|(i, r)| (i as f64, (r.max_error_after_settling_m.min(10.0) * 1e3).max(1e-3).log10()))
+                .map(|(i, r)| ((r.max_error_after_settling_m.min(10.0) * 1e3).max(1e-3), (n - 1 - i) as f64))
                 .collect(),
-            dashed: false,
+            stroke: Stroke::Markers,
             color: k,
         })
         .collect();
     let plot = Plot {
         stem: "robustness".into(),
-        title: format!("{}: error after settling, per plant variation (see robustness.md for the order)", s.name),
-        x_label: "variation (index into the table)".into(),
-        y_label: "log10(max position error / mm)".into(),
+        title: format!("{}: error after settling, per plant variation", s.name),
+        x_label: "max position error after settling (mm; 10 m = diverged)".into(),
+        y_label: "plant variation".into(),
         series,
-        equal_aspect: false,
-        marks: vec![],
+        log_x: true,
+        y_categories: variations.into_iter().rev().collect(),
+        ..Default::default()
     };
     let (_, svg) = plots::write(&plot, out)?;
     let html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>omnitrack: robustness of {name}</title>\
-         <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}}pre{{white-space:pre-wrap}}\
-         figure svg{{max-width:100%;height:auto}}</style></head><body><h1>Robustness: {name}</h1>\n<pre>{md}</pre>\n<figure>{svg}</figure>\n</body></html>\n",
+         <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}}\
+         table{{border-collapse:collapse}}td,th{{padding:3px 8px;text-align:right;border-bottom:1px solid #ddd}}\
+         td:first-child,th:first-child{{text-align:left}}figure svg{{max-width:100%;height:auto}}</style></head><body>\
+         <h1>Robustness: {name}</h1>\n{md}\n<figure>{svg}</figure>\n</body></html>\n",
         name = s.name,
-        md = md.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;"),
+        md = crate::report::markdown_html(&md),
         svg = fs::read_to_string(&svg)?
     );
     fs::write(out.join("report.html"), html)?;

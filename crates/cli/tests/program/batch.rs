@@ -183,6 +183,21 @@ fn batch_writes_runs_statistics_plots_and_a_report() {
     for p in ["cdf_rms_position_error_m.png", "hist_rms_position_error_m.svg", "report.html"] {
         assert!(out.join(p).is_file(), "{p}");
     }
+    // findings (reports): every figure against every varied key; the swept key's values told
+    // apart by colour; a histogram of bars with no empty legend; the table in words and units,
+    // to four figures, constants said once
+    for key in ["body_mass_kg", "friction_mu_t"] {
+        assert!(out.join(format!("rms_position_error_m_vs_{key}.svg")).is_file(), "{key}");
+    }
+    let by_mass = std::fs::read_to_string(out.join("rms_position_error_m_vs_body_mass_kg.svg")).unwrap();
+    assert!(by_mass.contains("friction.mu_t = 0.3") && by_mass.contains("friction.mu_t = 0.45"), "grouped by the sweep");
+    let hist = std::fs::read_to_string(out.join("hist_rms_position_error_m.svg")).unwrap();
+    assert!(hist.contains("rms position error (mm)") && hist.matches("<rect").count() >= 5, "bars, in mm");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let p50 = omnitrack_cli::report::sig4(batch::percentile(&rms, 50.0) * 1e3);
+    assert!(html.contains("<td>rms position error (mm)</td>") && html.contains(&format!("<td>{p50}</td>")), "{html}");
+    assert!(html.contains("The same in every run:") && html.contains("samples: 10001"), "{html}");
+    assert!(!html.contains("width=\"640\"") && !html.contains("rms_position_error_m</td>"), "{html}");
     // the same batch run again is the same table
     let again = bin()
         .arg("batch")

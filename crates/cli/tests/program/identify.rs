@@ -96,6 +96,14 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         let r2 = id["r2_holdout"][axis].as_f64().unwrap();
         assert!(r2 > 0.98, "held-out R^2 in {axis}: {r2}");
     }
+    // findings (reports): identify writes a report: the fit's quality, the matrices against the
+    // file's, each entry's ratio to the file's as a picture
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let r2x = omnitrack_cli::report::sig4(id["r2_holdout"]["x"].as_f64().unwrap());
+    assert!(html.contains("held-out R² of x") && html.contains(&r2x), "{html}");
+    assert!(html.contains("G<sup>-1</sup> E (1/s)") && html.contains("fit_over_guess.svg"), "{html}");
+    assert!(!html.contains("e-16") && !html.contains("e-14"), "round-off residue shown as 0: {html}");
+    assert!(std::fs::read_to_string(out.join("fit_over_guess.svg")).unwrap().contains("[3,4]"));
     // findings 7: the same log with its time axis stretched 1000 times, or a 600 s pause in
     // it, exited 0 with a fit that held nothing (R^2 -1e8 and 0.35): refused, nothing written
     let log = std::fs::read_to_string(run.join("measurements.csv")).unwrap();

@@ -57,6 +57,9 @@ fn plan_writes_the_table_the_plots_and_the_summary_and_every_sample_is_inside_th
     let d = j["duration_s"].as_f64().unwrap();
     assert!(d > 1.0 && d < 3.0, "{j}");
     assert_eq!(j, serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap());
+    // findings (reports): plan writes a report, its summary in words and units, its plots
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("max voltage use") && html.contains("peak speed (m/s)") && html.contains("plan_limits.svg"), "{html}");
     for stem in ["plan_speed", "plan_limits", "plan_voltages", "plan_path"] {
         let png = std::fs::read(out.join(format!("{stem}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png");

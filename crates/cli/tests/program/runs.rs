@@ -17,7 +17,14 @@ pub(crate) fn text(o: &Output) -> (String, String) {
 }
 
 pub(crate) fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
-    for stem in ["velocity_errors", "path", "tracking_errors", "voltages"] {
+    // a run that follows no reference (an open-loop schedule) plots what the body did instead
+    let open_loop = dir.join("displacement.png").exists();
+    let stems = if open_loop {
+        ["velocities", "path", "displacement", "voltages"]
+    } else {
+        ["velocity_errors", "path", "tracking_errors", "voltages"]
+    };
+    for stem in stems {
         let png = std::fs::read(dir.join(format!("{stem}.png"))).unwrap();
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
         assert!(png.len() > 10_000, "{stem}.png has content");
@@ -582,6 +589,39 @@ fn tick_labels_never_read_minus_zero_and_fit_the_span() {
     assert_eq!(tick(0.3, 0.48), "0.300");
     assert_eq!(tick(1500.0, 4000.0), "1500");
     assert_eq!(tick(2e-4, 1e-3), "0.00020");
+}
+
+/// A polyline that turns back on itself is drawn in pieces: a thick line's mitred corner at a
+/// reversal drew a voltage use of 0.99 up to about 1.03 in `plan_limits.png`.
+#[test]
+fn plan_limits_corners_above_the_data_are_gone() {
+    use omnitrack_cli::plots::pieces;
+    let zigzag: Vec<(f64, f64)> = (0..6).map(|i| (i as f64 * 0.01, if i % 2 == 0 { 0.95 } else { 0.99 })).collect();
+    let parts = pieces(&zigzag, (1000.0, 1000.0));
+    assert_eq!(parts.len(), 5, "{parts:?}");
+    // every piece turns less than 100 degrees at each inner point, and the pieces share ends
+    for w in parts.windows(2) {
+        assert_eq!(w[0].last(), w[1].first());
+    }
+    // a smooth curve stays one piece
+    let smooth: Vec<(f64, f64)> = (0..50).map(|i| (i as f64 * 0.1, (i as f64 * 0.1).sin())).collect();
+    assert_eq!(pieces(&smooth, (100.0, 100.0)).len(), 1);
+}
+
+/// The open-loop launch follows no reference: its report plots what the body did and how
+/// far it went, not "velocity errors" against a reference that does not exist.
+#[test]
+fn open_loop_launch_velocity_error_plot_is_gone() {
+    let out = tmp("launch-plots");
+    let o = bin().arg("run").arg(repo().join("configs/scenarios/launch_open_loop.toml")).arg("--out").arg(&out).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    for stem in ["velocities", "displacement", "path", "voltages", "wheel_slip"] {
+        assert!(out.join(format!("{stem}.svg")).is_file(), "{stem}");
+    }
+    for stem in ["velocity_errors", "tracking_errors"] {
+        assert!(!out.join(format!("{stem}.svg")).exists(), "{stem}");
+    }
+    assert!(!std::fs::read_to_string(out.join("path.svg")).unwrap().contains("desired"));
 }
 
 /// A voltage limit of 9e307 V made the voltage plot's axis span overflow and its ticks loop

@@ -15,7 +15,24 @@ COMMANDS = {
     "fig7": (["reproduce", "fig7"], ["report.html"]),
     "ros2": (["run", str(CONFIGS / "scenarios/ros2.toml")], ["report.html"]),
     "p2p": (["run", str(CONFIGS / "scenarios/p2p.toml")], ["report.html"]),
-    "batch": (["batch", str(CONFIGS / "scenarios/fig5.toml"), "--vary", "body.mass_kg=uniform:18:24", "--runs", "12", "--seed", "1"], ["report.html"]),
+    "batch": (
+        ["batch", str(CONFIGS / "scenarios/fig5.toml"), "--vary", "body.mass_kg=uniform:18:24", "--vary", "friction.mu_t=list:0.3,0.45"]
+        + ["--runs", "12", "--seed", "1"],
+        ["report.html"],
+    ),
+    "plan": (["plan", str(CONFIGS / "scenarios/p2p.toml")], ["report.html"]),
+    "launch": (["run", str(CONFIGS / "scenarios/launch_open_loop.toml")], ["report.html"]),
+    "robustness": (["study", "robustness", str(CONFIGS / "scenarios/fig5.toml")], ["report.html"]),
+    # identify's report needs a log: the experiment, run, then identified ({prev} is the
+    # previous step's output folder)
+    "identify": (
+        [
+            ["experiment", "sysid", str(CONFIGS / "robots/paper.toml"), "--room-m", "2"],
+            ["run", "{prev}/sysid.toml"],
+            ["identify", "{prev}/measurements.csv", "--robot", str(CONFIGS / "robots/paper.toml"), "--fix", "body.mass_kg=20"],
+        ],
+        ["report.html"],
+    ),
 }
 
 CHECK = """
@@ -31,10 +48,15 @@ return {width: w, scroll: document.documentElement.scrollWidth, imgs: imgs, svgs
 def written(tmp_path_factory):
     out = {}
     for name, (args, reports) in COMMANDS.items():
-        d = tmp_path_factory.mktemp(name) / "out"
-        r = subprocess.run([str(program()), *args, "--out", str(d)], capture_output=True, text=True)
-        assert r.returncode == 0, f"{name}: {r.stderr}"
-        out[name] = [d / rep for rep in reports]
+        steps = args if isinstance(args[0], list) else [args]
+        prev = None
+        for k, step in enumerate(steps):
+            d = tmp_path_factory.mktemp(f"{name}{k}") / "out"
+            step = [a.replace("{prev}", str(prev)) for a in step]
+            r = subprocess.run([str(program()), *step, "--out", str(d)], capture_output=True, text=True)
+            assert r.returncode == 0, f"{name}: {r.stderr}"
+            prev = d
+        out[name] = [prev / rep for rep in reports]
     return out
 
 
