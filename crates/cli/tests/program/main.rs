@@ -21,6 +21,7 @@ mod firmware;
 mod identify;
 mod output;
 mod plan;
+mod readme;
 mod ros2;
 mod runs;
 mod view;

@@ -154,6 +154,10 @@ fn an_infeasible_reference_gets_the_fastest_feasible_time_scaling_of_its_path_pr
     assert_eq!(o.status.code(), Some(1), "{se}");
     assert!(se.contains("or plan it: the same path time-scaled within 24 V takes"), "{se}");
     assert!(se.contains("kind = \"path\", shape = \"line\""), "{se}");
+    // findings (README numbers): docs/PLANNING.md quotes the time this prints
+    let t = se.split("within 24 V takes ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+    let doc = std::fs::read_to_string(repo().join("docs/PLANNING.md")).unwrap();
+    assert!(doc.contains(&format!("takes\n{t}")) || doc.contains(&format!("takes {t}")), "docs/PLANNING.md should quote {t}");
 }
 
 #[test]

@@ -16,6 +16,33 @@ pub(crate) fn text(o: &Output) -> (String, String) {
     (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
 }
 
+/// A number as a page of docs/ quotes it, against what the program wrote: equal when
+/// rounded to as many decimals as the page gives.
+pub(crate) fn quoted(page: &str, text: &str, value: f64) {
+    let doc = std::fs::read_to_string(repo().join("docs").join(page)).unwrap();
+    let decimals = text.split('.').nth(1).map_or(0, |d| d.len());
+    let shown = format!("{value:.decimals$}");
+    assert_eq!(shown, text, "docs/{page} quotes {text}; the program gives {value}");
+    assert!(doc.contains(text), "docs/{page} should quote {text}");
+}
+
+/// The numbers of a row of a table in `page` whose first cell contains `label`: each cell's
+/// leading number as written.
+pub(crate) fn table_row(page: &str, label: &str) -> Vec<String> {
+    let doc = std::fs::read_to_string(repo().join("docs").join(page)).unwrap();
+    let row = doc
+        .lines()
+        .find(|l| l.starts_with('|') && l.split('|').nth(1).is_some_and(|c| c.contains(label)))
+        .unwrap_or_else(|| panic!("docs/{page}: no row {label}"));
+    row.split('|')
+        .skip(2)
+        .filter_map(|c| {
+            let n: String = c.trim().trim_start_matches("**").chars().take_while(|ch| ch.is_ascii_digit() || *ch == '.').collect();
+            (!n.is_empty()).then_some(n)
+        })
+        .collect()
+}
+
 pub(crate) fn check_outputs(dir: &Path, wheels: usize) -> serde_json::Value {
     // a run that follows no reference (an open-loop schedule) plots what the body did instead
     let open_loop = dir.join("displacement.png").exists();
@@ -67,6 +94,11 @@ fn reproduce_fig5_writes_log_summary_plots_and_report() {
     assert_eq!(s["saturated_fraction"].as_f64().unwrap(), 0.0);
     let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 10_001, "header + one row per 1 ms period + the final sample");
+    // findings (README numbers): what docs/FIGURES.md says of Fig. 5 is what this run gives
+    let mm = |k: &str| s[k].as_f64().unwrap() * 1e3;
+    quoted("FIGURES.md", "31.4", mm("max_position_error_m"));
+    quoted("FIGURES.md", "0.05", mm("final_position_error_m"));
+    quoted("FIGURES.md", "10.7", s["peak_voltage_v"].as_f64().unwrap());
     // and with the feedback a real robot has: the tracking error of the true state, in the report
     let f = check_outputs(&out.join("fused"), 4);
     assert!(f["rms_position_error_m"].as_f64().unwrap() < 1.5 * s["rms_position_error_m"].as_f64().unwrap(), "{f}");
@@ -340,6 +372,21 @@ fn reproduce_fig7_runs_both_controllers_on_the_slipping_plant_and_compares_them(
     for stem in ["x_t", "y_t", "heading_t"] {
         assert!(out.join(format!("{stem}.svg")).exists());
     }
+    // findings (README numbers: Fig. 7 14.73 against 14.70 mm, …): docs/FIGURES.md's table is
+    // what these runs give, each cell to the decimals it shows
+    for run in ["no-slip", "consistent", "consistent-fused", "slip-aware", "slip-aware-fused"] {
+        let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join(run).join("summary.json")).unwrap()).unwrap();
+        let cells = table_row("FIGURES.md", &format!("`{run}`"));
+        let got = [
+            s["after_obstacle"]["peak_lateral_deviation_m"].as_f64().unwrap() * 1e3,
+            s["max_heading_error_rad"].as_f64().unwrap(),
+            s["final_position_error_m"].as_f64().unwrap() * 1e3,
+        ];
+        assert_eq!(cells.len(), 3, "{run}: {cells:?}");
+        for (c, v) in cells.iter().zip(got) {
+            quoted("FIGURES.md", c, v);
+        }
+    }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("As measured") && html.contains("no-slip/report.html"));
     assert!(html.contains("Feedback like the real robot's") && html.contains("consistent-fused/report.html"));
@@ -526,6 +573,29 @@ fn the_robustness_study_writes_its_table_plot_and_report() {
     assert!(row("friction x0", "ctlc") > 0.1, "{csv}");
     assert!(row("friction x0", "slip-aware") < 4e-3, "{csv}");
     assert!(so.contains("| friction x0 |"), "{so}");
+}
+
+/// Findings (README numbers: the retuned CTLC "2.1 rad" against 2.41): what docs/FIGURES.md
+/// says of the Fig. 7 robustness study is what the study gives.
+#[test]
+fn robustness_numbers_in_figures_md_are_the_studys() {
+    let out = tmp("robustness7");
+    let o = bin()
+        .args(["study", "robustness"])
+        .arg(repo().join("configs/scenarios/fig7_slip_aware.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    let csv = std::fs::read_to_string(out.join("robustness.csv")).unwrap();
+    let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect();
+    let worst_heading = |c: &str| rows.iter().filter(|r| r[1] == c).map(|r| r[3].parse::<f64>().unwrap()).fold(0.0, f64::max);
+    quoted("FIGURES.md", "2.41", worst_heading("ctlc-retuned-4x"));
+    quoted("FIGURES.md", "0.061", worst_heading("slip-aware"));
+    let at = |v: &str, c: &str| rows.iter().find(|r| r[1] == c && r[0] == v).map(|r| r[2].parse::<f64>().unwrap() * 1e3).unwrap();
+    quoted("FIGURES.md", "93.6", at("mass x0.7", "slip-aware"));
+    quoted("FIGURES.md", "16.9", at("mass x0.7", "ctlc-retuned-4x"));
 }
 
 #[test]

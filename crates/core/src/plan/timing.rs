@@ -223,8 +223,16 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
             return cap;
         }
         hi = hi.min(cap);
-        while hi - lo > T::lit(1e-7) * hi {
+        // to 1e-7 of the speed, at most 200 halvings: below the smallest float the midpoint is
+        // an end (lo = 0, hi = 5e-324 gave mid = 0 = lo for ever, a plan that never ended)
+        for _ in 0..200 {
+            if hi - lo <= T::lit(1e-7) * hi {
+                break;
+            }
             let mid = (lo + hi) / T::lit(2.0);
+            if mid <= lo || mid >= hi {
+                break;
+            }
             if ok(mid) {
                 lo = mid;
             } else {

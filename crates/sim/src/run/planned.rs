@@ -188,7 +188,8 @@ pub fn point_to_point(
 pub const PLAN_TOLERANCE: f64 = 0.02;
 
 /// Samples per plan the audit of [`checked`] takes (at least one per millisecond for moves
-/// shorter than 20 s).
+/// shorter than 20 s, and never more: a move of days once took one per millisecond, billions,
+/// and the allocation aborted the process).
 const AUDIT_SAMPLES: f64 = 20_000.0;
 
 /// `plan`, if it stays within its limits at every sample (its voltage and every wheel's
@@ -202,7 +203,7 @@ pub fn checked(robot: &RobotSpec, plan: Planned) -> Result<Planned, ScenarioErro
             "the plan takes {duration:.3e} s: the robot cannot move it within its limits (a floor with no grip, a motor with no torque?)"
         )));
     }
-    let dt = (duration / AUDIT_SAMPLES).clamp(1e-9, 1e-3);
+    let dt = (duration / AUDIT_SAMPLES).max(1e-9);
     let rows = audit(robot, &plan, duration, dt, plan.limits)?;
     let worst = |f: &dyn Fn(&PlanRow) -> f64| {
         rows.iter().map(|r| (f(r), r.t_s)).fold((f64::NEG_INFINITY, 0.0), |a, b| if b.0 > a.0 || b.0.is_nan() { b } else { a })
