@@ -439,7 +439,7 @@ pub fn plots(table: &Table, scenario: &str) -> Vec<Plot> {
             title: format!("{scenario}: {words}, {n} runs"),
             x_label: label.clone(),
             y_label: "fraction of runs at or below".into(),
-            series: vec![Series { name: String::new(), points: cdf, stroke: Stroke::Solid, color: 0 }],
+            series: vec![Series::solid(String::new(), cdf, 0)],
             marks: vec![(percentile(&v, 50.0), "median".into()), (percentile(&v, 95.0), "95th percentile".into())],
             log_x: log,
             ..Default::default()

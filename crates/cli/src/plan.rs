@@ -10,7 +10,7 @@ use omnitrack_sim::{Scenario, TrajectorySpec};
 use serde_json::json;
 
 use crate::output::Staging;
-use crate::plots::{self, Plot, Series, Stroke};
+use crate::plots::{self, Plot, Series};
 
 /// Samples of the plan: one per millisecond, at most this many.
 const MAX_ROWS: usize = 200_000;
@@ -123,18 +123,11 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
     let full = 1.0 / (1.0 - p.limits.margin);
     let n = rows.first().map_or(0, |r| r.voltages_v.len());
     let usable_v = (1.0 - p.limits.margin) * p.limits.voltage_limit_v;
-    let mut voltages: Vec<Series> = (0..n)
-        .map(|i| Series { name: format!("u{}", i + 1), points: line(&|r| r.voltages_v[i]), stroke: Stroke::Solid, color: i % 7 })
-        .collect();
-    voltages.push(Series {
-        name: format!("+/-{} V supply", p.limits.voltage_limit_v),
-        points: flat(p.limits.voltage_limit_v),
-        stroke: Stroke::Dashed,
-        color: 7,
-    });
-    voltages.push(Series { name: String::new(), points: flat(-p.limits.voltage_limit_v), stroke: Stroke::Dashed, color: 7 });
-    voltages.push(Series { name: format!("+/-{usable_v:.1} V planned within"), points: flat(usable_v), stroke: Stroke::Dashed, color: 6 });
-    voltages.push(Series { name: String::new(), points: flat(-usable_v), stroke: Stroke::Dashed, color: 6 });
+    let mut voltages: Vec<Series> = (0..n).map(|i| Series::solid(format!("u{}", i + 1), line(&|r| r.voltages_v[i]), i % 7)).collect();
+    voltages.push(Series::dashed(format!("+/-{} V supply", p.limits.voltage_limit_v), flat(p.limits.voltage_limit_v), 7));
+    voltages.push(Series::dashed(String::new(), flat(-p.limits.voltage_limit_v), 7));
+    voltages.push(Series::dashed(format!("+/-{usable_v:.1} V planned within"), flat(usable_v), 6));
+    voltages.push(Series::dashed(String::new(), flat(-usable_v), 6));
     vec![
         Plot {
             stem: "plan_speed".into(),
@@ -142,16 +135,9 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             x_label: "time t (s)".into(),
             y_label: "speed (m/s; rad/s for rotation)".into(),
             series: vec![
-                Series {
-                    name: "|v| translation (m/s)".into(),
-                    points: line(&|r| r.reference.velocity_world.xy().norm()),
-                    stroke: Stroke::Solid,
-                    color: 0,
-                },
-                Series { name: "omega (rad/s)".into(), points: line(&|r| r.reference.velocity_world.z), stroke: Stroke::Solid, color: 2 },
+                Series::solid("|v| translation (m/s)", line(&|r| r.reference.velocity_world.xy().norm()), 0),
+                Series::solid("omega (rad/s)", line(&|r| r.reference.velocity_world.z), 2),
             ],
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         },
         Plot {
@@ -160,18 +146,11 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             x_label: "time t (s)".into(),
             y_label: "use of the limit".into(),
             series: vec![
-                Series { name: "voltage, worst wheel".into(), points: line(&|r| r.voltage_use), stroke: Stroke::Solid, color: 0 },
-                Series {
-                    name: "traction, worst wheel".into(),
-                    points: line(&|r| r.traction_use.iter().copied().fold(0.0, f64::max)),
-                    stroke: Stroke::Solid,
-                    color: 1,
-                },
-                Series { name: "planned within".into(), points: flat(1.0), stroke: Stroke::Dashed, color: 6 },
-                Series { name: "supply / grip".into(), points: flat(full), stroke: Stroke::Dashed, color: 7 },
+                Series::solid("voltage, worst wheel", line(&|r| r.voltage_use), 0),
+                Series::solid("traction, worst wheel", line(&|r| r.traction_use.iter().copied().fold(0.0, f64::max)), 1),
+                Series::dashed("planned within", flat(1.0), 6),
+                Series::dashed("supply / grip", flat(full), 7),
             ],
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         },
         Plot {
@@ -180,8 +159,6 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             x_label: "time t (s)".into(),
             y_label: "voltage (V)".into(),
             series: voltages,
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         },
         Plot {
@@ -189,14 +166,8 @@ fn plan_plots(name: &str, p: &Planned, rows: &[PlanRow]) -> Vec<Plot> {
             title: format!("{name}: planned path"),
             x_label: "x (m)".into(),
             y_label: "y (m)".into(),
-            series: vec![Series {
-                name: "plan".into(),
-                points: rows.iter().map(|r| (r.reference.pose_world.x, r.reference.pose_world.y)).collect(),
-                stroke: Stroke::Solid,
-                color: 0,
-            }],
+            series: vec![Series::solid("plan", rows.iter().map(|r| (r.reference.pose_world.x, r.reference.pose_world.y)).collect(), 0)],
             equal_aspect: true,
-            marks: vec![],
             ..Default::default()
         },
     ]

@@ -479,17 +479,10 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
             x_label: "time t (s)".into(),
             y_label: "V - V_d  (m/s; rad/s for omega)".into(),
             series: vec![
-                Series { name: "V_x - V_x,d (m/s)".into(), points: against(&t, &diff("vx", "vx_d")?), stroke: Stroke::Solid, color: 0 },
-                Series { name: "V_y - V_y,d (m/s)".into(), points: against(&t, &diff("vy", "vy_d")?), stroke: Stroke::Solid, color: 1 },
-                Series {
-                    name: "omega - omega_d (rad/s)".into(),
-                    points: against(&t, &diff("omega", "omega_d")?),
-                    stroke: Stroke::Solid,
-                    color: 2,
-                },
+                Series::solid("V_x - V_x,d (m/s)", against(&t, &diff("vx", "vx_d")?), 0),
+                Series::solid("V_y - V_y,d (m/s)", against(&t, &diff("vy", "vy_d")?), 1),
+                Series::solid("omega - omega_d (rad/s)", against(&t, &diff("omega", "omega_d")?), 2),
             ],
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         });
         plots.push(Plot {
@@ -498,11 +491,10 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
             x_label: "x (m)".into(),
             y_label: "y (m)".into(),
             series: vec![
-                Series { name: "robot".into(), points: against(&col(log, "x")?, &col(log, "y")?), stroke: Stroke::Solid, color: 0 },
-                Series { name: "desired".into(), points: against(&col(log, "x_d")?, &col(log, "y_d")?), stroke: Stroke::Dashed, color: 1 },
+                Series::solid("robot", against(&col(log, "x")?, &col(log, "y")?), 0),
+                Series::dashed("desired", against(&col(log, "x_d")?, &col(log, "y_d")?), 1),
             ],
             equal_aspect: true,
-            marks: vec![],
             ..Default::default()
         });
         plots.push(Plot {
@@ -511,35 +503,21 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
             x_label: "time t (s)".into(),
             y_label: "error (mm; mrad for theta)".into(),
             series: vec![
-                Series { name: "e_x (mm)".into(), points: against(&t, &milli(&col(log, "ex")?)), stroke: Stroke::Solid, color: 0 },
-                Series { name: "e_y (mm)".into(), points: against(&t, &milli(&col(log, "ey")?)), stroke: Stroke::Solid, color: 1 },
-                Series {
-                    name: "e_theta (mrad)".into(),
-                    points: against(&t, &milli(&col(log, "etheta")?)),
-                    stroke: Stroke::Solid,
-                    color: 2,
-                },
+                Series::solid("e_x (mm)", against(&t, &milli(&col(log, "ex")?)), 0),
+                Series::solid("e_y (mm)", against(&t, &milli(&col(log, "ey")?)), 1),
+                Series::solid("e_theta (mrad)", against(&t, &milli(&col(log, "etheta")?)), 2),
             ],
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         });
     }
     let mut series: Vec<Series> = (1..=wheels)
-        .map(|i| {
-            Ok(Series { name: format!("u{i}"), points: against(&t, &col(log, &format!("u{i}"))?), stroke: Stroke::Solid, color: i - 1 })
-        })
+        .map(|i| Ok(Series::solid(format!("u{i}"), against(&t, &col(log, &format!("u{i}"))?), i - 1)))
         .collect::<Result<_>>()?;
     // a limit far past any supply (1e307 V) is drawn as none: it would flatten the voltages
     if limit_v.is_finite() && limit_v <= 1e6 {
         let (a, b) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0));
-        series.push(Series {
-            name: format!("+/-{limit_v} V limit"),
-            points: vec![(a, limit_v), (b, limit_v)],
-            stroke: Stroke::Dashed,
-            color: 7,
-        });
-        series.push(Series { name: String::new(), points: vec![(a, -limit_v), (b, -limit_v)], stroke: Stroke::Dashed, color: 7 });
+        series.push(Series::dashed(format!("+/-{limit_v} V limit"), vec![(a, limit_v), (b, limit_v)], 7));
+        series.push(Series::dashed(String::new(), vec![(a, -limit_v), (b, -limit_v)], 7));
     }
     plots.push(Plot {
         stem: "voltages".into(),
@@ -547,8 +525,6 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
         x_label: "time t (s)".into(),
         y_label: "armature voltage u (V)".into(),
         series,
-        equal_aspect: false,
-        marks: vec![],
         ..Default::default()
     });
     if log.column("x_hat").is_some() {
@@ -558,27 +534,10 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
             x_label: "time t (s)".into(),
             y_label: "estimate error (mm; mrad for theta)".into(),
             series: vec![
-                Series {
-                    name: "x_hat - x (mm)".into(),
-                    points: against(&t, &milli(&diff("x_hat", "x")?)),
-                    stroke: Stroke::Solid,
-                    color: 0,
-                },
-                Series {
-                    name: "y_hat - y (mm)".into(),
-                    points: against(&t, &milli(&diff("y_hat", "y")?)),
-                    stroke: Stroke::Solid,
-                    color: 1,
-                },
-                Series {
-                    name: "theta_hat - theta (mrad)".into(),
-                    points: against(&t, &milli(&diff("theta_hat", "theta")?)),
-                    stroke: Stroke::Solid,
-                    color: 2,
-                },
+                Series::solid("x_hat - x (mm)", against(&t, &milli(&diff("x_hat", "x")?)), 0),
+                Series::solid("y_hat - y (mm)", against(&t, &milli(&diff("y_hat", "y")?)), 1),
+                Series::solid("theta_hat - theta (mrad)", against(&t, &milli(&diff("theta_hat", "theta")?)), 2),
             ],
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         });
         plots.push(Plot {
@@ -586,29 +545,13 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
             title: format!("{scenario}: odometry slip signal (least-squares residual)"),
             x_label: "time t (s)".into(),
             y_label: "residual |V_w - J J+ V_w| (m/s)".into(),
-            series: vec![Series {
-                name: "slip signal".into(),
-                points: against(&t, &col(log, "slip_signal")?),
-                stroke: Stroke::Solid,
-                color: 0,
-            }],
-            equal_aspect: false,
-            marks: vec![],
+            series: vec![Series::solid("slip signal", against(&t, &col(log, "slip_signal")?), 0)],
             ..Default::default()
         });
     }
     if log.column("slip1").is_some() {
         let per_wheel = |prefix: &str| -> Result<Vec<Series>> {
-            (1..=wheels)
-                .map(|i| {
-                    Ok(Series {
-                        name: format!("wheel {i}"),
-                        points: against(&t, &col(log, &format!("{prefix}{i}"))?),
-                        stroke: Stroke::Solid,
-                        color: i - 1,
-                    })
-                })
-                .collect()
+            (1..=wheels).map(|i| Ok(Series::solid(format!("wheel {i}"), against(&t, &col(log, &format!("{prefix}{i}"))?), i - 1))).collect()
         };
         for (stem, title, label, prefix) in [
             ("wheel_slip", "longitudinal slip s = v_d - R w", "slip s (m/s)", "slip"),
@@ -621,8 +564,6 @@ pub fn standard(log: &Log, scenario: &str, wheels: usize, limit_v: f64, follows_
                 x_label: "time t (s)".into(),
                 y_label: label.into(),
                 series: per_wheel(prefix)?,
-                equal_aspect: false,
-                marks: vec![],
                 ..Default::default()
             });
         }
@@ -648,11 +589,11 @@ pub fn comparison(runs: &[(String, &Log)], scenario: &str) -> Result<Vec<Plot>> 
         let mut series = Vec::new();
         for (k, (label, log)) in runs.iter().enumerate() {
             let t = col(log, "t")?;
-            series.push(Series { name: label.clone(), points: against(&t, &col(log, col_name)?), stroke: Stroke::Solid, color: k });
+            series.push(Series::solid(label.clone(), against(&t, &col(log, col_name)?), k));
         }
         if let Some((_, log)) = runs.first() {
             let t = col(log, "t")?;
-            series.push(Series { name: "desired".into(), points: against(&t, &col(log, desired)?), stroke: Stroke::Dashed, color: 7 });
+            series.push(Series::dashed("desired", against(&t, &col(log, desired)?), 7));
         }
         plots.push(Plot {
             stem: stem.into(),
@@ -660,8 +601,6 @@ pub fn comparison(runs: &[(String, &Log)], scenario: &str) -> Result<Vec<Plot>> 
             x_label: "time t (s)".into(),
             y_label: format!("{col_name} ({unit})"),
             series,
-            equal_aspect: false,
-            marks: vec![],
             ..Default::default()
         });
     }

@@ -66,7 +66,7 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
     }
     let times = rows.iter().filter(|r| r.median_run_s.is_finite()).map(|r| r.median_run_s * 1e3);
     let (t0, t1) = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| (a.min(t), b.max(t)));
-    series.push(Series { name: "0.1 mm".into(), points: vec![(t0, 0.1), (t1, 0.1)], stroke: Stroke::Dashed, color: 7 });
+    series.push(Series::dashed("0.1 mm", vec![(t0, 0.1), (t1, 0.1)], 7));
     let plot = Plot {
         stem: "integrators".into(),
         title: format!("{}: integrator accuracy against cost", s.name),
