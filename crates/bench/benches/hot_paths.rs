@@ -112,6 +112,30 @@ fn fig5_closed_loop_10s_1khz(b: Bencher) {
     });
 }
 
+#[divan::bench(sample_count = 200)]
+fn fig5_bare_loop_10s_1khz(b: Bencher) {
+    // the floor under `fig5_closed_loop_10s_1khz`: the same reference, CTLC, plant steps and
+    // summary written as four lines, without the onboard period's checks or the loop's guards
+    let s = fig5();
+    let plant = ModelPlant::new(s.robot.model::<4>(ModelVariant::Consistent).unwrap());
+    let c = Ctlc::new(s.robot.model::<4>(ModelVariant::Consistent).unwrap(), CtlcGains::paper(), s.controller.limit).unwrap();
+    let x0 = ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
+    let steps = (s.duration_s / 1e-3).round() as usize;
+    b.bench_local(|| {
+        let mut x = x0;
+        let mut worst = 0.0f64;
+        for k in 0..=steps {
+            let t = k as f64 * 1e-3;
+            let est = Estimate { pose_world: plant.pose_world(&x), twist_body: plant.twist_body(&x) };
+            let r = s.trajectory.sample(t);
+            let cmd = c.update(&est, &r);
+            worst = worst.max(cmd.error_world.x * cmd.error_world.x + cmd.error_world.y * cmd.error_world.y);
+            x = plant.step(t, &x, &cmd.u, 1e-3);
+        }
+        black_box((x, worst))
+    });
+}
+
 #[divan::bench(sample_count = 200, sample_size = 5000)]
 fn sin_cos_f64(b: Bencher) {
     // the libm call every heading needs: the floor under the other figures
@@ -125,6 +149,31 @@ fn fig5_closed_loop_10s_1khz_c_baseline(b: Bencher) {
     let model = s.robot.model::<4>(omnitrack_core::ModelVariant::Consistent).unwrap();
     let c = omnitrack_baseline::Fig5C::new(&model, &omnitrack_core::CtlcGains::paper(), 24.0, 0.5, 0.8, 1e-3, 10.0);
     b.bench_local(|| black_box(c.run()));
+}
+
+/// One run of the shipped scenario `file` as `omnitrack batch` makes it: read from memory
+/// through the loader, built, the supply check (shared with the batch's other runs), the loop
+/// (its log kept only for an obstacle's figures), the summary as `summary.json` has it.
+fn batch_run(b: Bencher, file: &str) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios").join(file);
+    let files = omnitrack_cli::config::overrides::ScenarioFiles::read(&path).unwrap();
+    let checked = omnitrack_sim::SupplyCache::new();
+    b.bench_local(|| {
+        let out = omnitrack_cli::batch::run_one_checked(&files, &[], &checked);
+        assert!(matches!(out, omnitrack_cli::batch::Outcome::Done(_)));
+        black_box(out)
+    });
+}
+
+#[divan::bench(sample_count = 200)]
+fn fig5_batch_run(b: Bencher) {
+    batch_run(b, "fig5.toml");
+}
+
+#[divan::bench(sample_count = 20)]
+fn fig7_batch_run(b: Bencher) {
+    // Fig. 7 on the slipping plant, 4 s over the obstacle
+    batch_run(b, "fig7.toml");
 }
 
 /// The Fig. 7 slipping plant at cruise, with voltages near the cruise's.

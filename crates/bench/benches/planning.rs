@@ -46,6 +46,23 @@ fn point_to_point_from_a_moving_start(b: Bencher) {
     b.bench_local(|| black_box(PointToPoint::plan(&s, black_box(&start), &goal).unwrap().duration_s()));
 }
 
+#[divan::bench(sample_count = 20, sample_size = 1)]
+fn intercept_one_sighting(b: Bencher) {
+    // one sighting of intercept.toml's ball, half-way: the robot moving at 0.6 m/s, the ball
+    // at 0.5 m/s; a plan from a moving start to a moving goal, the meeting time's fixed point
+    // from the last plan's remaining 1 s
+    use omnitrack_core::plan::{Interceptor, MovingGoal, Sighting, Tolerance};
+    let goal = MovingGoal { position_m: [2.0, 1.0].into(), velocity_m_s: [-0.8, 0.0].into(), deceleration_m_s2: 0.3, heading_rad: 0.0 };
+    let start = State { pose: Vector3::new(0.3, 0.4, 0.0), twist: Vector3::new(0.1, 0.6, 0.0) };
+    let i = Interceptor::new(set(), &start, Sighting::of(&goal, 1.0), 0.0, Tolerance::default()).unwrap();
+    let seen = Sighting::of(&goal, 1.05);
+    b.bench_local(|| {
+        let mut i = i.clone();
+        let off = State { pose: start.pose + Vector3::new(0.05, 0.0, 0.0), twist: start.twist };
+        black_box(i.reference(1.05, black_box(&off), Some(seen)))
+    });
+}
+
 #[divan::bench(sample_count = 100, sample_size = 1)]
 fn time_scaling_a_100_point_circle(b: Bencher) {
     let s = set();

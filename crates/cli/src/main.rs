@@ -540,9 +540,27 @@ fn bench(path: &Path, repeat: usize, as_json: bool) -> Result<()> {
         bail!("--repeat must be at least 1");
     }
     let s = config::load_scenario(path)?;
-    let mut times = s.time_runs(repeat).with_context(|| format!("scenario `{}`", s.name))?;
+    // the loop alone, and the same scenario as one run of `omnitrack batch` does it (read from
+    // memory through the loader, built, supply-checked, run, its summary made; no figures
+    // written), alternating, so that both see the same machine
+    let files = config::overrides::ScenarioFiles::read(path)?;
+    let checked = omnitrack_sim::SupplyCache::new();
+    let mut times = Vec::with_capacity(repeat);
+    let mut batch_times = Vec::with_capacity(repeat);
+    for _ in 0..repeat {
+        times.extend(s.time_runs(1).with_context(|| format!("scenario `{}`", s.name))?);
+        let t0 = std::time::Instant::now();
+        let out = omnitrack_cli::batch::run_one_checked(&files, &[], &checked);
+        batch_times.push(t0.elapsed().as_secs_f64());
+        if let omnitrack_cli::batch::Outcome::Failed(e) = out {
+            bail!("scenario `{}` as a batch run: {e}", s.name);
+        }
+    }
     times.sort_by(f64::total_cmp);
-    let median = if times.len() % 2 == 1 { times[times.len() / 2] } else { 0.5 * (times[times.len() / 2 - 1] + times[times.len() / 2]) };
+    batch_times.sort_by(f64::total_cmp);
+    let median_of = |t: &[f64]| if t.len() % 2 == 1 { t[t.len() / 2] } else { 0.5 * (t[t.len() / 2 - 1] + t[t.len() / 2]) };
+    let median = median_of(&times);
+    let batch_median = median_of(&batch_times);
     let samples = (s.duration_s / s.timing.sample_period_s()).round();
     if as_json {
         println!(
@@ -556,6 +574,9 @@ fn bench(path: &Path, repeat: usize, as_json: bool) -> Result<()> {
                 "simulated_s": s.duration_s,
                 "control_periods": samples,
                 "median_per_period_s": median / samples,
+                "median_batch_run_s": batch_median,
+                "batch_overhead": batch_median / median - 1.0,
+                "batch_robot_steps_per_s": samples / batch_median,
             }))?
         );
     } else {
@@ -568,6 +589,12 @@ fn bench(path: &Path, repeat: usize, as_json: bool) -> Result<()> {
             times[0] * 1e3,
             times[times.len() - 1] * 1e3,
             median / samples * 1e9
+        );
+        println!(
+            "as one run of `omnitrack batch` (loaded, built, supply-checked, summarised): median {:.3} ms, {:+.1} % over the loop; {:.2} M control periods per second on one core",
+            batch_median * 1e3,
+            100.0 * (batch_median / median - 1.0),
+            samples / batch_median * 1e-6
         );
     }
     Ok(())

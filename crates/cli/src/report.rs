@@ -42,6 +42,9 @@ pub fn summary_json(scenario: &Scenario, result: &RunResult) -> serde_json::Valu
         obj.insert("sample_period_s".into(), json!(scenario.timing.sample_period_s()));
         obj.insert("preflight_peak_required_voltage_v".into(), json!(result.preflight.map(|p| p.peak_required_v)));
         obj.insert("warnings".into(), json!(result.warnings));
+        if let Some(i) = &result.intercept {
+            obj.insert("intercept".into(), json!(i));
+        }
         if let Some(n) = result.replans {
             obj.insert("replans".into(), json!(n));
         }

@@ -53,6 +53,7 @@ pub fn run_into_with(
             frames: frames.map(|f| &mut *f as &mut dyn omnitrack_sim::run::sink::FrameSink),
             progress: Some(&mut report),
             cancel: Some(&output::CANCEL),
+            supply_cache: None,
         })
         .with_context(|| format!("scenario `{}`", s.name))?;
     csv.flush().with_context(|| format!("writing {}", path.display()))?;

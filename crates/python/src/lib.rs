@@ -347,6 +347,7 @@ impl PySim {
             wheel_count,
             voltage_limit_v,
             replans: None,
+            intercept: None,
         };
         json_to_py(py, &omnitrack_cli::report::summary_json(&self.scenario, &r))
     }

@@ -58,6 +58,7 @@ pub use integrate::{Integrator, OdeState, rk4_step};
 pub use plant::slipping::{SlipLaw, SlipParams, SlipPlant, SlipState};
 pub use plant::terrain::{Obstacle, Patch, Push, Terrain};
 pub use plant::{ModelPlant, Plant, WheelReport};
+pub use run::SupplyCache;
 pub use run::closed_loop::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use run::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
 pub use run::log::{Log, LogRecorder};

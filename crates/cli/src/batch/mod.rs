@@ -13,7 +13,7 @@ use std::str::FromStr;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
-use omnitrack_sim::{PlantSpec, Rng, RunOptions};
+use omnitrack_sim::{PlantSpec, Rng, RunOptions, SupplyCache};
 use rayon::prelude::*;
 use serde_json::{Map, Value, json};
 
@@ -223,10 +223,12 @@ pub fn figures(summary: &Map<String, Value>) -> Vec<(String, f64)> {
 /// (None: every core), calling `done` after each run. Results in the order of `runs`.
 pub fn run_all(files: &ScenarioFiles, runs: &[Vec<Override>], threads: Option<usize>, done: &(dyn Fn() + Sync)) -> Result<Vec<Outcome>> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build().context("starting the batch's threads")?;
+    // runs that vary only the plant share one supply check (a third of a Fig. 5 run's time)
+    let checked = SupplyCache::new();
     Ok(pool.install(|| {
         runs.par_iter()
             .map(|o| {
-                let out = run_one(files, o);
+                let out = run_one_checked(files, o, &checked);
                 done();
                 out
             })
@@ -243,6 +245,12 @@ pub fn interrupted_rows_path(out: &Path) -> std::path::PathBuf {
 
 /// One run of a batch: its summary, as `summary.json` has it.
 pub fn run_one(files: &ScenarioFiles, overrides: &[Override]) -> Outcome {
+    run_one_checked(files, overrides, &SupplyCache::new())
+}
+
+/// [`run_one`] with the supply checks of earlier runs at hand (a run whose check is in
+/// `checked` skips it; one that is not adds its own).
+pub fn run_one_checked(files: &ScenarioFiles, overrides: &[Override], checked: &SupplyCache) -> Outcome {
     if output::cancelled() {
         return Outcome::NotRun;
     }
@@ -252,7 +260,7 @@ pub fn run_one(files: &ScenarioFiles, overrides: &[Override]) -> Outcome {
     };
     // the obstacle's figures are read from the log; other runs need none
     let obstacles = matches!(&s.plant, PlantSpec::Slipping { terrain, .. } if !terrain.obstacles.is_empty());
-    let options = RunOptions { record_log: obstacles, cancel: Some(&output::CANCEL), ..Default::default() };
+    let options = RunOptions { record_log: obstacles, cancel: Some(&output::CANCEL), supply_cache: Some(checked), ..Default::default() };
     match s.run(options) {
         Ok(r) => match crate::report::summary_json(&s, &r) {
             Value::Object(m) => Outcome::Done(m),

@@ -68,6 +68,8 @@ pub(super) enum TrajectoryFile {
         margin: f64,
         #[serde(default)]
         replan: Option<ReplanFile>,
+        #[serde(default)]
+        moving_goal: Option<MovingGoalFile>,
     },
     Path(Box<PathFile>),
     Twist(TwistFile),
@@ -132,6 +134,28 @@ mod twist_defaults {
     pub fn leash_rad() -> f64 {
         d().leash_rad
     }
+}
+
+/// `[trajectory.moving_goal]`: the goal (at `goal_pose` at the start) rolls on the floor, and
+/// the robot is told where it is this often.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct MovingGoalFile {
+    #[serde(deserialize_with = "omnitrack_sim::de::array")]
+    velocity_m_s: [f64; 2],
+    #[serde(default)]
+    deceleration_m_s2: f64,
+    #[serde(default = "default_sightings_hz")]
+    sightings_hz: f64,
+    #[serde(default = "default_true")]
+    replan: bool,
+}
+
+fn default_sightings_hz() -> f64 {
+    50.0
+}
+fn default_true() -> bool {
+    true
 }
 
 /// `[trajectory.replan]`: replan in the loop when the estimate is off the plan by more than
@@ -259,7 +283,7 @@ pub(super) fn trajectory_from(
                 StraightLine::new(start, *direction_rad, *speed_m_s, *ramp_s).map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?,
             )
         }
-        TrajectoryFile::PointToPoint { goal_pose, goal_twist, margin, replan } => {
+        TrajectoryFile::PointToPoint { goal_pose, goal_twist, margin, replan, moving_goal } => {
             let pose_keys = [("goal_pose[0]", "m", 1e5), ("goal_pose[1]", "m", 1e5), ("goal_pose[2]", "rad", 1e4)];
             let twist_keys = [("goal_twist[0]", "m/s", 100.0), ("goal_twist[1]", "m/s", 100.0), ("goal_twist[2]", "rad/s", 1e3)];
             let twist = goal_twist.unwrap_or_default();
@@ -288,8 +312,33 @@ pub(super) fn trajectory_from(
                     Some(omnitrack_core::plan::Tolerance { position_m: r.position_m, heading_rad: r.heading_rad, speed_m_s: r.speed_m_s })
                 }
             };
+            let Some(m) = moving_goal else {
+                return Ok(TrajectorySpec::Planned(
+                    planned::point_to_point(planner, start, goal, limits, tolerance).map_err(|e| invalid(f, e.to_string()))?,
+                ));
+            };
+            if goal_twist.is_some() {
+                return Err(invalid(f, "trajectory: a moving goal is met moving with it; goal_twist goes with a goal that stands"));
+            }
+            let keys = [
+                ("velocity_m_s[0]", m.velocity_m_s[0], "m/s", -100.0, 100.0),
+                ("velocity_m_s[1]", m.velocity_m_s[1], "m/s", -100.0, 100.0),
+            ];
+            for (k, v, unit, min, max) in keys
+                .into_iter()
+                .chain([("deceleration_m_s2", m.deceleration_m_s2, "m/s^2", 0.0, 100.0), ("sightings_hz", m.sightings_hz, "Hz", 0.1, 1e4)])
+            {
+                check(k, v, unit, Domain::Closed { min, max }).map_err(|e| range_err(f, "trajectory.moving_goal", e, 1.0, unit))?;
+            }
+            let goal = omnitrack_core::plan::MovingGoal {
+                position_m: goal.pose.xy(),
+                velocity_m_s: m.velocity_m_s.into(),
+                deceleration_m_s2: m.deceleration_m_s2,
+                heading_rad: goal.pose.z,
+            };
+            let moving = planned::Moving { goal, sightings_hz: m.sightings_hz, replan: m.replan };
             TrajectorySpec::Planned(
-                planned::point_to_point(planner, start, goal, limits, tolerance).map_err(|e| invalid(f, e.to_string()))?,
+                planned::intercept(planner, start, moving, limits, tolerance.unwrap_or_default()).map_err(|e| invalid(f, e.to_string()))?,
             )
         }
         TrajectoryFile::Path(p) => {

@@ -48,6 +48,35 @@ fn the_shipped_plans_end_at_their_goals_on_the_slipping_plant_within_24_v() {
 }
 
 #[test]
+fn the_shipped_interception_meets_the_rolling_ball_replanned_and_misses_it_planned_once() {
+    // intercept.toml: a ball rolling 0.8 m/s that slows at 0.3 m/s^2 (the robot predicts it at
+    // constant velocity), seen 20 times a second, on the slipping plant
+    let mut summaries = Vec::new();
+    for (name, edits) in [("intercept-replanned", &[][..]), ("intercept-once", &[("replan = true", "replan = false")][..])] {
+        let out = tmp(&format!("{name}-out"));
+        let o = bin().arg("run").arg(edited("intercept.toml", name, edits)).arg("--out").arg(&out).output().unwrap();
+        let (_, se) = text(&o);
+        assert!(o.status.success(), "{name}: {se}");
+        summaries.push(check_outputs(&out, 4));
+    }
+    let (re, once) = (&summaries[0], &summaries[1]);
+    let i = &re["intercept"];
+    // replanned: with the ball (2 cm, 0.05 rad, 0.1 m/s) before it stops at 2.67 s, and still
+    // with it at the end, where it lies; every period's reference followed within the supply:
+    // no period saturated, so each replanned motion was one the robot could follow
+    let met = i["met_at_s"].as_f64().expect("the replanned robot meets the ball");
+    assert!(met > 1.0 && met < 2.67, "met at {met} s");
+    assert!(i["final_miss_m"].as_f64().unwrap() < 0.005 && i["final_speed_miss_m_s"].as_f64().unwrap() < 0.01, "{i}");
+    assert!(re["replans"].as_u64().unwrap() >= 20, "{re}");
+    assert_eq!(re["saturated_fraction"].as_f64().unwrap(), 0.0, "{re}");
+    assert!(re["max_position_error_m"].as_f64().unwrap() < 0.02, "tracks its replanned reference: {re}");
+    // planned once, to where a ball at constant velocity would be: never with it
+    let j = &once["intercept"];
+    assert!(j["met_at_s"].is_null() && j["closest_m"].as_f64().unwrap() > 0.1, "{j}");
+    assert!(once.get("replans").is_none_or(|r| r.is_null()), "{once}");
+}
+
+#[test]
 fn plan_writes_the_table_the_plots_and_the_summary_and_every_sample_is_inside_the_limits() {
     let out = tmp("plan-out");
     let o = bin().arg("plan").arg(repo().join("configs/scenarios/p2p.toml")).arg("--out").arg(&out).arg("--json").output().unwrap();

@@ -1,13 +1,14 @@
 //! Motions the robot can follow: the feasible set of twists and accelerations under the
 //! motors' voltage and the floor's grip ([`feasible`]), geometric paths ([`path`]), their
 //! fastest time-scaling within that set ([`timing`]), the point-to-point planner built on both
-//! ([`point_to_point`]), its replanning in the loop ([`online`]) and the 1-D closed form it is
-//! checked against ([`bang_bang`]).
+//! ([`point_to_point`]), its replanning in the loop ([`online`]), moves that meet a moving goal
+//! ([`intercept`]) and the 1-D closed form it is checked against ([`bang_bang`]).
 //!
 //! No heap, `no_std`: a plan is a fixed grid of path speeds and times.
 
 pub mod bang_bang;
 pub mod feasible;
+pub mod intercept;
 pub mod online;
 pub mod path;
 pub mod point_to_point;
@@ -15,6 +16,7 @@ pub mod timing;
 
 pub use bang_bang::BangBang1d;
 pub use feasible::{Feasibility, FeasibleSet, FeasibleSetError, MotionLimits};
+pub use intercept::{Interceptor, MovingGoal, Sighting};
 pub use online::{Replanner, Tolerance};
 pub use path::{Bezier, CirclePath, Curve, Headed, Heading, Lemniscate, Path, PathPoint, Segment, Spline, SplineError, SplinePath};
 pub use point_to_point::PointToPoint;

@@ -84,11 +84,20 @@ pub trait Plant<const N: usize> {
     fn step(&self, t_s: f64, state: &Self::State, u: &SVector<f64, N>, h_s: f64) -> Self::State {
         rk4_step(|t, s: &Self::State| self.derivatives(t, s, u), t_s, state, h_s)
     }
+
+    /// [`Plant::step`] from a state whose heading's `(sin θ, cos θ)` the caller has already
+    /// computed (exactly `θ.sin_cos()`, so the step is the same to the bit). The default
+    /// ignores them.
+    #[inline]
+    fn step_from_heading(&self, t_s: f64, state: &Self::State, u: &SVector<f64, N>, h_s: f64, _sin_cos: (f64, f64)) -> Self::State {
+        self.step(t_s, state, u, h_s)
+    }
 }
 
 /// `(sin θ, cos θ)` from `(sin θ₀, cos θ₀)`, by the angle-addition formula with Taylor series
-/// for the small offset `δ = θ − θ₀`; a full `sin_cos` when `|δ| > 1/32`. For |δ| ≤ 1/32 the
-/// series' truncation error is below 1e-19, so this agrees with `θ.sin_cos()` to rounding.
+/// for the small offset `δ = θ − θ₀` (to δ⁵ for |δ| ≤ 1/512, to δ¹⁰ up to 1/32); a full
+/// `sin_cos` when `|δ| > 1/32`. The series' truncation error is below 1e-19, so this agrees
+/// with `θ.sin_cos()` to rounding.
 #[inline]
 pub(crate) fn sin_cos_near(theta: f64, theta0: f64, sin0: f64, cos0: f64) -> (f64, f64) {
     let d = theta - theta0;
@@ -96,8 +105,19 @@ pub(crate) fn sin_cos_near(theta: f64, theta0: f64, sin0: f64, cos0: f64) -> (f6
         return theta.sin_cos();
     }
     let d2 = d * d;
-    let sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
-    let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    if d.abs() <= 1.0 / 512.0 {
+        // a step's usual offset (ω h / 2 ≈ 3e-4 on Fig. 5): the next terms, δ⁷/5040 and
+        // δ⁶/720, are below 1e-19; a short chain of products is most of the step's latency
+        let sd = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0)));
+        let cd = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0));
+        return (sin0 * cd + cos0 * sd, cos0 * cd - sin0 * sd);
+    }
+    // the Taylor series in Horner form with its coefficients as products, not divisions:
+    // nine divisions a call (three calls a step) had been a third of the step's time
+    const S: [f64; 4] = [1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0];
+    const C: [f64; 5] = [1.0 / 2.0, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0];
+    let sd = d * (1.0 - d2 * S[0] * (1.0 - d2 * S[1] * (1.0 - d2 * S[2] * (1.0 - d2 * S[3]))));
+    let cd = 1.0 - d2 * C[0] * (1.0 - d2 * C[1] * (1.0 - d2 * C[2] * (1.0 - d2 * C[3] * (1.0 - d2 * C[4]))));
     (sin0 * cd + cos0 * sd, cos0 * cd - sin0 * sd)
 }
 
@@ -159,9 +179,13 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
     /// follow from the first by angle addition, `sin_cos_near`) and the voltages' part of
     /// the acceleration computed once, since they are held over the step.
     #[inline]
-    fn step(&self, _t_s: f64, x: &Vector6<f64>, u: &SVector<f64, N>, h: f64) -> Vector6<f64> {
+    fn step(&self, t_s: f64, x: &Vector6<f64>, u: &SVector<f64, N>, h: f64) -> Vector6<f64> {
+        self.step_from_heading(t_s, x, u, h, x[2].sin_cos())
+    }
+
+    #[inline]
+    fn step_from_heading(&self, _t_s: f64, x: &Vector6<f64>, u: &SVector<f64, N>, h: f64, (s0, c0): (f64, f64)) -> Vector6<f64> {
         let th0 = x[2];
-        let (s0, c0) = th0.sin_cos();
         let f = self.model.forced_acceleration(u);
         let u = &f;
         let k1 = self.derivatives_with(x, s0, c0, u);
@@ -202,7 +226,7 @@ mod tests {
         for k in 0..2000 {
             let th0 = -7.0 + 0.0071 * k as f64;
             let (s0, c0) = th0.sin_cos();
-            for d in [0.0, 1e-9, -3e-5, 2e-3, -0.02, 1.0 / 32.0, 0.2] {
+            for d in [0.0, 1e-9, -3e-5, 1.9e-3, -1.0 / 512.0, 2e-3, -0.02, 1.0 / 32.0, 0.2] {
                 let (s, c) = sin_cos_near(th0 + d, th0, s0, c0);
                 let (se, ce) = (th0 + d).sin_cos();
                 assert!((s - se).abs() < 4e-16 && (c - ce).abs() < 4e-16, "th0={th0} d={d}: {s} {se} / {c} {ce}");

@@ -73,6 +73,9 @@ pub struct Sample<'a, const N: usize> {
     pub pose_world: Vector3<f64>,
     /// True body twist.
     pub twist_body: Vector3<f64>,
+    /// `(sin θ, cos θ)` of the true heading `pose_world.z` (the loop computes them once a
+    /// period for the plant's step and for the observers).
+    pub heading_sin_cos: (f64, f64),
     /// The reference at `t_s`.
     pub reference: &'a Reference<f64>,
     /// The controller's output at `t_s`.
@@ -94,7 +97,7 @@ impl<const N: usize> Sample<'_, N> {
     /// the robot actually did, whatever the controller was shown.
     #[inline]
     pub fn true_error(&self) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
-        let (s, c) = self.pose_world.z.sin_cos();
+        let (s, c) = self.heading_sin_cos;
         let truth = Estimate { pose_world: self.pose_world, twist_body: self.twist_body };
         omnitrack_core::ctlc::tracking_error(c, s, &truth, self.reference)
     }
@@ -228,8 +231,23 @@ pub enum SimError {
 }
 
 /// What of a state no robot reaches, if anything: speed beyond 1 km/s, yaw rate beyond
-/// 10⁴ rad/s, a position 1000 km from the origin.
+/// 10⁴ rad/s, a position 1000 km from the origin. Checked every period, so the test compares
+/// squares and takes a root only to say what went wrong (two `hypot` calls a period had cost
+/// the Fig. 5 loop an eighth of its time).
+#[inline]
 pub(crate) fn unphysical(pose: &Vector3<f64>, twist: &Vector3<f64>) -> Option<String> {
+    let speed2 = twist.x * twist.x + twist.y * twist.y;
+    let distance2 = pose.x * pose.x + pose.y * pose.y;
+    // anything else (beyond, or NaN) is decided by the exact test below
+    if speed2 <= 1e6 && twist.z.abs() <= 1e4 && distance2 <= 1e12 {
+        return None;
+    }
+    unphysical_what(pose, twist)
+}
+
+#[cold]
+#[inline(never)]
+fn unphysical_what(pose: &Vector3<f64>, twist: &Vector3<f64>) -> Option<String> {
     let speed = twist.x.hypot(twist.y);
     if speed > 1e3 {
         Some(format!("the speed ({speed:.3e} m/s)"))
@@ -275,7 +293,12 @@ where
 /// [`simulate`] with the controller shown what `feedback` makes of the state (odometry, a
 /// fused estimate, …) instead of the truth. Only truth feedback works with a continuous
 /// controller: sensors sample at the control period.
+///
+/// Never inlined: each instantiation is a function of its own, in which the period, the plant's
+/// step and the observers are inlined (inlined into the runner, beside its other loops, they
+/// were not, and a batch's Fig. 5 run took 1.4× the loop alone).
 #[allow(clippy::too_many_arguments)]
+#[inline(never)]
 pub fn simulate_with<const N: usize, P, C, F, Tr, O>(
     plant: &P,
     controller: &mut C,
@@ -339,6 +362,7 @@ where
         if let Some(what) = unphysical(&pose, &twist) {
             return Err(SimError::Unphysical { t_s: t, what });
         }
+        let heading_sin_cos = pose.z.sin_cos();
         let plant_wheels = plant.wheel_speeds(&x);
         let measurements = feedback.sense(t, plant, &x);
         if let Some(m) = measurements {
@@ -348,8 +372,11 @@ where
         if let Some(why) = onboard.controller().0.failure() {
             return Err(SimError::Controller { t_s: t, why: why.to_string() });
         }
-        let Some(command) = out.command else { return Err(SimError::Diverged { t_s: t }) };
+        // borrowed, not moved out: a 184-byte copy a period was a tenth of the loop's time
+        let Some(command) = out.command.as_ref() else { return Err(SimError::Diverged { t_s: t }) };
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
+        // a controller that replans follows its own reference: the run is measured against it
+        let followed = onboard.controller().0.followed();
         observer.observe(&Sample {
             measurements,
             wheels: wheels.as_ref(),
@@ -358,8 +385,9 @@ where
             t_s: t,
             pose_world: pose,
             twist_body: twist,
-            reference: &out.reference,
-            command: &command,
+            heading_sin_cos,
+            reference: followed.as_ref().unwrap_or(&out.reference),
+            command,
             last: k == steps,
         });
         if k == steps {
@@ -370,7 +398,7 @@ where
         }
         match timing {
             ControlTiming::Sampled { integrator, .. } => {
-                x = hold_period(plant, integrator, substeps, t, period, &x, &command.u, &mut h_adaptive);
+                x = hold_period(plant, integrator, substeps, t, period, &x, &command.u, &mut h_adaptive, Some(heading_sin_cos));
             }
             ControlTiming::Continuous { .. } => {
                 let controller = &mut *onboard.controller_mut().0;
@@ -434,7 +462,8 @@ where
 
 /// Integrates `plant` over one control period `[t, t + period]` under voltages `u` held
 /// (zero-order hold) with `integrator`: `substeps` fixed steps, or adaptive steps starting
-/// from `h_adaptive` (updated to the step the next period should try).
+/// from `h_adaptive` (updated to the step the next period should try). `heading_sin_cos`:
+/// `(sin θ, cos θ)` of `x`'s heading, if the caller has them (exactly `θ.sin_cos()`).
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub(crate) fn hold_period<const N: usize, P: Plant<N>>(
@@ -446,12 +475,18 @@ pub(crate) fn hold_period<const N: usize, P: Plant<N>>(
     x: &P::State,
     u: &SVector<f64, N>,
     h_adaptive: &mut f64,
+    heading_sin_cos: Option<(f64, f64)>,
 ) -> P::State {
     let h = period / substeps as f64;
     let mut x = *x;
     match integrator {
         Integrator::Rk4 => {
-            for j in 0..substeps {
+            if let Some(sc) = heading_sin_cos {
+                x = plant.step_from_heading(t, &x, u, h, sc);
+            } else {
+                x = plant.step(t, &x, u, h);
+            }
+            for j in 1..substeps {
                 x = plant.step(t + j as f64 * h, &x, u, h);
             }
         }

@@ -44,6 +44,13 @@ pub trait Controller<const N: usize> {
         None
     }
 
+    /// The reference it followed in its last command, when it makes its own in place of the
+    /// one it is given (a replanner's); the loop's summary and log then measure the run
+    /// against it. `None` for the others.
+    fn followed(&self) -> Option<Reference<f64>> {
+        None
+    }
+
     /// The period's raw measurements, given before [`Controller::command`] when the loop has
     /// sensors (an external program estimates from them itself). Ignored by default.
     fn measure(&mut self, _measurements: &crate::sensing::sensors::Measurements<N>) {}

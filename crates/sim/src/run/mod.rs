@@ -20,3 +20,5 @@ pub mod sink;
 pub mod stepper;
 pub mod study;
 pub mod summary;
+
+pub use runner::SupplyCache;

@@ -5,7 +5,7 @@
 
 use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Lemniscate, Segment, Spline, SplinePath};
 use omnitrack_core::plan::point_to_point::State;
-use omnitrack_core::plan::{Ends, Timed, body_motion};
+use omnitrack_core::plan::{Ends, Interceptor, MovingGoal, Sighting, Timed, body_motion};
 use omnitrack_core::{Drive, FeasibleSet, ModelVariant, MotionLimits, PointToPoint, Reference, Trajectory};
 
 use crate::plant::slipping::SlipParams;
@@ -91,6 +91,21 @@ pub struct Online {
     pub goal: State<f64>,
     /// How far off the plan the robot may be before it is replanned.
     pub tolerance: omnitrack_core::plan::Tolerance<f64>,
+    /// A goal that moves, seen afresh this often and planned to each time
+    /// ([`omnitrack_core::plan::Interceptor`]); `goal` is then where it was at the start.
+    pub moving: Option<Moving>,
+}
+
+/// A moving goal and how often the robot is told where it is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moving {
+    /// How the goal moves (the world's truth; the robot predicts it at constant velocity).
+    pub goal: MovingGoal<f64>,
+    /// Sightings per second (a vision or AI stream's rate), Hz.
+    pub sightings_hz: f64,
+    /// Whether the move is planned afresh at each sighting (false: planned once, at the start,
+    /// to where a goal at constant velocity would be met).
+    pub replan: bool,
 }
 
 /// A planned motion: a move, or a time-scaled path of one of the shapes.
@@ -180,7 +195,31 @@ pub fn point_to_point(
         Ok(Motion::PointToPoint(Box::new(PointToPoint::plan(&set, &start, &goal).map_err(plan_err)?)))
     }
     let motion = crate::with_wheel_count!(robot.wheel_count(), at(robot, start, goal, limits), n => Err(ScenarioError::WheelCount(n)))?;
-    checked(robot, Planned { motion, limits, online: replan.map(|tolerance| Online { start, goal, tolerance }) })
+    checked(robot, Planned { motion, limits, online: replan.map(|tolerance| Online { start, goal, tolerance, moving: None }) })
+}
+
+/// The fastest move from `start` that meets the moving goal `moving` (with its heading, moving
+/// with it) for `robot` within `limits`: the first plan, to where a goal at constant velocity
+/// would be met, and (if `moving.replan`) the plan made afresh at each sighting in the loop.
+pub fn intercept(
+    robot: &RobotSpec,
+    start: State<f64>,
+    moving: Moving,
+    limits: PlanLimits,
+    tolerance: omnitrack_core::plan::Tolerance<f64>,
+) -> Result<Planned, ScenarioError> {
+    fn at<const N: usize>(r: &RobotSpec, start: State<f64>, m: &Moving, limits: PlanLimits) -> Result<Motion, ScenarioError> {
+        let set = feasible_set::<N>(r, limits)?;
+        let i = Interceptor::new(set, &start, Sighting::of(&m.goal, 0.0), m.goal.heading_rad, Default::default()).map_err(plan_err)?;
+        Ok(Motion::PointToPoint(Box::new(*i.plan().0)))
+    }
+    let motion = crate::with_wheel_count!(robot.wheel_count(), at(robot, start, &moving, limits), n => Err(ScenarioError::WheelCount(n)))?;
+    let g = &moving.goal;
+    let goal = State {
+        pose: nalgebra::Vector3::new(g.position_m.x, g.position_m.y, g.heading_rad),
+        twist: nalgebra::Vector3::new(g.velocity_m_s.x, g.velocity_m_s.y, 0.0),
+    };
+    checked(robot, Planned { motion, limits, online: Some(Online { start, goal, tolerance, moving: Some(moving) }) })
 }
 
 /// How far past its usable voltage or grip a returned plan may reach between the points it

@@ -12,11 +12,79 @@ use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulat
 use crate::run::controller::Controller;
 use crate::run::log::{Log, LogRecorder};
 use crate::run::measurements::MeasurementRecorder;
-use crate::run::preflight::check_supply;
-use crate::run::scenario::{PlantSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck};
-use crate::run::summary::SummaryAccumulator;
+use crate::run::preflight::{Infeasible, PreflightReport, check_supply};
+use crate::run::scenario::{
+    ControllerSpec, PlantSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck, TrajectorySpec,
+};
+use crate::run::summary::{GoalWatch, SummaryAccumulator};
 use crate::sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 use omnitrack_core::{Estimate, Trajectory};
+
+/// The supply checks of a batch's runs, kept: runs that differ only in what the check does not
+/// read (the plant's robot, the floor, the start, the sensors) share one check, and a run that
+/// changes the controller, its robot, the trajectory, the duration or the period gets its own.
+/// Shared by the batch's threads; it keeps the last 16 checks.
+#[derive(Debug, Default)]
+pub struct SupplyCache {
+    entries: std::sync::Mutex<Vec<(SupplyKey, Result<PreflightReport, Infeasible>)>>,
+}
+
+/// Everything [`check_supply`] (and its proposal) reads.
+#[derive(Debug, Clone, PartialEq)]
+struct SupplyKey {
+    controller: ControllerSpec,
+    robot: RobotSpec,
+    trajectory: TrajectorySpec,
+    duration_s: f64,
+    period_s: f64,
+}
+
+impl SupplyCache {
+    /// Nothing checked yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// How many checks it holds.
+    pub fn len(&self) -> usize {
+        self.entries.lock().map_or(0, |e| e.len())
+    }
+
+    /// Whether it holds none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn get_or_check(
+        &self,
+        s: &Scenario,
+        check: impl FnOnce() -> Result<PreflightReport, Infeasible>,
+    ) -> Result<PreflightReport, Infeasible> {
+        let key = SupplyKey {
+            controller: s.controller.clone(),
+            robot: s.controller.own_robot().unwrap_or(&s.robot).clone(),
+            trajectory: s.trajectory.clone(),
+            duration_s: s.duration_s,
+            period_s: s.timing.sample_period_s(),
+        };
+        // a poisoned lock (a run panicked) only costs the cache
+        if let Ok(entries) = self.entries.lock()
+            && let Some((_, found)) = entries.iter().find(|(k, _)| *k == key)
+        {
+            return found.clone();
+        }
+        let found = check();
+        if let Ok(mut entries) = self.entries.lock()
+            && !entries.iter().any(|(k, _)| *k == key)
+        {
+            if entries.len() == 16 {
+                let _oldest = entries.remove(0);
+            }
+            entries.push((key, found.clone()));
+        }
+        found
+    }
+}
 
 pub(crate) enum AnyPlant<const N: usize> {
     Model(Box<ModelPlant<N>>),
@@ -174,7 +242,7 @@ pub(crate) fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioEr
     };
     let mut controller = s.controller.build::<N>(&s.robot)?;
     if let crate::run::scenario::TrajectorySpec::Planned(p) = &s.trajectory
-        && p.online.is_some()
+        && p.online.as_ref().is_some_and(|o| o.moving.is_none_or(|m| m.replan))
     {
         let robot = s.controller.own_robot().unwrap_or(&s.robot);
         let inner = controller;
@@ -250,9 +318,13 @@ impl SpeedGuard {
 impl<const N: usize> Observer<N> for SpeedGuard {
     #[inline]
     fn observe(&mut self, s: &Sample<'_, N>) {
-        let v = s.twist_body.x.hypot(s.twist_body.y);
-        if v > self.bound_m_s && self.tripped.is_none() {
-            self.tripped = Some((s.t_s, v));
+        // squares: a root only when the guard trips (without obstacles the bound is +∞)
+        let v2 = s.twist_body.x * s.twist_body.x + s.twist_body.y * s.twist_body.y;
+        if v2 > self.bound_m_s * self.bound_m_s && self.tripped.is_none() {
+            let v = s.twist_body.x.hypot(s.twist_body.y);
+            if v > self.bound_m_s {
+                self.tripped = Some((s.t_s, v));
+            }
         }
     }
 
@@ -305,28 +377,31 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
     let preflight = match s.supply_check {
         SupplyCheck::Off => None,
         _ if controller.required_voltages(&s.trajectory.sample(0.0)).is_none() => None,
-        mode => match check_supply(&*controller, &s.trajectory, s.duration_s, s.timing.sample_period_s()) {
-            Ok(r) => Some(r),
-            Err(mut e) if mode == SupplyCheck::Warn => {
-                e.proposal = crate::run::planned::proposal(
-                    s.controller.own_robot().unwrap_or(&s.robot),
-                    &s.trajectory,
-                    s.duration_s,
-                    e.report.limit_v,
-                );
-                warnings.push(e.to_string());
-                Some(e.report)
+        mode => {
+            let check = || {
+                check_supply(&*controller, &s.trajectory, s.duration_s, s.timing.sample_period_s()).map_err(|mut e| {
+                    e.proposal = crate::run::planned::proposal(
+                        s.controller.own_robot().unwrap_or(&s.robot),
+                        &s.trajectory,
+                        s.duration_s,
+                        e.report.limit_v,
+                    );
+                    e
+                })
+            };
+            let checked = match options.supply_cache {
+                Some(cache) => cache.get_or_check(s, check),
+                None => check(),
+            };
+            match checked {
+                Ok(r) => Some(r),
+                Err(e) if mode == SupplyCheck::Warn => {
+                    warnings.push(e.to_string());
+                    Some(e.report)
+                }
+                Err(e) => return Err(e.into()),
             }
-            Err(mut e) => {
-                e.proposal = crate::run::planned::proposal(
-                    s.controller.own_robot().unwrap_or(&s.robot),
-                    &s.trajectory,
-                    s.duration_s,
-                    e.report.limit_v,
-                );
-                return Err(e.into());
-            }
-        },
+        }
     };
     let limit = controller.voltage_limit_v();
     let progress = Progress { report: &mut options.progress, cancel: options.cancel, every: 1000, count: 0, duration_s: s.duration_s };
@@ -341,7 +416,12 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
         Some((t_s, speed_m_s)) if stopped => Some(ScenarioError::ObstacleModel { t_s, speed_m_s, bound_m_s }),
         _ => None,
     };
-    let (summary, log) = with_plant!(&plant, |p| {
+    // a moving goal's figures: the true state against where the goal really is
+    let watch = match &s.trajectory {
+        crate::run::scenario::TrajectorySpec::Planned(p) => p.online.as_ref().and_then(|o| o.moving).map(|m| GoalWatch::new(m.goal)),
+        _ => None,
+    };
+    let (summary, log, intercept) = with_plant!(&plant, |p| {
         let x0 = initial(p, s);
         if keep.is_some() || options.stream_csv.is_some() || options.frames.is_some() {
             let mut rec = LogRecorder::<N>::new(wheels, estimates).keep_every(keep);
@@ -353,9 +433,9 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
                 _ => None,
             };
             let frames = options.frames.take().map(crate::run::sink::SinkObserver::new);
-            let mut obs = (SummaryAccumulator::new(), rec, ((progress, guard, measured), frames));
+            let mut obs = (SummaryAccumulator::new(), rec, ((progress, guard, measured), (frames, watch)));
             let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
-            let (summary, rec, ((_, guard, measured), frames)) = obs;
+            let (summary, rec, ((_, guard, measured), (frames, watch))) = obs;
             let (log, written) = rec.finish();
             written.map_err(|e| ScenarioError::LogWrite(e.to_string()))?;
             if let Some(f) = frames {
@@ -368,15 +448,15 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
                 return Err(e);
             }
             ran?;
-            (summary.summary(), log)
+            (summary.summary(), log, watch.map(|w| w.intercept()))
         } else {
-            let mut obs = (SummaryAccumulator::new(), (progress, guard));
+            let mut obs = (SummaryAccumulator::new(), (progress, guard), watch);
             let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
             if let Some(e) = tripped(&obs.1.1, matches!(ran, Err(SimError::Stopped { .. }))) {
                 return Err(e);
             }
             ran?;
-            (obs.0.summary(), Log::default())
+            (obs.0.summary(), Log::default(), obs.2.map(|w| w.intercept()))
         }
     });
     if summary.saturated_fraction > 0.0 {
@@ -385,7 +465,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
             100.0 * summary.saturated_fraction
         ));
     }
-    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit, replans: c.replans() })
+    Ok(RunResult { log, summary, preflight, warnings, wheel_count: N, voltage_limit_v: limit, replans: c.replans(), intercept })
 }
 
 pub(super) fn set_up_n<const N: usize>(s: &Scenario) -> Result<(), ScenarioError> {

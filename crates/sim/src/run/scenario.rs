@@ -417,6 +417,8 @@ pub struct RunOptions<'a> {
     pub progress: Option<&'a mut dyn FnMut(f64)>,
     /// Set (e.g. by a Ctrl-C handler) to stop the run at the next sample.
     pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    /// Supply checks already made (a batch's): a run whose check is there skips it.
+    pub supply_cache: Option<&'a crate::run::runner::SupplyCache>,
 }
 
 /// What a run produced.
@@ -436,6 +438,8 @@ pub struct RunResult {
     pub voltage_limit_v: f64,
     /// How many times a controller that replans made its plan afresh (`None`: it does not).
     pub replans: Option<usize>,
+    /// How the robot met a moving goal, for a move to one.
+    pub intercept: Option<crate::run::summary::Intercept>,
 }
 
 impl Scenario {

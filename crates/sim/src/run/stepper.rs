@@ -144,6 +144,7 @@ impl<const N: usize, P: InitialState<N>> StepN<N, P> {
             t_s: t,
             pose_world: pose,
             twist_body: twist,
+            heading_sin_cos: pose.z.sin_cos(),
             reference: &reference,
             command: &command,
             last,
@@ -161,7 +162,7 @@ impl<const N: usize, P: InitialState<N>> StepN<N, P> {
         if last {
             return Ok(());
         }
-        let x = hold_period(&self.plant, integrator, substeps, t, period, &self.x, &held, &mut self.h_adaptive);
+        let x = hold_period(&self.plant, integrator, substeps, t, period, &self.x, &held, &mut self.h_adaptive, None);
         let t1 = t + period;
         let (p1, v1) = (self.plant.pose_world(&x), self.plant.twist_body(&x));
         if !p1.iter().chain(v1.iter()).all(|v| v.is_finite()) {

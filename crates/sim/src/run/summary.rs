@@ -108,6 +108,58 @@ impl<const N: usize> Observer<N> for SummaryAccumulator {
     }
 }
 
+/// How a run met a moving goal (a planned move to one, replanned or not).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Intercept {
+    /// When the robot first was with the goal: within 2 cm of it, 0.05 rad of the heading to
+    /// meet it with, and 0.1 m/s of its velocity (`None`: never), s.
+    pub met_at_s: Option<f64>,
+    /// The distance to the goal at the end of the run, m.
+    pub final_miss_m: f64,
+    /// The closest the robot came to the goal, m.
+    pub closest_m: f64,
+    /// The robot's speed relative to the goal's at the end, m/s.
+    pub final_speed_miss_m_s: f64,
+}
+
+/// Watches a run's true state against a moving goal, for its [`Intercept`].
+#[derive(Debug, Clone)]
+pub struct GoalWatch {
+    goal: omnitrack_core::plan::MovingGoal<f64>,
+    met_at_s: Option<f64>,
+    closest_m: f64,
+    last: (f64, f64),
+}
+
+impl GoalWatch {
+    /// A watch on `goal`.
+    pub fn new(goal: omnitrack_core::plan::MovingGoal<f64>) -> Self {
+        Self { goal, met_at_s: None, closest_m: f64::INFINITY, last: (f64::NAN, f64::NAN) }
+    }
+
+    /// What it saw.
+    pub fn intercept(&self) -> Intercept {
+        Intercept { met_at_s: self.met_at_s, final_miss_m: self.last.0, closest_m: self.closest_m, final_speed_miss_m_s: self.last.1 }
+    }
+}
+
+impl<const N: usize> Observer<N> for GoalWatch {
+    fn observe(&mut self, s: &Sample<'_, N>) {
+        let (at, v) = self.goal.at(s.t_s);
+        let miss = (s.pose_world.xy() - at).norm();
+        let (sn, cs) = s.heading_sin_cos;
+        let vb = &s.twist_body;
+        let vw = nalgebra::Vector2::new(cs * vb.x - sn * vb.y, sn * vb.x + cs * vb.y);
+        let speed_miss = (vw - v).norm();
+        let heading = omnitrack_core::wrap_angle(s.pose_world.z - self.goal.heading_rad).abs();
+        if self.met_at_s.is_none() && miss <= 0.02 && heading <= 0.05 && speed_miss <= 0.1 {
+            self.met_at_s = Some(s.t_s);
+        }
+        self.closest_m = self.closest_m.min(miss);
+        self.last = (miss, speed_miss);
+    }
+}
+
 /// How a run answered a disturbance that began at `t_hit_s` (figures from its log).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DisturbanceResponse {
