@@ -112,23 +112,50 @@ fn fig5_closed_loop_10s_1khz(b: Bencher) {
     });
 }
 
-#[divan::bench(sample_count = 200)]
-fn fig5_bare_loop_10s_1khz(b: Bencher) {
-    // the floor under `fig5_closed_loop_10s_1khz`: the same reference, CTLC, plant steps and
-    // summary written as four lines, without the onboard period's checks or the loop's guards
+/// Fig. 5's plant, CTLC, start state and period count, for the loops written out by hand.
+fn fig5_parts() -> (omnitrack_sim::Scenario, ModelPlant<4>, Ctlc<f64, 4>, Vector6<f64>, usize) {
     let s = fig5();
     let plant = ModelPlant::new(s.robot.model::<4>(ModelVariant::Consistent).unwrap());
     let c = Ctlc::new(s.robot.model::<4>(ModelVariant::Consistent).unwrap(), CtlcGains::paper(), s.controller.limit).unwrap();
     let x0 = ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
     let steps = (s.duration_s / 1e-3).round() as usize;
+    (s, plant, c, x0, steps)
+}
+
+#[divan::bench(sample_count = 200)]
+fn fig5_bare_loop_10s_1khz(b: Bencher) {
+    // the floor under `fig5_closed_loop_10s_1khz`: the same reference, CTLC, plant steps and
+    // summary written as four lines, without the onboard period's checks or the loop's guards
+    let (s, plant, c, x0, steps) = fig5_parts();
     b.bench_local(|| {
         let mut x = x0;
         let mut worst = 0.0f64;
         for k in 0..=steps {
             let t = k as f64 * 1e-3;
             let est = Estimate { pose_world: plant.pose_world(&x), twist_body: plant.twist_body(&x) };
-            let r = s.trajectory.sample(t);
-            let cmd = c.update(&est, &r);
+            let cmd = c.update(&est, &s.trajectory.sample(t));
+            worst = worst.max(cmd.error_world.x * cmd.error_world.x + cmd.error_world.y * cmd.error_world.y);
+            x = plant.step(t, &x, &cmd.u, 1e-3);
+        }
+        black_box((x, worst))
+    });
+}
+
+#[divan::bench(sample_count = 200)]
+fn fig5_onboard_loop_10s_1khz(b: Bencher) {
+    // the bare loop with the robot's period between the plant and the controller: the
+    // onboard loop's own cost, without the simulator's checks and observers
+    use omnitrack_core::onboard::{Input, Limits, Wheels};
+    let (s, plant, c, x0, steps) = fig5_parts();
+    b.bench_local(|| {
+        let mut onboard = omnitrack_core::Onboard::<f64, _, _, 4, 1>::new(None, c.clone(), &s.trajectory, Limits::unchecked());
+        let (mut x, mut worst) = (x0, 0.0f64);
+        for k in 0..=steps {
+            let t = k as f64 * 1e-3;
+            let est = Estimate { pose_world: plant.pose_world(&x), twist_body: plant.twist_body(&x) };
+            let input = Input { t_s: t, wheels: Wheels::Speeds(plant.wheel_speeds(&x)), gyro_rad_s: None, poses: &[], state: Some(est) };
+            let out = onboard.period(&input);
+            let Some(cmd) = out.command.as_ref() else { break };
             worst = worst.max(cmd.error_world.x * cmd.error_world.x + cmd.error_world.y * cmd.error_world.y);
             x = plant.step(t, &x, &cmd.u, 1e-3);
         }

@@ -94,6 +94,23 @@ pub trait Plant<const N: usize> {
     }
 }
 
+/// `m⁻¹ b` for a 3×3 `m` by its adjugate (the slipping plant's mass and W matrices, well
+/// conditioned: a general LU with pivoting had been a seventh of a Fig. 7 run); `None` when `m`
+/// is singular or the result is not finite.
+#[inline]
+pub(crate) fn solve3(m: &nalgebra::Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let c0 = m.column(1).cross(&m.column(2));
+    let c1 = m.column(2).cross(&m.column(0));
+    let c2 = m.column(0).cross(&m.column(1));
+    let det = m.column(0).dot(&c0);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    // (adj m) b = (c0·b, c1·b, c2·b): the rows of the adjugate are the columns' cross products
+    let x = Vector3::new(c0.dot(b), c1.dot(b), c2.dot(b)) / det;
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
 /// `(sin θ, cos θ)` from `(sin θ₀, cos θ₀)`, by the angle-addition formula with Taylor series
 /// for the small offset `δ = θ − θ₀` (to δ⁵ for |δ| ≤ 1/512, to δ¹⁰ up to 1/32); a full
 /// `sin_cos` when `|δ| > 1/32`. The series' truncation error is below 1e-19, so this agrees
@@ -220,6 +237,30 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
 mod tests {
     use super::*;
     use omnitrack_core::{ModelVariant, RobotParams, WheelLayout};
+
+    #[test]
+    fn the_3x3_solve_agrees_with_a_pivoted_lu_and_refuses_a_singular_matrix() {
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..2000 {
+            // well-conditioned (diagonally dominant, as the plant's are) over ten orders of scale
+            let scale = 10f64.powi(k % 11 - 5);
+            let m = nalgebra::Matrix3::from_fn(|i, j| (next() + if i == j { 4.0 } else { 0.0 }) * scale);
+            let b = Vector3::new(next(), next(), next());
+            let want = m.lu().solve(&b).unwrap();
+            let got = solve3(&m, &b).unwrap();
+            assert!((got - want).norm() <= 1e-13 * want.norm(), "{m} {b}: {got} against {want}");
+            assert!((m * got - b).norm() <= 1e-14 * (m.norm() * got.norm() + b.norm()));
+        }
+        let singular = nalgebra::Matrix3::new(1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0);
+        assert_eq!(solve3(&singular, &Vector3::new(1.0, 0.0, 0.0)), None);
+        assert_eq!(solve3(&nalgebra::Matrix3::from_element(f64::NAN), &Vector3::zeros()), None);
+    }
 
     #[test]
     fn sin_cos_near_agrees_with_sin_cos_to_rounding() {

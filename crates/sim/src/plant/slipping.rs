@@ -528,7 +528,7 @@ impl<const N: usize> SlipPlant<N> {
                     edge_force -= n0 * g;
                 }
             }
-            q = (inertia + added).lu().solve(&(force + edge_force)).unwrap_or(q);
+            q = super::solve3(&(inertia + added), &(force + edge_force)).unwrap_or(q);
             let mut changed = false;
             for i in 0..N {
                 if active[i] {
@@ -658,7 +658,7 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
         }
         let a_vv = Matrix3::from_fn(|row, col| m_inv[row] * a_vv[(row, col)]);
         let w = Matrix3::identity() - a_vv * gamma_h;
-        let zv = w.lu().solve(&rhs).unwrap_or(rhs);
+        let zv = super::solve3(&w, &rhs).unwrap_or(rhs);
         out.body[3] = zv.x;
         out.body[4] = zv.y;
         out.body[5] = zv.z;

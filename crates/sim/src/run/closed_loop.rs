@@ -346,6 +346,7 @@ where
         return Err(SimError::BadTiming { field: "period_s", value: period, why: "is longer than the run" });
     }
     let wants_wheels = observer.wants_wheels();
+    let replans = controller.replans().is_some();
     let mut x = initial;
     let h = period / substeps as f64;
     let mut h_adaptive = h;
@@ -369,14 +370,18 @@ where
             onboard.controller_mut().0.measure(m);
         }
         let out = onboard.period(&period_input(t, measurements, &plant_wheels, Estimate { pose_world: pose, twist_body: twist }));
-        if let Some(why) = onboard.controller().0.failure() {
-            return Err(SimError::Controller { t_s: t, why: why.to_string() });
-        }
         // borrowed, not moved out: a 184-byte copy a period was a tenth of the loop's time
-        let Some(command) = out.command.as_ref() else { return Err(SimError::Diverged { t_s: t }) };
+        let Some(command) = out.command.as_ref() else {
+            // a controller that could not answer commands non-finite voltages, which the
+            // period refuses: asked why only then (a call a period through `dyn` otherwise)
+            if let Some(why) = onboard.controller().0.failure() {
+                return Err(SimError::Controller { t_s: t, why: why.to_string() });
+            }
+            return Err(SimError::Diverged { t_s: t });
+        };
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         // a controller that replans follows its own reference: the run is measured against it
-        let followed = onboard.controller().0.followed();
+        let followed = if replans { onboard.controller().0.followed() } else { None };
         observer.observe(&Sample {
             measurements,
             wheels: wheels.as_ref(),

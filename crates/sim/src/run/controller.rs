@@ -46,7 +46,8 @@ pub trait Controller<const N: usize> {
 
     /// The reference it followed in its last command, when it makes its own in place of the
     /// one it is given (a replanner's); the loop's summary and log then measure the run
-    /// against it. `None` for the others.
+    /// against it (asked only of a controller whose [`Controller::replans`] is `Some`). `None`
+    /// for the others.
     fn followed(&self) -> Option<Reference<f64>> {
         None
     }
