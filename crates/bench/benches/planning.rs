@@ -49,8 +49,8 @@ fn point_to_point_from_a_moving_start(b: Bencher) {
 #[divan::bench(sample_count = 20, sample_size = 1)]
 fn intercept_one_sighting(b: Bencher) {
     // one sighting of intercept.toml's ball, half-way: the robot moving at 0.6 m/s, the ball
-    // at 0.5 m/s; a plan from a moving start to a moving goal, the meeting time's fixed point
-    // from the last plan's remaining 1 s
+    // at 0.5 m/s, 5 cm off its plan; one plan from a moving start to a moving goal, aimed with
+    // the last plan's remaining time
     use omnitrack_core::plan::{Interceptor, MovingGoal, Sighting, Tolerance};
     let goal = MovingGoal { position_m: [2.0, 1.0].into(), velocity_m_s: [-0.8, 0.0].into(), deceleration_m_s2: 0.3, heading_rad: 0.0 };
     let start = State { pose: Vector3::new(0.3, 0.4, 0.0), twist: Vector3::new(0.1, 0.6, 0.0) };

@@ -77,6 +77,22 @@ fn the_shipped_interception_meets_the_rolling_ball_replanned_and_misses_it_plann
 }
 
 #[test]
+fn bad_moving_goals_are_clear_errors() {
+    for (name, from, to, key) in [
+        ("mg-decel", "deceleration_m_s2 = 0.3", "deceleration_m_s2 = -0.3", "trajectory.moving_goal.deceleration_m_s2 = -0.3"),
+        ("mg-rate", "sightings_hz = 20.0", "sightings_hz = 0.0", "trajectory.moving_goal.sightings_hz = 0"),
+        ("mg-speed", "velocity_m_s = [-0.8, 0.0]", "velocity_m_s = [-0.8, 1e9]", "trajectory.moving_goal.velocity_m_s[1]"),
+        ("mg-nan", "velocity_m_s = [-0.8, 0.0]", "velocity_m_s = [nan, 0.0]", "trajectory.moving_goal.velocity_m_s[0]"),
+        ("mg-twist", "margin = 0.15", "margin = 0.15\ngoal_twist = [0.0, 0.0, 0.0]", "goal_twist goes with a goal that stands"),
+        ("mg-key", "replan = true", "replan = true\nspeed = 2.0", "speed"),
+        // faster than the motors can follow: the plan says so, it is not run
+        ("mg-fast", "velocity_m_s = [-0.8, 0.0]", "velocity_m_s = [-3.0, 0.0]", "trajectory"),
+    ] {
+        super::runs::bad_scenario_edits("intercept.toml", name, &[(from, to)], key);
+    }
+}
+
+#[test]
 fn plan_writes_the_table_the_plots_and_the_summary_and_every_sample_is_inside_the_limits() {
     let out = tmp("plan-out");
     let o = bin().arg("plan").arg(repo().join("configs/scenarios/p2p.toml")).arg("--out").arg(&out).arg("--json").output().unwrap();

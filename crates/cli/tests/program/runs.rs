@@ -174,6 +174,14 @@ fn bench_reports_a_median() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["median_run_s"].as_f64().unwrap() > 0.0);
     assert_eq!(v["repeat"], 3);
+    // and as one run of a batch: the same 10,001 periods, what they cost on top, consistent
+    let (batch, periods) = (v["median_batch_run_s"].as_f64().unwrap(), v["control_periods"].as_f64().unwrap());
+    assert!(batch > 0.0 && (v["batch_robot_steps_per_s"].as_f64().unwrap() - periods / batch).abs() < 1e-6 * periods / batch, "{v}");
+    assert!((v["batch_overhead"].as_f64().unwrap() - (batch / v["median_run_s"].as_f64().unwrap() - 1.0)).abs() < 1e-12, "{v}");
+    // the human-readable form names both
+    let o = bin().arg("bench").arg(repo().join("configs/scenarios/fig5.toml")).args(["--repeat", "1"]).output().unwrap();
+    let (so, _) = text(&o);
+    assert!(so.contains("per control period") && so.contains("as one run of `omnitrack batch`"), "{so}");
 }
 
 /// A robot file with one edit, run through `omnitrack model`: must fail cleanly, naming `key`.

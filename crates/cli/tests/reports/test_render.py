@@ -15,6 +15,7 @@ COMMANDS = {
     "fig7": (["reproduce", "fig7"], ["report.html"]),
     "ros2": (["run", str(CONFIGS / "scenarios/ros2.toml")], ["report.html"]),
     "p2p": (["run", str(CONFIGS / "scenarios/p2p.toml")], ["report.html"]),
+    "intercept": (["run", str(CONFIGS / "scenarios/intercept.toml")], ["report.html"]),
     "batch": (
         ["batch", str(CONFIGS / "scenarios/fig5.toml"), "--vary", "body.mass_kg=uniform:18:24", "--vary", "friction.mu_t=list:0.3,0.45"]
         + ["--runs", "12", "--seed", "1"],

@@ -4,8 +4,10 @@
 //! The robot is told where the goal is and how fast it moves, now; it predicts it at constant
 //! velocity (what a vision or AI stream gives) and plans the fastest feasible move that meets
 //! the prediction at the plan's own end, moving with it. The meeting time is a fixed point
-//! (the aim depends on the plan's duration, the duration on the aim), found by planning again
-//! from the first plan's duration while it moves by more than 2 %. When the goal does not do
+//! (the aim depends on the plan's duration, the duration on the aim): the first plan is made
+//! again from its own duration while that moves by more than 2 %; at a sighting the last plan's
+//! remaining time is the guess and one plan is made (each costs tens of milliseconds; the next
+//! sighting corrects what one leaves). When the goal does not do
 //! what was predicted (a rolling ball slows), each new sighting moves the aim, and the move is
 //! planned afresh from the plan's own state (or from the robot's, when it is off the plan by
 //! more than the [`Tolerance`]), so the robot is led to where the goal will really be.
@@ -77,8 +79,11 @@ impl<T: Real> Sighting<T> {
     }
 }
 
-/// Plans tried per sighting at most, for the meeting time's fixed point.
-const MEETING_ITERATIONS: usize = 4;
+/// Plans tried at most for the meeting time's fixed point: at the start, and at each sighting
+/// (where the last plan's remaining time is already close: a plan from a moving start to a
+/// moving goal costs tens of milliseconds, and the next sighting corrects what one leaves).
+const FIRST_ITERATIONS: usize = 4;
+const SIGHTING_ITERATIONS: usize = 1;
 
 /// A move to meet a moving goal, planned afresh at each sighting.
 #[derive(Debug, Clone, PartialEq)]
@@ -175,7 +180,8 @@ fn meeting<T: Real, const N: usize>(
         None => PointToPoint::plan(set, from, &seen.predicted(t0, heading_rad))?.duration_s(),
     };
     let mut best = PointToPoint::plan(set, from, &seen.predicted(t0 + lead, heading_rad))?;
-    for _ in 1..MEETING_ITERATIONS {
+    let iterations = if guess_s.is_some() { SIGHTING_ITERATIONS } else { FIRST_ITERATIONS };
+    for _ in 1..iterations {
         let d = best.duration_s();
         if (d - lead).abs() <= T::lit(0.02) * lead.max(T::lit(0.01)) {
             break;
