@@ -12,10 +12,12 @@
 //! - [`identify`]: `omnitrack experiment sysid` and `omnitrack identify`: a robot's model from its measurements
 //! - [`plan`]: `omnitrack plan`: a planned trajectory against the robot's limits
 //! - [`batch`]: `omnitrack batch`: one scenario run many times, keys drawn or swept, on every core
+//! - [`bench`](mod@bench): `omnitrack bench`: a scenario's loop timed alone and as one run of a batch
 //! - [`view`]: a run as an MCAP file with Foxglove's schemas (`--mcap`)
 //! - [`bridge`]: `omnitrack control --stdio`, the controller for a plant outside the program
 
 pub mod batch;
+pub mod bench;
 pub mod bridge;
 pub mod config;
 pub mod firmware;
