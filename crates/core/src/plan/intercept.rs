@@ -110,7 +110,13 @@ impl<T: Real, const N: usize> Interceptor<T, N> {
         tolerance: Tolerance<T>,
     ) -> Result<Self, PlanError> {
         let plan = meeting(&set, start, &seen, heading_rad, None)?;
-        Ok(Self { set, heading_rad, tolerance, plan, started_s: seen.t_s, seen, replans: 0, refused: 0 })
+        Ok(Self::following(set, plan, seen, heading_rad, tolerance))
+    }
+
+    /// [`Interceptor::new`] with its first plan already made (`plan`, the move `new` makes from
+    /// the same start to `seen`, started at `seen.t_s`).
+    pub fn following(set: FeasibleSet<T, N>, plan: PointToPoint<T>, seen: Sighting<T>, heading_rad: T, tolerance: Tolerance<T>) -> Self {
+        Self { set, heading_rad, tolerance, plan, started_s: seen.t_s, seen, replans: 0, refused: 0 }
     }
 
     /// The reference at `t_s` for a robot measured at `measured` (world-frame pose and twist),

@@ -37,8 +37,13 @@ impl<const N: usize> Replanning<N> {
             None => Plan::Fixed(Box::new(Replanner::new(set, &online.start, online.goal, online.tolerance, 0.0).map_err(err)?)),
             Some(m) if !m.replan => return Ok(None),
             Some(moving) => {
+                // the scenario's trajectory is the first plan: not made twice
                 let seen = Sighting::of(&moving.goal, 0.0);
-                let interceptor = Interceptor::new(set, &online.start, seen, moving.goal.heading_rad, online.tolerance).map_err(err)?;
+                let heading = moving.goal.heading_rad;
+                let interceptor = match &plan.motion {
+                    planned::Motion::PointToPoint(first) => Interceptor::following(set, **first, seen, heading, online.tolerance),
+                    _ => Interceptor::new(set, &online.start, seen, heading, online.tolerance).map_err(err)?,
+                };
                 Plan::Moving { interceptor: Box::new(interceptor), moving, sightings: 1 }
             }
         };
