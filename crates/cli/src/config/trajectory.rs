@@ -320,16 +320,6 @@ pub(super) fn trajectory_from(
             if goal_twist.is_some() {
                 return Err(invalid(f, "trajectory: a moving goal is met moving with it; goal_twist goes with a goal that stands"));
             }
-            let keys = [
-                ("velocity_m_s[0]", m.velocity_m_s[0], "m/s", -100.0, 100.0),
-                ("velocity_m_s[1]", m.velocity_m_s[1], "m/s", -100.0, 100.0),
-            ];
-            for (k, v, unit, min, max) in keys
-                .into_iter()
-                .chain([("deceleration_m_s2", m.deceleration_m_s2, "m/s^2", 0.0, 100.0), ("sightings_hz", m.sightings_hz, "Hz", 0.1, 1e4)])
-            {
-                check(k, v, unit, Domain::Closed { min, max }).map_err(|e| range_err(f, "trajectory.moving_goal", e, 1.0, unit))?;
-            }
             let goal = omnitrack_core::plan::MovingGoal {
                 position_m: goal.pose.xy(),
                 velocity_m_s: m.velocity_m_s.into(),
@@ -337,6 +327,7 @@ pub(super) fn trajectory_from(
                 heading_rad: goal.pose.z,
             };
             let moving = planned::Moving { goal, sightings_hz: m.sightings_hz, replan: m.replan };
+            moving.validate().map_err(|e| range_err(f, "trajectory.moving_goal", e, 1.0, e.unit))?;
             TrajectorySpec::Planned(
                 planned::intercept(planner, start, moving, limits, tolerance.unwrap_or_default()).map_err(|e| invalid(f, e.to_string()))?,
             )

@@ -21,6 +21,7 @@ use super::feasible::FeasibleSet;
 use super::online::Tolerance;
 use super::point_to_point::{PointToPoint, State};
 use super::timing::PlanError;
+use crate::error::{Domain, ParamError, check};
 use crate::real::Real;
 use crate::trajectory::{Reference, Trajectory};
 
@@ -40,6 +41,23 @@ pub struct MovingGoal<T: Real> {
 }
 
 impl<T: Real> MovingGoal<T> {
+    /// Every rule about a moving goal: its position within 100 km, its velocity within
+    /// 100 m/s a component, its deceleration in [0, 100] m/s², its heading within 10⁴ rad (the
+    /// fields named as a file names them).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let (p, v) = (&self.position_m, &self.velocity_m_s);
+        for (field, value, unit, max) in [
+            ("goal_pose[0]", p.x, "m", 1e5),
+            ("goal_pose[1]", p.y, "m", 1e5),
+            ("goal_pose[2]", self.heading_rad, "rad", 1e4),
+            ("velocity_m_s[0]", v.x, "m/s", 100.0),
+            ("velocity_m_s[1]", v.y, "m/s", 100.0),
+        ] {
+            check(field, value.as_f64(), unit, Domain::Closed { min: -max, max })?;
+        }
+        check("deceleration_m_s2", self.deceleration_m_s2.as_f64(), "m/s^2", Domain::Closed { min: 0.0, max: 100.0 })
+    }
+
     /// Where it is and how fast it moves at `t_s` (≥ 0), world frame.
     pub fn at(&self, t_s: T) -> (Vector2<T>, Vector2<T>) {
         let v0 = self.velocity_m_s.norm();
@@ -211,6 +229,16 @@ mod tests {
             deceleration_m_s2: deceleration,
             heading_rad: 0.5,
         }
+    }
+
+    #[test]
+    fn a_goal_outside_its_ranges_is_refused_naming_the_field() {
+        assert_eq!(ball(0.3).validate(), Ok(()));
+        let field = |g: MovingGoal<f64>| g.validate().unwrap_err().field;
+        assert_eq!(field(ball(-0.1)), "deceleration_m_s2");
+        assert_eq!(field(MovingGoal { velocity_m_s: Vector2::new(f64::NAN, 0.0), ..ball(0.0) }), "velocity_m_s[0]");
+        assert_eq!(field(MovingGoal { velocity_m_s: Vector2::new(0.0, 1e3), ..ball(0.0) }), "velocity_m_s[1]");
+        assert_eq!(field(MovingGoal { heading_rad: f64::INFINITY, ..ball(0.0) }), "goal_pose[2]");
     }
 
     #[test]

@@ -108,6 +108,15 @@ pub struct Moving {
     pub replan: bool,
 }
 
+impl Moving {
+    /// Every rule about it: the goal's ([`MovingGoal::validate`]) and a sighting rate in
+    /// [0.1, 10⁴] Hz.
+    pub fn validate(&self) -> Result<(), omnitrack_core::ParamError> {
+        self.goal.validate()?;
+        omnitrack_core::error::check("sightings_hz", self.sightings_hz, "Hz", omnitrack_core::error::Domain::Closed { min: 0.1, max: 1e4 })
+    }
+}
+
 /// A planned motion: a move, or a time-scaled path of one of the shapes.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Motion {
@@ -208,6 +217,7 @@ pub fn intercept(
     limits: PlanLimits,
     tolerance: omnitrack_core::plan::Tolerance<f64>,
 ) -> Result<Planned, ScenarioError> {
+    moving.validate()?;
     fn at<const N: usize>(r: &RobotSpec, start: State<f64>, m: &Moving, limits: PlanLimits) -> Result<Motion, ScenarioError> {
         let set = feasible_set::<N>(r, limits)?;
         let i = Interceptor::new(set, &start, Sighting::of(&m.goal, 0.0), m.goal.heading_rad, Default::default()).map_err(plan_err)?;
