@@ -148,11 +148,11 @@ impl<T: Real, const N: usize> Interceptor<T, N> {
             // unless the robot is off it; once it has ended the robot is with the goal
             if remaining > T::zero() {
                 let on = self.plan.sample(t_s - self.started_s);
-                let tol = &self.tolerance;
-                let off = (on.pose_world.xy() - measured.pose.xy()).norm() > tol.position_m
-                    || (on.pose_world.z - measured.pose.z).abs() > tol.heading_rad
-                    || (on.velocity_world.xy() - measured.twist.xy()).norm() > tol.speed_m_s;
-                let from = if off { *measured } else { State { pose: on.pose_world, twist: on.velocity_world } };
+                let from = if self.tolerance.exceeded(&on, measured) {
+                    *measured
+                } else {
+                    State { pose: on.pose_world, twist: on.velocity_world }
+                };
                 match meeting(&self.set, &from, &seen, self.heading_rad, Some(remaining)) {
                     Ok(p) => {
                         self.plan = p;

@@ -37,6 +37,16 @@ impl<T: Real> Default for Tolerance<T> {
     }
 }
 
+impl<T: Real> Tolerance<T> {
+    /// Whether `measured` (world-frame pose and twist) is off the reference `on` by more than
+    /// this, in position, heading or translation speed.
+    pub fn exceeded(&self, on: &Reference<T>, measured: &State<T>) -> bool {
+        (on.pose_world.xy() - measured.pose.xy()).norm() > self.position_m
+            || (on.pose_world.z - measured.pose.z).abs() > self.heading_rad
+            || (on.velocity_world.xy() - measured.twist.xy()).norm() > self.speed_m_s
+    }
+}
+
 /// A point-to-point move replanned from the measured state when the robot is off it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Replanner<T: Real, const N: usize> {
@@ -60,11 +70,9 @@ impl<T: Real, const N: usize> Replanner<T, N> {
     /// than the tolerance (a plan that cannot be made leaves the current one in place).
     pub fn reference(&mut self, t_s: T, measured: &State<T>) -> Reference<T> {
         let r = self.plan.sample(t_s - self.started_s);
-        let tol = &self.tolerance;
-        let off = (r.pose_world.xy() - measured.pose.xy()).norm() > tol.position_m
-            || (r.pose_world.z - measured.pose.z).abs() > tol.heading_rad
-            || (r.velocity_world.xy() - measured.twist.xy()).norm() > tol.speed_m_s;
-        if off && let Ok(p) = PointToPoint::plan(&self.set, measured, &self.goal) {
+        if self.tolerance.exceeded(&r, measured)
+            && let Ok(p) = PointToPoint::plan(&self.set, measured, &self.goal)
+        {
             self.plan = p;
             self.started_s = t_s;
             self.replans += 1;

@@ -148,9 +148,7 @@ impl<const N: usize> Observer<N> for GoalWatch {
         let (at, v) = self.goal.at(s.t_s);
         let miss = (s.pose_world.xy() - at).norm();
         let (sn, cs) = s.heading_sin_cos;
-        let vb = &s.twist_body;
-        let vw = nalgebra::Vector2::new(cs * vb.x - sn * vb.y, sn * vb.x + cs * vb.y);
-        let speed_miss = (vw - v).norm();
+        let speed_miss = (omnitrack_core::rotate(cs, sn, &s.twist_body).xy() - v).norm();
         let heading = omnitrack_core::wrap_angle(s.pose_world.z - self.goal.heading_rad).abs();
         if self.met_at_s.is_none() && miss <= 0.02 && heading <= 0.05 && speed_miss <= 0.1 {
             self.met_at_s = Some(s.t_s);
