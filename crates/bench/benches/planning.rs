@@ -12,6 +12,51 @@ use omnitrack_core::{Drive, DynamicModel, ModelVariant, RobotParams, WheelLayout
 
 fn main() {
     divan::main();
+    // each move of the benchmark set timed alone (its fastest of 5), the median over the set:
+    // divan times the whole set, these say what one plan takes
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    let s = set();
+    let rows = benchmark_set();
+    let mut rest = Vec::new();
+    let mut moving = Vec::new();
+    for (start, goal) in &rows {
+        let fastest = (0..5)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                black_box(PointToPoint::plan(&s, black_box(start), goal).map(|p| p.duration_s()).ok());
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min);
+        if start.twist == Vector3::zeros() { rest.push(fastest) } else { moving.push(fastest) }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        1e6 * v[v.len() / 2]
+    };
+    println!(
+        "benchmark set, one move at a time (fastest of 5 each), median: from rest {:.0} µs ({} moves), from a moving start {:.0} µs ({} moves)",
+        median(&mut rest),
+        rest.len(),
+        median(&mut moving),
+        moving.len()
+    );
+}
+
+/// The 100 random moves of `crates/core/tests/planner_set.rs` (start, goal).
+fn benchmark_set() -> Vec<(State<f64>, State<f64>)> {
+    include_str!("../../core/tests/data/p2p_set.csv")
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("start_x"))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.trim().parse().unwrap()).collect();
+            (
+                State { pose: Vector3::new(v[0], v[1], v[2]), twist: Vector3::new(v[3], v[4], v[5]) },
+                State { pose: Vector3::new(v[6], v[7], v[8]), twist: Vector3::new(v[9], v[10], v[11]) },
+            )
+        })
+        .collect()
 }
 
 fn set() -> FeasibleSet<f64, 4> {
@@ -46,6 +91,33 @@ fn point_to_point_from_a_moving_start(b: Bencher) {
     b.bench_local(|| black_box(PointToPoint::plan(&s, black_box(&start), &goal).unwrap().duration_s()));
 }
 
+#[divan::bench(sample_count = 10, sample_size = 1, counter = divan::counter::ItemsCount::new(100usize))]
+fn point_to_point_benchmark_set(b: Bencher) {
+    // the 100 random starts and goals of crates/core/tests/planner_set.rs, all planned (47
+    // from rest, 53 from a moving start; a quarter arrive moving)
+    let s = set();
+    let rows = benchmark_set();
+    b.bench_local(|| {
+        for (start, goal) in &rows {
+            black_box(PointToPoint::plan(&s, black_box(start), goal).map(|p| p.duration_s()).ok());
+        }
+    });
+}
+
+#[divan::bench(sample_count = 30, sample_size = 1)]
+fn point_to_point_replan(b: Bencher) {
+    // the moving-start move replanned 0.3 s in, 5 cm off its plan, warm-started from it
+    // (PointToPoint::replan: one search step from the plan's place in its family)
+    use omnitrack_core::Trajectory;
+    let s = set();
+    let start = State { pose: Vector3::zeros(), twist: Vector3::new(0.3, -0.4, 0.0) };
+    let goal = State::at_rest(Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2));
+    let first = PointToPoint::plan(&s, &start, &goal).unwrap();
+    let on = first.sample(0.3);
+    let off = State { pose: on.pose_world + Vector3::new(0.05, 0.0, 0.0), twist: on.velocity_world };
+    b.bench_local(|| black_box(PointToPoint::replan(&s, black_box(&off), &goal, &first, 0.3).unwrap().duration_s()));
+}
+
 #[divan::bench(sample_count = 20, sample_size = 1)]
 fn intercept_one_sighting(b: Bencher) {
     // one sighting of intercept.toml's ball, half-way: the robot moving at 0.6 m/s, the ball
@@ -76,4 +148,24 @@ fn time_scaling_a_100_point_polyline(b: Bencher) {
     let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2], [-0.5, 0.4]];
     let p = Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0));
     b.bench_local(|| black_box(Timed::<_, f64, 100>::fastest(&s, black_box(p), Ends::rest_to_rest()).unwrap().duration_s()));
+}
+
+#[divan::bench(sample_count = 1000, sample_size = 100)]
+fn path_limits_at_a_point(b: Bencher) {
+    // the limits' a s̈ + b ṡ² + c ṡ forms at one point of the circle (twice per grid point)
+    use omnitrack_core::plan::Path;
+    let s = set();
+    let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    let p = c.at(0.7);
+    b.bench_local(|| black_box(s.along(black_box(&p))));
+}
+
+#[divan::bench(sample_count = 1000, sample_size = 100)]
+fn path_limits_interval(b: Bencher) {
+    // the s̈ interval at one speed: per wheel a voltage bound and a friction cone
+    use omnitrack_core::plan::Path;
+    let s = set();
+    let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    let l = s.along(&c.at(0.7));
+    b.bench_local(|| black_box(l.interval(black_box(0.8))));
 }

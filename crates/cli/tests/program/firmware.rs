@@ -155,7 +155,8 @@ fn the_firmware_in_qemu_closes_the_loop_as_the_host_f32_build_and_within_0_1_mm_
 
 /// Instructions per period on the chip (SysTick under -icount, calibrated to 40 a tick),
 /// each within its budget: CTLC step ≤ 500, fused slip-aware period ≤ 6,000, the period that
-/// brings a 50 ms old pose ≤ 40,000 (f32).
+/// brings a 50 ms old pose ≤ 40,000 (f32); and the planner in f32 on the chip, planning what
+/// the host's f64 planner plans.
 #[test]
 fn the_firmwares_cost_per_period_is_within_its_budget() {
     let elf = firmware_built().join("omnitrack-firmware-bench");
@@ -172,6 +173,37 @@ fn the_firmwares_cost_per_period_is_within_its_budget() {
         assert!(max <= budget, "{name}: {max} instructions at most, {mean} mean; budget {budget}\n{text}");
         assert!(figure(name, "f64_mean") > mean, "{name}: f64 (software float) costs more");
     }
+    // the planner in f32 on the chip: each plan's duration within 0.5 % of the host's f64 plan
+    // of the same move (docs/BENCHMARKS.md has the instruction counts)
+    use omnitrack_core::plan::point_to_point::State;
+    use omnitrack_core::plan::{FeasibleSet, MotionLimits, PointToPoint};
+    use omnitrack_core::{Drive, DynamicModel, ModelVariant, RobotParams, WheelLayout};
+    let p = RobotParams::paper();
+    let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+    let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
+    let limits =
+        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+    let set = FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap();
+    let goal = State::at_rest(omnitrack_core::nalgebra::Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2));
+    let moving = State { pose: omnitrack_core::nalgebra::Vector3::zeros(), twist: omnitrack_core::nalgebra::Vector3::new(0.3, -0.4, 0.0) };
+    let plan = |name: &str| -> (u64, f64) {
+        let line = text.lines().find(|l| l.starts_with(&format!("plan {name} "))).unwrap_or_else(|| panic!("{name}: {text}"));
+        let key = |k: &str| line.split_whitespace().find_map(|f| f.strip_prefix(&format!("{k}="))).unwrap().to_owned();
+        (key("f32_instructions").parse().unwrap(), key("duration_s").parse().unwrap())
+    };
+    for (name, host) in [
+        (
+            "point_to_point_from_rest",
+            PointToPoint::plan(&set, &State::at_rest(omnitrack_core::nalgebra::Vector3::zeros()), &goal).unwrap().duration_s(),
+        ),
+        ("point_to_point_from_a_moving_start", PointToPoint::plan(&set, &moving, &goal).unwrap().duration_s()),
+    ] {
+        let (instructions, chip) = plan(name);
+        assert!((chip / host - 1.0).abs() < 5e-3, "{name}: {chip} s in f32 on the chip, {host} s in f64 here");
+        assert!(instructions > 1_000_000, "{name}: {instructions} instructions");
+    }
+    let (_, replan) = plan("point_to_point_replan");
+    assert!(replan > 1.0 && replan < 2.0, "{replan}");
 }
 
 /// The firmware answers every line, good or bad, with one answer, never panics, and reports

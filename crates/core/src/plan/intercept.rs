@@ -153,7 +153,7 @@ impl<T: Real, const N: usize> Interceptor<T, N> {
                 } else {
                     State { pose: on.pose_world, twist: on.velocity_world }
                 };
-                match meeting(&self.set, &from, &seen, self.heading_rad, Some(remaining)) {
+                match meeting(&self.set, &from, &seen, self.heading_rad, Some((&self.plan, t_s - self.started_s))) {
                     Ok(p) => {
                         self.plan = p;
                         self.started_s = t_s;
@@ -189,22 +189,28 @@ impl<T: Real, const N: usize> Interceptor<T, N> {
 }
 
 /// The fastest move from `from` that ends where `seen` predicts the goal at the move's end,
-/// moving with it: the meeting time by fixed-point iteration from `guess_s` (the last plan's
-/// remaining time), or from the move to where the goal is now.
+/// moving with it: the meeting time by fixed-point iteration from the last plan's remaining
+/// time (`last`: that plan and the time into it, which warm-starts the search,
+/// [`PointToPoint::replan`]), or from the move to where the goal is now.
 fn meeting<T: Real, const N: usize>(
     set: &FeasibleSet<T, N>,
     from: &State<T>,
     seen: &Sighting<T>,
     heading_rad: T,
-    guess_s: Option<T>,
+    last: Option<(&PointToPoint<T>, T)>,
 ) -> Result<PointToPoint<T>, PlanError> {
     let t0 = seen.t_s;
-    let mut lead = match guess_s {
-        Some(g) => g,
-        None => PointToPoint::plan(set, from, &seen.predicted(t0, heading_rad))?.duration_s(),
+    let (mut lead, mut best) = match last {
+        Some((plan, elapsed)) => {
+            let remaining = plan.duration_s() - elapsed;
+            (remaining, PointToPoint::replan(set, from, &seen.predicted(t0 + remaining, heading_rad), plan, elapsed)?)
+        }
+        None => {
+            let lead = PointToPoint::plan(set, from, &seen.predicted(t0, heading_rad))?.duration_s();
+            (lead, PointToPoint::plan(set, from, &seen.predicted(t0 + lead, heading_rad))?)
+        }
     };
-    let mut best = PointToPoint::plan(set, from, &seen.predicted(t0 + lead, heading_rad))?;
-    let iterations = if guess_s.is_some() { SIGHTING_ITERATIONS } else { FIRST_ITERATIONS };
+    let iterations = if last.is_some() { SIGHTING_ITERATIONS } else { FIRST_ITERATIONS };
     for _ in 1..iterations {
         let d = best.duration_s();
         if (d - lead).abs() <= T::lit(0.02) * lead.max(T::lit(0.01)) {

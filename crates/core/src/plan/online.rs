@@ -67,11 +67,13 @@ impl<T: Real, const N: usize> Replanner<T, N> {
 
     /// The reference at `t_s` for a robot measured at `measured` (world-frame pose and twist):
     /// the current plan's, or a new plan's start when the robot is off the current one by more
-    /// than the tolerance (a plan that cannot be made leaves the current one in place).
+    /// than the tolerance (warm-started from the current one, [`PointToPoint::replan`]; a plan
+    /// that cannot be made leaves the current one in place).
     pub fn reference(&mut self, t_s: T, measured: &State<T>) -> Reference<T> {
-        let r = self.plan.sample(t_s - self.started_s);
+        let elapsed = t_s - self.started_s;
+        let r = self.plan.sample(elapsed);
         if self.tolerance.exceeded(&r, measured)
-            && let Ok(p) = PointToPoint::plan(&self.set, measured, &self.goal)
+            && let Ok(p) = PointToPoint::replan(&self.set, measured, &self.goal, &self.plan, elapsed)
         {
             self.plan = p;
             self.started_s = t_s;

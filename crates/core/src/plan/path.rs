@@ -94,7 +94,7 @@ impl<T: Real> Curve<T> for CirclePath<T> {
         let s = s.max(T::zero()).min(self.end());
         let r = self.radius;
         let k = if self.turns < T::zero() { -T::one() } else { T::one() };
-        let (sn, cs) = (k * s / r).sin_cos();
+        let (sn, cs) = (k * s / r).sincos();
         let (k1, k2, k3) = (k, k * k / r, k * k * k / (r * r));
         [
             self.center + Vector2::new(r * sn, -r * cs),
@@ -133,8 +133,8 @@ impl<T: Real> Curve<T> for Lemniscate<T> {
     fn at(&self, u: T) -> [Vector2<T>; 4] {
         let u = u.max(T::zero()).min(self.end());
         let a = self.half_width;
-        let (s1, c1) = u.sin_cos();
-        let (s2, c2) = (u + u).sin_cos();
+        let (s1, c1) = u.sincos();
+        let (s2, c2) = (u + u).sincos();
         let half = T::lit(0.5);
         [
             self.center + Vector2::new(a * s1, a * half * s2),

@@ -77,6 +77,16 @@ pub struct PathLimits<T: Real, const N: usize> {
     n0: SVector<T, N>,
     na: SVector<T, N>,
     nb: SVector<T, N>,
+    /// What the interval divides by, once per point instead of once per speed: `1/ua` (0
+    /// where `ua` is), `1/na` (likewise) and the cone's `A = fa² − na²` with `1/A` (0 where
+    /// the cone is linear in s̈).
+    inv_ua: SVector<T, N>,
+    inv_na: SVector<T, N>,
+    cone_a: SVector<T, N>,
+    inv_cone_a: SVector<T, N>,
+    /// Every wheel's voltage bound depends on s̈ and every cone is an ellipse in s̈ (`A > 0`):
+    /// the interval takes its branch-free path.
+    plain: bool,
     /// The usable voltage `(1 − margin) U_max`.
     u_max: T,
     /// Translation speed per unit ṡ, m/s (for a speed cap).
@@ -86,7 +96,7 @@ pub struct PathLimits<T: Real, const N: usize> {
 impl<T: Real, const N: usize> FeasibleSet<T, N> {
     /// The limits at `point` of a path.
     pub fn along(&self, point: &PathPoint<T>) -> PathLimits<T, N> {
-        let (sn, cs) = point.q.z.sin_cos();
+        let (sn, cs) = point.q.z.sincos();
         let body = |v: &Vector3<T>| Vector2::new(cs * v.x + sn * v.y, -sn * v.x + cs * v.y);
         let (d1, d2) = (body(&point.dq), body(&point.ddq));
         let (th1, th2) = (point.dq.z, point.ddq.z);
@@ -113,40 +123,79 @@ impl<T: Real, const N: usize> FeasibleSet<T, N> {
         let loads = |a: Vector2<T>| self.loads.loads_standing(m.mass(), l.gravity_m_s2, l.cog_height_m, &a) * grip;
         let n0 = loads(Vector2::zeros());
         let (na, nb) = (loads(d1) - n0, loads(d2) - n0);
-        PathLimits { ua, ub, uc, fa, fb, fc, rc, n0, na, nb, u_max: usable * l.voltage_limit_v, speed_per_sd: d1.norm() }
+        let zero = T::zero();
+        let inverse = |x: T| if x == zero { zero } else { T::one() / x };
+        let cone_a = SVector::<T, N>::from_fn(|i, _| fa[i] * fa[i] - na[i] * na[i]);
+        // |A| below 1e-12 of its scale: the cone is linear in s̈ (the quadratic's A dropped)
+        let inv_cone_a = SVector::<T, N>::from_fn(|i, _| {
+            let scale = fa[i] * fa[i] + na[i] * na[i];
+            if cone_a[i].abs() <= T::lit(1e-12) * scale || scale == zero { zero } else { T::one() / cone_a[i] }
+        });
+        let plain = (0..N).all(|i| ua[i] != zero && inv_cone_a[i] != zero && cone_a[i] > zero);
+        PathLimits {
+            plain,
+            ua,
+            ub,
+            uc,
+            fa,
+            fb,
+            fc,
+            rc,
+            n0,
+            na,
+            nb,
+            inv_ua: ua.map(inverse),
+            inv_na: na.map(inverse),
+            cone_a,
+            inv_cone_a,
+            u_max: usable * l.voltage_limit_v,
+            speed_per_sd: d1.norm(),
+        }
     }
 }
 
-/// `lo ≤ x ≤ hi` narrowed by `|a x + r| ≤ b`; `false` when empty.
+/// `lo ≤ x ≤ hi` narrowed by `|a x + r| ≤ b` (`inv_a = 1/a`, 0 when `a` is); `false` when
+/// empty.
 #[inline]
-fn linear<T: Real>(a: T, r: T, b: T, lo: &mut T, hi: &mut T) -> bool {
-    if a == T::zero() {
+fn linear<T: Real>(inv_a: T, r: T, b: T, lo: &mut T, hi: &mut T) -> bool {
+    if inv_a == T::zero() {
         return r.abs() <= b;
     }
-    let (x1, x2) = ((-b - r) / a, (b - r) / a);
+    let (x1, x2) = ((-b - r) * inv_a, (b - r) * inv_a);
     *lo = lo.max(x1.min(x2));
     *hi = hi.min(x1.max(x2));
     true
 }
 
+/// One wheel's friction cone at a path point: `‖(p x + q, r)‖ ≤ m x + n` in x = s̈, with what
+/// does not depend on the speed worked out once ([`PathLimits`]).
+struct Cone<T> {
+    p: T,
+    m: T,
+    inv_m: T,
+    /// `p² − m²` and its inverse (0: linear in x).
+    a: T,
+    inv_a: T,
+}
+
 /// `lo ≤ x ≤ hi` narrowed by the cone `‖(p x + q, r)‖ ≤ m x + n` (convex: an interval);
 /// `false` when empty.
-fn cone<T: Real>(p: T, q: T, r: T, m: T, n: T, lo: &mut T, hi: &mut T) -> bool {
+#[inline]
+fn cone<T: Real>(k: &Cone<T>, q: T, r: T, n: T, lo: &mut T, hi: &mut T) -> bool {
     let zero = T::zero();
+    let (p, m, a) = (k.p, k.m, k.a);
     // the half-line m x + n ≥ 0
     if m > zero {
-        *lo = lo.max(-n / m);
+        *lo = lo.max(-n * k.inv_m);
     } else if m < zero {
-        *hi = hi.min(-n / m);
+        *hi = hi.min(-n * k.inv_m);
     } else if n < zero {
         return false;
     }
     // (p x + q)² + r² − (m x + n)² ≤ 0: A x² + B x + C ≤ 0
-    let a = p * p - m * m;
     let b = T::lit(2.0) * (p * q - m * n);
     let c = q * q + r * r - n * n;
-    let scale = p * p + m * m;
-    if a.abs() <= T::lit(1e-12) * scale || scale == zero {
+    if k.inv_a == zero {
         // linear (or constant) in x
         if b > zero {
             *hi = hi.min(-c / b);
@@ -162,9 +211,9 @@ fn cone<T: Real>(p: T, q: T, r: T, m: T, n: T, lo: &mut T, hi: &mut T) -> bool {
         // no root: the quadratic keeps the sign of A everywhere
         return a < zero;
     }
-    let sq = disc.sqrt();
+    let sq = disc.root();
     let qq = -(b + if b >= zero { sq } else { -sq }) / T::lit(2.0);
-    let (mut x1, mut x2) = if qq == zero { (zero, zero) } else { (qq / a, c / qq) };
+    let (mut x1, mut x2) = if qq == zero { (zero, zero) } else { (qq * k.inv_a, c / qq) };
     if x1 > x2 {
         core::mem::swap(&mut x1, &mut x2);
     }
@@ -184,59 +233,161 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     /// The path accelerations s̈ the limits allow at path speed `sd`: `(lowest, highest)`, or
     /// `None` when none does.
     pub fn interval(&self, sd: T) -> Option<(T, T)> {
+        self.bounds(sd).filter(|(lo, hi)| lo <= hi)
+    }
+
+    /// Every bound on s̈ at `sd` intersected, `(lowest, highest)` (crossed, `lowest >
+    /// highest`, when they leave nothing), or `None` when one bound alone leaves nothing.
+    #[inline]
+    fn bounds(&self, sd: T) -> Option<(T, T)> {
+        if self.plain {
+            return self.plain_bounds(sd);
+        }
         let sd2 = sd * sd;
         let inf = T::lit(f64::INFINITY);
         let (mut lo, mut hi) = (-inf, inf);
         for i in 0..N {
-            if !linear(self.ua[i], self.ub[i] * sd2 + self.uc[i] * sd, self.u_max, &mut lo, &mut hi) {
+            if !linear(self.inv_ua[i], self.ub[i] * sd2 + self.uc[i] * sd, self.u_max, &mut lo, &mut hi) {
                 return None;
             }
             let q = self.fb[i] * sd2 + self.fc[i] * sd;
             let n = self.n0[i] + self.nb[i] * sd2;
-            if !cone(self.fa[i], q, self.rc[i] * sd, self.na[i], n, &mut lo, &mut hi) {
+            let k = Cone { p: self.fa[i], m: self.na[i], inv_m: self.inv_na[i], a: self.cone_a[i], inv_a: self.inv_cone_a[i] };
+            if !cone(&k, q, self.rc[i] * sd, n, &mut lo, &mut hi) {
                 return None;
             }
         }
-        (lo <= hi).then_some((lo, hi))
+        Some((lo, hi))
     }
 
-    /// The largest path speed with a non-empty interval, up to `cap` (bisection to 1e-10).
+    /// [`Self::bounds`] where every voltage bound depends on s̈ and every cone is an ellipse
+    /// in s̈ (nearly every point of a path): the same operations as [`linear`] and [`cone`]
+    /// there (the same numbers), without their branches on the point's constants.
+    #[inline]
+    fn plain_bounds(&self, sd: T) -> Option<(T, T)> {
+        let (zero, half, four) = (T::zero(), T::lit(0.5), T::lit(4.0));
+        let sd2 = sd * sd;
+        let inf = T::lit(f64::INFINITY);
+        let (mut lo, mut hi) = (-inf, inf);
+        let mut empty = false;
+        // max and min as one comparison each (NaN on the right is passed over, as by
+        // `f64::max`); each wheel's bounds folded first, so the wheels do not wait on each other
+        let up = |a: T, b: T| if b > a { b } else { a };
+        let down = |a: T, b: T| if b < a { b } else { a };
+        for i in 0..N {
+            let r = self.ub[i] * sd2 + self.uc[i] * sd;
+            let (v1, v2) = ((-self.u_max - r) * self.inv_ua[i], (self.u_max - r) * self.inv_ua[i]);
+            let (p, m, a) = (self.fa[i], self.na[i], self.cone_a[i]);
+            let q = self.fb[i] * sd2 + self.fc[i] * sd;
+            let n = self.n0[i] + self.nb[i] * sd2;
+            let rr = self.rc[i] * sd;
+            let t = -n * self.inv_na[i];
+            let (t_lo, t_hi) = if m > zero {
+                (t, inf)
+            } else if m < zero {
+                (-inf, t)
+            } else {
+                empty |= n < zero;
+                (-inf, inf)
+            };
+            let b = T::lit(2.0) * (p * q - m * n);
+            let c = q * q + rr * rr - n * n;
+            let disc = b * b - four * a * c;
+            empty |= disc < zero;
+            let sq = disc.max(zero).root();
+            let qq = -(b + if b >= zero { sq } else { -sq }) * half;
+            let (x1, x2) = if qq == zero { (zero, zero) } else { (qq * self.inv_cone_a[i], c / qq) };
+            let wheel_lo = up(up(down(v1, v2), t_lo), down(x1, x2));
+            let wheel_hi = down(down(up(v1, v2), t_hi), up(x1, x2));
+            lo = up(lo, wheel_lo);
+            hi = down(hi, wheel_hi);
+        }
+        (!empty).then_some((lo, hi))
+    }
+
+    /// The width of the interval at `sd`: negative when the bounds cross, `None` when one
+    /// bound alone leaves nothing. `Some(w ≥ 0)` exactly when [`Self::interval`] is `Some`.
+    fn width(&self, sd: T) -> Option<T> {
+        self.bounds(sd).map(|(lo, hi)| hi - lo)
+    }
+
+    /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it: the
+    /// interval's width falls through zero there, found by false position (Illinois) inside a
+    /// bracket, bisection where a width is not a number to interpolate.
     fn top_speed(&self, cap: T, near: T) -> T {
         let zero = T::zero();
-        if self.interval(zero).is_none() {
-            return zero;
-        }
-        // bracket: around `near` (the neighbouring grid point's) when it brackets, else by
-        // doubling from 1
-        let ok = |x: T| self.interval(x).is_some();
-        let (mut lo, mut hi) = if near > zero && ok(near * T::lit(0.98)) && !ok(near * T::lit(1.02)) {
-            (near * T::lit(0.98), near * T::lit(1.02))
-        } else {
-            let mut hi = T::one();
-            while ok(hi) && hi < cap {
-                hi *= T::lit(4.0);
+        let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);
+        // bracket [lo, hi], lo allowed and hi not: around `near` (the neighbouring grid
+        // point's) when it brackets, else by quadrupling from 1
+        let mut bracket = None;
+        if near > zero {
+            let (a, b) = (near * T::lit(0.98), near * T::lit(1.02));
+            let wa = self.width(a);
+            if fine(wa) {
+                let wb = self.width(b);
+                if !fine(wb) {
+                    bracket = Some((a, wa, b, wb));
+                }
             }
-            let lo = hi / T::lit(4.0);
-            (if ok(lo) { lo } else { zero }, hi)
+        }
+        let (mut lo, mut wlo, mut hi, mut whi) = match bracket {
+            Some(b) => b,
+            None => {
+                let w0 = self.width(zero);
+                if !fine(w0) {
+                    return zero;
+                }
+                let (mut lo, mut wlo) = (zero, w0);
+                let mut hi = T::one();
+                let mut whi = self.width(hi);
+                while fine(whi) && hi < cap {
+                    (lo, wlo) = (hi, whi);
+                    hi *= T::lit(4.0);
+                    whi = self.width(hi);
+                }
+                (lo, wlo, hi, whi)
+            }
         };
-        if hi >= cap && ok(cap) {
-            return cap;
+        if hi >= cap {
+            let wc = self.width(cap);
+            if fine(wc) {
+                return cap;
+            }
+            (hi, whi) = (cap, wc);
         }
-        hi = hi.min(cap);
-        // to 1e-7 of the speed, at most 200 halvings: below the smallest float the midpoint is
-        // an end (lo = 0, hi = 5e-324 gave mid = 0 = lo for ever, a plan that never ended)
+        // the side kept last (Illinois: a side kept twice has the other's width halved, so
+        // the bracket closes from both ends)
+        let mut kept = 0i8;
         for _ in 0..200 {
-            if hi - lo <= T::lit(1e-7) * hi {
+            if hi - lo <= T::lit(1e-9) * hi {
                 break;
             }
-            let mid = (lo + hi) / T::lit(2.0);
-            if mid <= lo || mid >= hi {
+            let half = (lo + hi) / T::lit(2.0);
+            let mut x = match (wlo, whi) {
+                (Some(a), Some(b)) if a.is_finite() && b.is_finite() && a > b => lo + (hi - lo) * (a / (a - b)),
+                _ => half,
+            };
+            if !(x > lo && x < hi) {
+                x = half;
+            }
+            // below the smallest float the midpoint is an end (lo = 0, hi = 5e-324 gave
+            // mid = 0 = lo for ever, a plan that never ended)
+            if x <= lo || x >= hi {
                 break;
             }
-            if ok(mid) {
-                lo = mid;
+            let wx = self.width(x);
+            if fine(wx) {
+                (lo, wlo) = (x, wx);
+                if kept == -1 {
+                    whi = whi.map(|w| w / T::lit(2.0));
+                }
+                kept = -1;
             } else {
-                hi = mid;
+                (hi, whi) = (x, wx);
+                if kept == 1 {
+                    wlo = wlo.map(|w| w / T::lit(2.0));
+                }
+                kept = 1;
             }
         }
         lo
@@ -257,13 +408,24 @@ fn grid_point<T: Real>(end: T, i: usize, k: usize) -> T {
     end * (T::one() - u.cos()) / T::lit(2.0)
 }
 
-/// The largest `x ∈ [0, cap]` with `ok(x)`, `ok(0)` assumed (bisection to 1e-10).
-fn largest<T: Real>(cap: T, ok: &dyn Fn(T) -> bool) -> T {
-    if ok(cap) {
-        return cap;
+/// The largest `x ∈ [0, from]` with `ok(x)`, where `ok(from)` fails and `ok(0)` is assumed:
+/// steps down from `from` by 1e-6, 1e-4, 1/64, 1/16 and 1/4 of it (the first finds a fixed
+/// point that missed by its rounding, the others a speed the next grid point's limits hold
+/// down), then bisection to 1e-6 of the speed.
+fn largest_below<T: Real>(from: T, ok: &dyn Fn(T) -> bool) -> T {
+    let (mut lo, mut hi) = (T::zero(), from);
+    for d in [1e-6, 1e-4, 1.0 / 64.0, 1.0 / 16.0, 0.25] {
+        let x = from * (T::one() - T::lit(d));
+        if ok(x) {
+            lo = x;
+            break;
+        }
+        hi = x;
     }
-    let (mut lo, mut hi) = (T::zero(), cap);
-    for _ in 0..34 {
+    for _ in 0..60 {
+        if hi - lo <= T::lit(1e-6) * hi {
+            break;
+        }
         let m = (lo + hi) / T::lit(2.0);
         if ok(m) {
             lo = m;
@@ -310,7 +472,8 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         let two = T::lit(2.0);
         assert!(K >= 2, "a time-scaling needs at least 2 grid points");
         let end = path.end();
-        let at = |i: usize| grid_point(end, i, K);
+        let grid: [T; K] = core::array::from_fn(|i| grid_point(end, i, K));
+        let at = |i: usize| grid[i];
         let lim: [PathLimits<T, N>; K] = core::array::from_fn(|i| set.along(&path.at(at(i))));
         let cap_speed = T::lit(1e6);
         let mut top = [zero; K];
@@ -328,7 +491,7 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         // whether the step from speed x at i with s̈ = a is allowed halfway and at i + 1
         let holds = |i: usize, x: T, a: T| {
             let y2 = (x * x + a * two * len(i)).max(zero);
-            let inside = |l: &PathLimits<T, N>, v2: T| l.interval(v2.sqrt()).is_some_and(|(lo, hi)| a >= lo && a <= hi);
+            let inside = |l: &PathLimits<T, N>, v2: T| l.interval(v2.root()).is_some_and(|(lo, hi)| a >= lo && a <= hi);
             inside(&lim[i + 1], y2) && inside(&mid[i], (x * x + y2) / two)
         };
         // backward: the controllable speeds, [0, ctl[i]]: from there some s̈ the limits allow
@@ -342,16 +505,26 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
                 let (lo, hi) = (lo.max(-x * x / l2), hi.min((c2 - x * x) / l2));
                 lo <= hi && [0, 4, 2, 1, 3].iter().any(|&k| holds(i, x, lo + (hi - lo) * T::lit(k as f64 / 4.0)))
             };
-            // the hardest braking that lands on ctl[i + 1]: x² = c² − 2 len s̈_min(x), a fixed
-            // point found in a few steps (s̈_min varies slowly with x); bisection if it fails
+            // the hardest braking that lands on ctl[i + 1], allowed at i, halfway and at i + 1:
+            // x² = c² − 2 len s̈ with s̈ the highest of the three lowest s̈ (at i + 1 the speed
+            // is ctl[i + 1] itself, halfway (x² + c²)/2), a fixed point found in a few steps
+            // (the bounds vary slowly with x); a search below it if it fails
             let mut x = top[i];
             if !ok(x) {
-                for _ in 0..4 {
+                let far = lim[i + 1].interval(ctl[i + 1]).map(|(lo, _)| lo);
+                for _ in 0..6 {
                     let Some((lo, _)) = lim[i].interval(x) else { break };
-                    x = (c2 - lo * l2).max(zero).sqrt().min(top[i]);
+                    let half = mid[i].interval(((x * x + c2) / two).root()).map(|(lo, _)| lo);
+                    let a = [far, half].into_iter().flatten().fold(lo, T::max);
+                    let next = (c2 - a * l2).max(zero).root().min(top[i]);
+                    let settled = (next - x).abs() <= T::lit(1e-12) * x;
+                    x = next;
+                    if settled {
+                        break;
+                    }
                 }
                 let fixed = x * (T::one() - T::lit(1e-9));
-                x = if ok(fixed) { fixed } else { largest(top[i], &ok) };
+                x = if ok(fixed) { fixed } else { largest_below(fixed, &ok) };
             }
             ctl[i] = x;
         }
@@ -375,7 +548,7 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
             let (c2, x2) = (ctl[i + 1] * ctl[i + 1], x * x);
             let (lo, hi) = lim[i].interval(x).unwrap_or((zero, zero));
             let (lo, hi) = (lo.max(-x2 / l2), hi.min((c2 - x2) / l2));
-            let reach = |a: T| (x2 + a * l2).max(zero).sqrt();
+            let reach = |a: T| (x2 + a * l2).max(zero).root();
             let holds = |a: T| holds(i, x, a);
             // the highest of 17 evenly spaced s̈ in [lo, hi] that holds, then bisection above it
             let hi = hi.max(lo);
@@ -387,8 +560,13 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
                 for _ in 0..4 {
                     let y = reach(a);
                     let far = lim[i + 1].interval(y).map_or(lo, |(_, h)| h);
-                    let m = mid[i].interval(((x2 + y * y) / two).sqrt()).map_or(lo, |(_, h)| h);
-                    a = a.min(far).min(m).max(lo);
+                    let m = mid[i].interval(((x2 + y * y) / two).root()).map_or(lo, |(_, h)| h);
+                    let next = a.min(far).min(m).max(lo);
+                    let settled = (next - a).abs() <= T::lit(1e-12) * (a.abs() + T::one());
+                    a = next;
+                    if settled {
+                        break;
+                    }
                 }
                 let fixed = a - T::lit(1e-9) * (a.abs() + T::one());
                 if fixed >= lo && holds(fixed) {
@@ -511,7 +689,7 @@ impl<T: Real, P: Path<T>, const K: usize> Trajectory<T> for Timed<P, T, K> {
 /// The body twist and its rate of a world-frame reference (for checking it against a
 /// [`FeasibleSet`]).
 pub fn body_motion<T: Real>(r: &Reference<T>) -> (Vector3<T>, Vector3<T>) {
-    let (sn, cs) = r.pose_world.z.sin_cos();
+    let (sn, cs) = r.pose_world.z.sincos();
     let (v, a) = (&r.velocity_world, &r.accel_world);
     let w = v.z;
     let vb = Vector3::new(cs * v.x + sn * v.y, -sn * v.x + cs * v.y, w);

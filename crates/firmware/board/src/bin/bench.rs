@@ -2,8 +2,10 @@
 //! `-icount shift=0` (40 instructions a tick, calibrated here with a block of `nop`s): the CTLC
 //! step, the slip-aware step, the fused period (odometry, gyro, EKF prediction, slip-aware
 //! control), and the period that brings a 50 ms old pose (the EKF's update at the pose's own
-//! time and the re-run of the predictions since); each in `f32` and `f64`. Prints one line
-//! per figure on the UART, then exits.
+//! time and the re-run of the predictions since); each in `f32` and `f64`. Then the planner in
+//! `f32` (the shipped point-to-point move from rest and from a moving start, a warm replan of
+//! it, a 100-point time-scaling of the circle), one plan each. Prints one line per figure on
+//! the UART, then exits.
 #![no_std]
 #![no_main]
 
@@ -136,6 +138,49 @@ fn measure<T: Real>(ticks: &board::Ticks, c: &Config) -> [Cost; 4] {
     costs
 }
 
+/// The planner in `f32` on the robot of `c` (24 V, μ = 1.5, CoG 0.12 m, 15 % margin, as the
+/// host's planning benchmarks): instructions and the plan's duration for each figure.
+fn plans(ticks: &board::Ticks, c: &Config) -> [(&'static str, u64, f32); 4] {
+    use omnitrack_core::Drive;
+    use omnitrack_core::plan::path::{CirclePath, Headed, Heading};
+    use omnitrack_core::plan::point_to_point::State;
+    use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, PointToPoint, Timed};
+    let params = c.params::<f32>();
+    let layout = layout::<f32>(c).unwrap_or_else(|| board::exit(false));
+    let model = DynamicModel::new(&params, &layout, ModelVariant::Consistent).unwrap_or_else(|_| board::exit(false));
+    let limits =
+        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+    let set = FeasibleSet::new(model, Drive::new(&params), layout, limits).unwrap_or_else(|_| board::exit(false));
+    let goal = State::at_rest(Vector3::new(1.2, 0.9, core::f32::consts::FRAC_PI_2));
+    let moving = State { pose: Vector3::zeros(), twist: Vector3::new(0.3, -0.4, 0.0) };
+    let timed = |f: &mut dyn FnMut() -> f32| {
+        let t0 = ticks.now();
+        let d = core::hint::black_box(f());
+        (u64::from(board::Ticks::between(t0, ticks.now())) * u64::from(board::INSTRUCTIONS_PER_TICK), d)
+    };
+    let plan = |s: &State<f32>| PointToPoint::plan(&set, core::hint::black_box(s), &goal).unwrap_or_else(|_| board::exit(false));
+    let rest = timed(&mut || plan(&State::at_rest(Vector3::zeros())).duration_s());
+    let first = plan(&moving);
+    let from_moving = timed(&mut || plan(&moving).duration_s());
+    let on = first.sample(0.3);
+    let off = State { pose: on.pose_world + Vector3::new(0.05, 0.0, 0.0), twist: on.velocity_world };
+    let replan = timed(&mut || {
+        PointToPoint::replan(&set, core::hint::black_box(&off), &goal, &first, 0.3).unwrap_or_else(|_| board::exit(false)).duration_s()
+    });
+    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap_or_else(|_| board::exit(false)), Heading::AlongPath(0.0));
+    let scaling = timed(&mut || {
+        Timed::<_, f32, 100>::fastest(&set, core::hint::black_box(circle), Ends::rest_to_rest())
+            .unwrap_or_else(|_| board::exit(false))
+            .duration_s()
+    });
+    [
+        ("point_to_point_from_rest", rest.0, rest.1),
+        ("point_to_point_from_a_moving_start", from_moving.0, from_moving.1),
+        ("point_to_point_replan", replan.0, replan.1),
+        ("time_scaling_a_100_point_circle", scaling.0, scaling.1),
+    ]
+}
+
 #[entry]
 fn main() -> ! {
     let (mut uart, ticks) = board::start();
@@ -159,6 +204,9 @@ fn main() -> ! {
             f64s[i].mean(),
             f64s[i].max()
         );
+    }
+    for (name, instructions, duration) in plans(&ticks, c) {
+        let _ = writeln!(uart, "plan {name} f32_instructions={instructions} duration_s={duration}");
     }
     let _ = writeln!(uart, "stack_bytes={}", board::stack_used());
     let _ = writeln!(uart, "done");
