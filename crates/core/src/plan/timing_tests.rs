@@ -4,7 +4,7 @@ use crate::geometry::WheelLayout;
 use crate::model::{DynamicModel, ModelVariant};
 use crate::params::RobotParams;
 use crate::plan::feasible::MotionLimits;
-use crate::plan::path::{CirclePath, Headed, Heading, Lemniscate, Segment, Spline, SplinePath};
+use crate::plan::path::{CirclePath, Headed, Heading, Lemniscate, PathPoint, Segment, Spline, SplinePath};
 
 /// The paper's robot at 24 V on a floor of `mu` (CoG 0.12 m high), `margin` kept back, the
 /// friction ellipse's roller axis `roller` of the hub's (the planners' tests share it).
