@@ -1,7 +1,9 @@
 //! Plants: the simulated robot. A plant only computes derivatives (and, with stiff parts, their
 //! stiff diagonal); its state is passed in and the integrators of [`crate::integrate`] step it.
-//! The model plant is here; the slipping plant and the floor it drives on are submodules.
+//! The model plant is here; the slipping plant, the contact it is given and the floor it drives
+//! on are submodules.
 
+pub mod contact;
 pub mod slipping;
 pub mod terrain;
 
