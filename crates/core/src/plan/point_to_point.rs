@@ -24,10 +24,6 @@ use crate::trajectory::{Reference, Trajectory};
 /// Grid points of a point-to-point plan's time-scaling.
 pub const GRID: usize = 96;
 
-/// Grid points of the time-scalings the searches compare (the choice is then planned on
-/// [`GRID`]).
-const SEARCH_GRID: usize = GRID;
-
 /// The most steps of a search (golden section alone needs 14 for the tolerances below).
 const SEARCH_STEPS: usize = 14;
 
@@ -87,8 +83,9 @@ impl<T: Real> PointToPoint<T> {
             return Err(PlanError::NoDistance);
         }
         let family = Family::new(set, start, goal);
-        // the searches on the coarse grid, each choice then planned on the fine one
-        let coarse = |sd0: Option<T>, sdg: Option<T>, lambda: T| unclamped(family.plan::<SEARCH_GRID>(sd0, sdg, lambda));
+        // a member's duration as the searches compare it (on the plan's own grid: a coarser
+        // one ranks the members differently, docs/BENCHMARKS.md)
+        let searched = |sd0: Option<T>, sdg: Option<T>, lambda: T| unclamped(family.plan::<GRID>(sd0, sdg, lambda));
         let straight = family.plan::<GRID>(None, None, T::zero());
         // the move from rest sets the scale of the start's and the goal's path speeds
         let nominal = match &straight {
@@ -101,21 +98,23 @@ impl<T: Real> PointToPoint<T> {
             golden(x.ln() - span, x.ln() + span, T::lit(SPEED_TOL), |l| f(l.exp())).exp()
         };
         if moving_start {
-            sd0 = Some(log_golden(nominal, &|s| coarse(Some(s), sdg, T::zero())));
+            sd0 = Some(log_golden(nominal, &|s| searched(Some(s), sdg, T::zero())));
         }
         if moving_goal {
-            sdg = Some(log_golden(nominal, &|s| coarse(sd0, Some(s), T::zero())));
+            sdg = Some(log_golden(nominal, &|s| searched(sd0, Some(s), T::zero())));
         }
         // then the bend, kept only if it is faster than none
         let half = T::lit(0.5);
-        let bent = golden(-half, half, T::lit(BEND_TOL), |l| coarse(sd0, sdg, l));
-        let lambda = match (coarse(sd0, sdg, bent), coarse(sd0, sdg, T::zero())) {
+        let bent = golden(-half, half, T::lit(BEND_TOL), |l| searched(sd0, sdg, l));
+        // unbent from rest is the straight plan already made
+        let unbent = if moving_start || moving_goal { searched(sd0, sdg, T::zero()) } else { unclamped(straight) };
+        let lambda = match (searched(sd0, sdg, bent), unbent) {
             (Some(b), Some(z)) if b < z => bent,
             (Some(_), None) => bent,
             _ => T::zero(),
         };
         if moving_start {
-            sd0 = Some(log_golden(sd0.unwrap_or(nominal), &|s| coarse(Some(s), sdg, lambda)));
+            sd0 = Some(log_golden(sd0.unwrap_or(nominal), &|s| searched(Some(s), sdg, lambda)));
         }
         let chosen = if moving_start || moving_goal || lambda != T::zero() { family.plan::<GRID>(sd0, sdg, lambda) } else { straight };
         let done = |timed: Timed<Bezier<T>, T, GRID>, sd0: Option<T>, sdg: Option<T>, bend: T| Self {
