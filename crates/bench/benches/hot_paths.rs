@@ -7,8 +7,8 @@ use nalgebra::{SVector, Vector3, Vector6};
 use omnitrack_core::{
     Circle, Ctlc, CtlcGains, DynamicModel, Estimate, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout,
 };
-use omnitrack_sim::integrate::rk4_step;
-use omnitrack_sim::run::scenario::fig5;
+use omnitrack_sim::ode::rk4_step;
+use omnitrack_sim::run::presets::fig5;
 use omnitrack_sim::{ModelPlant, Plant, SummaryAccumulator, simulate};
 
 fn main() {
@@ -205,7 +205,7 @@ fn fig7_batch_run(b: Bencher) {
 
 /// The Fig. 7 slipping plant at cruise, with voltages near the cruise's.
 fn fig7_plant() -> (omnitrack_sim::SlipPlant<4>, omnitrack_sim::SlipState<4>, SVector<f64, 4>) {
-    let s = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
+    let s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
     let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
     let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
     let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
@@ -231,7 +231,7 @@ fn slipping_plant_derivatives(b: Bencher) {
 /// Dormand–Prince at rtol 1e-3 (the default before) in the same run.
 #[divan::bench(args = ["rosenbrock-w2-adaptive", "dormand-prince"], sample_count = 20)]
 fn fig7_closed_loop_10s_slipping(b: Bencher, integrator: &str) {
-    let mut s = omnitrack_sim::run::scenario::fig7(ModelVariant::Consistent);
+    let mut s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
     s.duration_s = 10.0;
     let integrator = match integrator {
         "dormand-prince" => omnitrack_sim::Integrator::DormandPrince45 { rtol: 1e-3 },
@@ -347,7 +347,7 @@ fn tanh_f64(b: Bencher) {
 /// A 60 s log at 1 kHz of the paper's robot on the model plant under the sysid experiment's
 /// schedule (the voltages as the schedule ramps them, the wheel spins as the plant has them).
 fn sysid_log_60s() -> omnitrack_sim::run::measurements::MeasurementLog {
-    let robot = omnitrack_sim::run::scenario::RobotSpec::paper();
+    let robot = omnitrack_sim::run::robot::RobotSpec::paper();
     let segments = omnitrack_sim::run::experiment::sysid(&robot, 24.0, 2.0, None).unwrap();
     let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
     let layout = robot.layout::<4>().unwrap();
@@ -393,7 +393,7 @@ fn sysid_log_60s() -> omnitrack_sim::run::measurements::MeasurementLog {
 #[divan::bench(args = ["creep-aware", "rigid"], sample_count = 10)]
 fn identify_60s_log(b: Bencher, fit: &str) {
     let log = sysid_log_60s();
-    let robot = omnitrack_sim::run::scenario::RobotSpec::paper();
+    let robot = omnitrack_sim::run::robot::RobotSpec::paper();
     let opts = omnitrack_sim::identify::IdentifyOptions {
         floor_mu: Some(1.5),
         mass_kg: Some(20.0),

@@ -13,17 +13,9 @@ use crate::allocation::VoltageLimit;
 use crate::error::{Domain, ParamError, check};
 use crate::model::DynamicModel;
 use crate::real::Real;
+use crate::state::Estimate;
 use crate::trajectory::Reference;
 use crate::{rotate, wrap_angle};
-
-/// The controller's view of the robot's state (true or estimated).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate<T: Real> {
-    /// Pose `(x m, y m, θ rad)`, world frame.
-    pub pose_world: Vector3<T>,
-    /// Body twist `V_R = (V_x m/s, V_y m/s, ω rad/s)`, body frame.
-    pub twist_body: Vector3<T>,
-}
 
 /// Diagonal PD gains of eq. (19)–(20), per world axis (x, y, θ).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -14,10 +14,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::ctlc::Estimate;
 use crate::error::{Domain, ParamError, check};
 use crate::odometry::integrate_twist;
 use crate::real::Real;
+use crate::state::Estimate;
 use crate::wrap_angle;
 
 /// Noise and tuning of the filter.

@@ -21,6 +21,8 @@
 //! - [`ctlc`]: the computed-torque-like controller (CTLC) of eq. (18)–(20), exact form.
 //! - [`slip_aware`]: the slip-aware controller: reference-twist feedforward, a disturbance
 //!   observer, traction-aware allocation, slip detection, online damping and μ estimates.
+//! - [`state`]: the robot's state as the controllers and trajectories see it (true or
+//!   estimated).
 //! - [`trajectory`]: desired motions (circle of eq. (21), straight line with a ramp).
 //! - [`twist`]: a reference driven by commanded body twists (`/cmd_vel`), with acceleration
 //!   limits, a command timeout and a leash to the estimate.
@@ -59,12 +61,13 @@ pub mod params;
 pub mod plan;
 pub mod real;
 pub mod slip_aware;
+pub mod state;
 pub mod trajectory;
 pub mod twist;
 
 pub use allocation::{SaturationPolicy, VoltageLimit};
 pub use contact::{LoadSplit, SlipCompensation, SlipLaw};
-pub use ctlc::{Command, Ctlc, CtlcGains, Estimate, FeedforwardForm};
+pub use ctlc::{Command, Ctlc, CtlcGains, FeedforwardForm};
 pub use drive::Drive;
 pub use error::{Domain, ParamError};
 pub use estimator::{EkfConfig, PoseEkf, UpdateOutcome};
@@ -76,6 +79,7 @@ pub use params::RobotParams;
 pub use plan::{BangBang1d, Ends, Feasibility, FeasibleSet, MotionLimits, PlanError, PointToPoint, TimeScaling, Timed};
 pub use real::Real;
 pub use slip_aware::{SlipAware, SlipAwareGains, TractionModel};
+pub use state::Estimate;
 pub use trajectory::{Circle, HeadingMode, Reference, StraightLine, Trajectory};
 pub use twist::{CommandOutcome, TwistFollow, TwistLimits};
 

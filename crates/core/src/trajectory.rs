@@ -32,7 +32,7 @@ pub trait Trajectory<T: Real> {
     /// (a [`crate::twist::TwistFollow`] integrates its commanded twist); the loop calls it once
     /// a period, before [`Trajectory::sample`]. A function of time alone does nothing.
     #[inline]
-    fn advance(&mut self, _t_s: T, _estimate: &crate::ctlc::Estimate<T>) {}
+    fn advance(&mut self, _t_s: T, _estimate: &crate::state::Estimate<T>) {}
 }
 
 impl<T: Real, Tr: Trajectory<T> + ?Sized> Trajectory<T> for &Tr {

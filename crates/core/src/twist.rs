@@ -14,10 +14,10 @@
 
 use nalgebra::Vector3;
 
-use crate::ctlc::Estimate;
 use crate::error::{Domain, ParamError, check};
 use crate::odometry::integrate_twist;
 use crate::real::Real;
+use crate::state::Estimate;
 use crate::trajectory::{Reference, Trajectory};
 
 /// How a commanded twist may be followed.

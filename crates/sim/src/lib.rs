@@ -3,16 +3,24 @@
 //! The simulated robot and the loop that runs a controller against it, by what things are:
 //!
 //! - [`plant`]: plants, which only compute derivatives (and their stiff diagonal); the model
-//!   plant, [`plant::slipping`] (the slipping plant, MODEL.md §7) and [`plant::terrain`]
-//!   (obstacles, floor patches, pushes).
-//! - [`integrate`]: every integrator, each on any plant.
+//!   plant, [`plant::slipping`] (the slipping plant, MODEL.md §7), [`plant::contact`] (the floor
+//!   and contact it is given) and [`plant::terrain`] (obstacles, floor patches, pushes).
+//! - [`ode`]: the state an integrator steps and the integrators that need only derivatives
+//!   (RK4, Dormand–Prince 5(4), an adaptive driver); [`integrate`]: the run's choice of
+//!   integrator and the ones that use a plant's stiffness (semi-implicit Euler, ROS2).
 //! - [`sensing`]: [`sensing::sensors`] (encoders, gyro, pose sensor) and [`sensing::feedback`]
 //!   (truth, odometry, the fused estimate).
-//! - [`run`]: [`run::controller`] (the [`Controller`] trait every consumer takes: the CTLC, the
-//!   slip-aware controller, open-loop schedules), [`run::scenario`] (a run's specification,
-//!   built into plant, controller and feedback), [`run::closed_loop`] (the sampled and the
-//!   continuous loop), [`run::log`], [`run::summary`], [`run::preflight`] (the supply check),
-//!   [`run::study`] and [`run::robustness`] (the studies), [`run::bridge`] (the stdio protocol).
+//! - [`run`]: what a run is: [`run::robot`], [`run::scenario`] (plant, controller, feedback,
+//!   trajectory), [`run::error`], [`run::presets`] (the shipped scenarios); the trajectories the
+//!   simulator builds: [`run::planned`], [`run::replanning`], [`run::commanded`]; the loop:
+//!   [`run::controller`] (the [`Controller`] trait every consumer takes), [`run::closed_loop`]
+//!   (the sampled and the continuous loop), [`run::runner`] (a scenario built and run),
+//!   [`run::preflight`] (the supply check), [`run::stepper`] (the plant stepped from outside);
+//!   what a run records: [`run::log`], [`run::summary`], [`run::measurements`], [`run::sink`];
+//!   the studies: [`run::study`], [`run::robustness`], [`run::experiment`]; programs outside:
+//!   [`run::bridge`] (the stdio protocol), [`run::external`] (a program as the controller).
+//! - [`identify`]: the robot's parameters fitted from a run's measurements, and the floor's
+//!   grip from a traction test.
 //! - [`de`]: deserializing helpers the config types share (arrays of exactly N numbers).
 //! - [`with_wheel_count!`]: the one place a runtime wheel count becomes the const generic.
 //!
@@ -21,7 +29,7 @@
 #![forbid(unsafe_code)]
 
 /// Calls `$f::<N>(args…)` with the const generic `N` equal to the runtime wheel count `$n`, for
-/// the supported counts 3 to 8 ([`run::scenario::SUPPORTED_WHEEL_COUNTS`]), and evaluates
+/// the supported counts 3 to 8 ([`run::robot::SUPPORTED_WHEEL_COUNTS`]), and evaluates
 /// `$fallback` with the count bound to `$other` for any other: the one place a count read from
 /// a file becomes the core's const generic.
 ///
@@ -50,23 +58,24 @@ macro_rules! with_wheel_count {
 pub mod de;
 pub mod identify;
 pub mod integrate;
+pub mod ode;
 pub mod plant;
 pub mod run;
 pub mod sensing;
 
-pub use integrate::{Integrator, OdeState, rk4_step};
+pub use integrate::Integrator;
+pub use ode::{OdeState, rk4_step};
 pub use plant::slipping::{SlipLaw, SlipParams, SlipPlant, SlipState};
 pub use plant::terrain::{Obstacle, Patch, Push, Terrain};
 pub use plant::{ModelPlant, Plant, WheelReport};
-pub use run::SupplyCache;
 pub use run::closed_loop::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use run::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
+pub use run::error::ScenarioError;
 pub use run::log::{Log, LogRecorder};
 pub use run::preflight::{Infeasible, PreflightReport, check_supply};
-pub use run::scenario::{
-    ControlLaw, ControllerSpec, PlantSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SegmentSpec, SupplyCheck,
-    TrajectorySpec,
-};
+pub use run::robot::RobotSpec;
+pub use run::runner::{RunOptions, RunResult, SupplyCache};
+pub use run::scenario::{ControlLaw, ControllerSpec, PlantSpec, Scenario, SegmentSpec, SupplyCheck, TrajectorySpec};
 pub use run::summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};
 pub use sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 pub use sensing::sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};

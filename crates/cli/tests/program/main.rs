@@ -18,6 +18,7 @@ mod bridge;
 mod config;
 mod external;
 mod firmware;
+mod house;
 mod identify;
 mod output;
 mod plan;

@@ -4,12 +4,12 @@
 use nalgebra::{Matrix3, SVector, Vector3};
 
 use crate::contact::SlipCompensation;
-use crate::ctlc::Estimate;
 use crate::error::ParamError;
 use crate::estimator::{EkfConfig, PoseEkf, UpdateOutcome};
 use crate::geometry::WheelLayout;
 use crate::odometry::Odometry;
 use crate::real::Real;
+use crate::state::Estimate;
 
 /// What the estimator adds to an estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]

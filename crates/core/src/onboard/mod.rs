@@ -26,9 +26,10 @@ use nalgebra::{SVector, Vector3};
 
 pub use estimator::{Estimator, EstimatorStatus};
 
-use crate::ctlc::{Command, Ctlc, Estimate};
+use crate::ctlc::{Command, Ctlc};
 use crate::real::Real;
 use crate::slip_aware::SlipAware;
+use crate::state::Estimate;
 use crate::trajectory::{Reference, Trajectory};
 
 /// A control law as the onboard loop sees it.

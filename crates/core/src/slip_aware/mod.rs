@@ -42,7 +42,7 @@ use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::allocation::VoltageLimit;
 use crate::contact::LoadSplit;
-use crate::ctlc::{Command, Estimate, tracking_error};
+use crate::ctlc::{Command, tracking_error};
 use crate::drive::Drive;
 use crate::error::ParamError;
 use crate::geometry::WheelLayout;
@@ -50,6 +50,7 @@ use crate::model::{DynamicModel, ModelError, ModelVariant};
 use crate::params::RobotParams;
 use crate::real::Real;
 use crate::rotate;
+use crate::state::Estimate;
 use crate::trajectory::Reference;
 
 mod allocation;

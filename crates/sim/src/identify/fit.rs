@@ -27,8 +27,9 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use omnitrack_core::SlipLaw;
 
 use super::{IdentifyError, IdentifyOptions};
+use crate::run::error::ScenarioError;
 use crate::run::measurements::MeasurementLog;
-use crate::run::scenario::{RobotSpec, ScenarioError};
+use crate::run::robot::RobotSpec;
 
 /// What the structured fit gives.
 pub(super) struct Fit {

@@ -17,8 +17,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
+use crate::run::error::ScenarioError;
 use crate::run::measurements::MeasurementLog;
-use crate::run::scenario::{RobotSpec, ScenarioError};
+use crate::run::robot::RobotSpec;
 
 mod fit;
 mod workflow;

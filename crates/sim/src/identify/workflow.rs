@@ -3,7 +3,7 @@
 
 use super::{Identified, IdentifyError, IdentifyOptions, Physical, PhysicalError, Traction, identify, physical, traction};
 use crate::run::measurements::MeasurementLog;
-use crate::run::scenario::RobotSpec;
+use crate::run::robot::RobotSpec;
 
 /// What [`identify_robot`] found.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,5 +1,5 @@
 //! Plants: the simulated robot. A plant only computes derivatives (and, with stiff parts, their
-//! stiff diagonal); its state is passed in and the integrators of [`crate::integrate`] step it.
+//! stiff diagonal); its state is passed in and the integrators of [`crate::ode`] and [`crate::integrate`] step it.
 //! The model plant is here; the slipping plant, the contact it is given and the floor it drives
 //! on are submodules.
 
@@ -10,7 +10,7 @@ pub mod terrain;
 use nalgebra::{SVector, Vector3, Vector6};
 use omnitrack_core::{DynamicModel, body_to_world};
 
-use crate::integrate::{OdeState, rk4_step};
+use crate::ode::{OdeState, rk4_step};
 
 /// Per-wheel quantities of a plant at one instant, for logs and plots.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,6 +47,10 @@ pub trait Plant<const N: usize> {
 
     /// The wheels' true spins in `state`, rad/s (what an encoder counts).
     fn wheel_speeds(&self, state: &Self::State) -> SVector<f64, N>;
+
+    /// The state a run starts from: `pose_world` and `twist_body`, everything else consistent
+    /// with them (wheels rolling without slip, currents at their steady value).
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State;
 
     /// Per-wheel quantities in `state` under `u`, if this plant models its wheels.
     fn wheel_report(&self, _t_s: f64, _state: &Self::State, _u: &SVector<f64, N>) -> Option<WheelReport<N>> {
@@ -222,6 +226,10 @@ impl<const N: usize> Plant<N> for ModelPlant<N> {
 
     fn wheel_speeds(&self, s: &Vector6<f64>) -> SVector<f64, N> {
         self.model.wheel_speeds(&Vector3::new(s[3], s[4], s[5]))
+    }
+
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Vector6<f64> {
+        ModelPlant::<N>::state(pose_world, twist_body)
     }
 
     #[inline]

@@ -22,7 +22,7 @@ pub use omnitrack_core::contact::SlipLaw;
 use omnitrack_core::error::{Domain, check};
 use omnitrack_core::{Drive, LoadSplit, ParamError, RobotParams, WheelLayout};
 
-use crate::integrate::OdeState;
+use crate::ode::OdeState;
 pub use crate::plant::contact::SlipParams;
 use crate::plant::terrain::{RideHeight, Terrain};
 use crate::plant::{Plant, WheelReport};
@@ -57,7 +57,7 @@ impl<const N: usize> Mul<f64> for SlipState<N> {
 
 impl<const N: usize> OdeState for SlipState<N> {
     fn scaled_error(e: &Self, a: &Self, b: &Self, atol: f64, rtol: f64) -> f64 {
-        use crate::integrate::scaled_error_of as f;
+        use crate::ode::scaled_error_of as f;
         f(e.body.as_slice(), a.body.as_slice(), b.body.as_slice(), atol, rtol)
             .max(f(e.wheel_speed.as_slice(), a.wheel_speed.as_slice(), b.wheel_speed.as_slice(), atol, rtol))
             .max(f(e.current.as_slice(), a.current.as_slice(), b.current.as_slice(), atol, rtol))
@@ -464,6 +464,10 @@ impl<const N: usize> Plant<N> for SlipPlant<N> {
 
     fn wheel_speeds(&self, s: &SlipState<N>) -> SVector<f64, N> {
         s.wheel_speed
+    }
+
+    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> SlipState<N> {
+        self.state(pose_world, twist_body)
     }
 
     fn pose_world(&self, s: &SlipState<N>) -> Vector3<f64> {

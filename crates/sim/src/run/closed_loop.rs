@@ -10,7 +10,8 @@ use crate::plant::WheelReport;
 use crate::run::controller::Controller;
 use crate::sensing::feedback::{Feedback, FeedbackInfo, Truth};
 
-use crate::integrate::{Integrator, OdeState, adaptive, dp45, rk4_step, rosenbrock_w2_pair, rosenbrock_w2_step, semi_implicit_euler_step};
+use crate::integrate::{Integrator, rosenbrock_w2_pair, rosenbrock_w2_step, semi_implicit_euler_step};
+use crate::ode::{OdeState, adaptive, dp45, rk4_step};
 use crate::plant::Plant;
 
 /// When the controller runs.

@@ -9,7 +9,8 @@ use omnitrack_core::plan::{Ends, Interceptor, MovingGoal, Sighting, Timed, body_
 use omnitrack_core::{Drive, FeasibleSet, ModelVariant, MotionLimits, PointToPoint, Reference, Trajectory};
 
 use crate::plant::slipping::SlipParams;
-use crate::run::scenario::{RobotSpec, ScenarioError};
+use crate::run::error::ScenarioError;
+use crate::run::robot::RobotSpec;
 
 /// Grid points of a path's time-scaling.
 pub const PATH_GRID: usize = 256;
@@ -377,45 +378,6 @@ pub fn audit(
             .collect())
     }
     crate::with_wheel_count!(robot.wheel_count(), at(robot, trajectory, duration_s, dt_s, limits), n => Err(ScenarioError::WheelCount(n)))
-}
-
-/// For a circle or a line the supply cannot follow: the same path, time-scaled within
-/// `limit_v` with 15 % kept for feedback, as the `[trajectory]` table that plans it and the time
-/// it takes; `None` for other trajectories or when even that cannot be planned.
-pub fn proposal(robot: &RobotSpec, trajectory: &crate::run::scenario::TrajectorySpec, duration_s: f64, limit_v: f64) -> Option<String> {
-    use crate::run::scenario::TrajectorySpec;
-    use omnitrack_core::HeadingMode;
-    if !limit_v.is_finite() {
-        return None;
-    }
-    let limits = PlanLimits { voltage_limit_v: limit_v, margin: 0.15 };
-    let (shape, heading, timing, table) = match trajectory {
-        TrajectorySpec::Circle(c) => {
-            let (center_m, radius_m, rate, mode) = c.parts();
-            let turns = rate * duration_s / core::f64::consts::TAU;
-            let (heading, h) = match mode {
-                HeadingMode::Fixed(h) => (Heading::Fixed(h), format!("heading = \"fixed\", heading_rad = {h}")),
-                HeadingMode::AlongPath => (Heading::AlongPath(0.0), "heading = \"along-path\"".to_string()),
-            };
-            let table = format!(
-                "kind = \"path\", shape = \"circle\", center_m = [{}, {}], radius_m = {radius_m}, turns = {turns:.4}, {h}, timing = \"fastest\", margin = 0.15",
-                center_m[0], center_m[1]
-            );
-            (PathShape::Circle { center_m, radius_m, turns }, heading, PathTiming::Fastest, table)
-        }
-        TrajectorySpec::Line(l) => {
-            let (a, b) = (l.sample(0.0).pose_world, l.sample(duration_s).pose_world);
-            let v = l.speed_m_s();
-            let table = format!(
-                "kind = \"path\", shape = \"line\", from_m = [{:.4}, {:.4}], to_m = [{:.4}, {:.4}], heading_rad = {}, timing = \"speed\", speed_m_s = {v}, margin = 0.15",
-                a.x, a.y, b.x, b.y, a.z
-            );
-            (PathShape::Line { from_m: [a.x, a.y], to_m: [b.x, b.y] }, Heading::Fixed(a.z), PathTiming::Speed(v), table)
-        }
-        TrajectorySpec::Planned(_) | TrajectorySpec::Commanded(_) => return None,
-    };
-    let plan = path(robot, &shape, heading, timing, limits).ok()?;
-    Some(format!("the same path time-scaled within {limit_v} V takes {:.3} s: [trajectory] {table}", plan.duration_s()))
 }
 
 #[cfg(test)]

@@ -4,7 +4,8 @@
 use nalgebra::Vector3;
 use omnitrack_core::{Circle, CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains, StraightLine, VoltageLimit};
 
-use super::scenario::{ControlLaw, ControllerSpec, PlantSpec, RobotSpec, Scenario, SupplyCheck, TrajectorySpec};
+use super::robot::RobotSpec;
+use super::scenario::{ControlLaw, ControllerSpec, PlantSpec, Scenario, SupplyCheck, TrajectorySpec};
 use crate::plant::slipping::SlipParams;
 use crate::plant::terrain::Terrain;
 use crate::run::closed_loop::ControlTiming;

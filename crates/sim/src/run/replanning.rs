@@ -10,8 +10,9 @@ use omnitrack_core::plan::{Interceptor, Replanner, Sighting};
 use omnitrack_core::{Command, Estimate, Reference};
 
 use crate::run::controller::Controller;
+use crate::run::error::ScenarioError;
 use crate::run::planned::{self, Moving, Planned};
-use crate::run::scenario::{RobotSpec, ScenarioError};
+use crate::run::robot::RobotSpec;
 
 /// `inner` driven along a replanned move.
 pub struct Replanning<const N: usize> {

@@ -5,7 +5,10 @@
 
 use omnitrack_core::{CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains};
 
-use crate::run::scenario::{ControlLaw, PlantSpec, RobotSpec, RunOptions, Scenario, ScenarioError, SupplyCheck};
+use crate::run::error::ScenarioError;
+use crate::run::robot::RobotSpec;
+use crate::run::runner::RunOptions;
+use crate::run::scenario::{ControlLaw, PlantSpec, Scenario, SupplyCheck};
 use crate::sensing::feedback::FeedbackSpec;
 
 /// One way the plant's robot differs from the controller's model.

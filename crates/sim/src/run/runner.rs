@@ -3,22 +3,66 @@
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
-
 use crate::plant::ModelPlant;
 use crate::plant::Plant;
 use crate::plant::slipping::SlipPlant;
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulate_with};
 use crate::run::controller::Controller;
+use crate::run::error::ScenarioError;
 use crate::run::log::{Log, LogRecorder};
 use crate::run::measurements::MeasurementRecorder;
 use crate::run::preflight::{Infeasible, PreflightReport, check_supply};
-use crate::run::scenario::{
-    ControllerSpec, PlantSpec, RobotSpec, RunOptions, RunResult, Scenario, ScenarioError, SupplyCheck, TrajectorySpec,
-};
-use crate::run::summary::{GoalWatch, SummaryAccumulator};
+use crate::run::robot::RobotSpec;
+use crate::run::scenario::{ControllerSpec, PlantSpec, Scenario, SupplyCheck, TrajectorySpec};
+use crate::run::summary::{GoalWatch, Summary, SummaryAccumulator};
 use crate::sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 use omnitrack_core::{Estimate, Trajectory};
+
+/// How to run.
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Keep samples in [`RunResult::log`] (off for benchmarks).
+    pub record_log: bool,
+    /// Keep only every k-th sample (and the last) in that log; 0 or 1: every one. The
+    /// summary always sees every sample.
+    pub log_stride: usize,
+    /// Every sample, as a CSV row with the log's columns, written here while the run goes:
+    /// memory stays bounded however long the run.
+    pub stream_csv: Option<&'a mut dyn std::io::Write>,
+    /// What the sensors produced, as `measurements.csv` rows ([`crate::run::measurements`]),
+    /// written here while the run goes; only for a scenario with sensors (`[feedback]`).
+    pub measurements_csv: Option<&'a mut dyn std::io::Write>,
+    /// Every sample as a [`crate::run::sink::Frame`], given here while the run goes (the ROS 2
+    /// bag); an error it returns stops the run.
+    pub frames: Option<&'a mut dyn crate::run::sink::FrameSink>,
+    /// Called now and then with the fraction of simulated time done, [0, 1].
+    pub progress: Option<&'a mut dyn FnMut(f64)>,
+    /// Set (e.g. by a Ctrl-C handler) to stop the run at the next sample.
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+    /// Supply checks already made (a batch's): a run whose check is there skips it.
+    pub supply_cache: Option<&'a SupplyCache>,
+}
+
+/// What a run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunResult {
+    /// Every sample (empty unless asked for).
+    pub log: Log,
+    /// The tracking figures.
+    pub summary: Summary,
+    /// The supply check's finding (None when it was off).
+    pub preflight: Option<PreflightReport>,
+    /// Things the user should know (e.g. an infeasible motion run anyway).
+    pub warnings: Vec<String>,
+    /// Number of wheels.
+    pub wheel_count: usize,
+    /// The voltage limit, V (infinite when unlimited).
+    pub voltage_limit_v: f64,
+    /// How many times a controller that replans made its plan afresh (`None`: it does not).
+    pub replans: Option<usize>,
+    /// How the robot met a moving goal, for a move to one.
+    pub intercept: Option<crate::run::summary::Intercept>,
+}
 
 /// The supply checks of a batch's runs, kept: runs that differ only in what the check does not
 /// read (the plant's robot, the floor, the start, the sensors) share one check, and a run that
@@ -349,26 +393,8 @@ macro_rules! with_plant {
     };
 }
 
-fn initial<const N: usize, P: InitialState<N>>(plant: &P, s: &Scenario) -> P::State {
+fn initial<const N: usize, P: Plant<N>>(plant: &P, s: &Scenario) -> P::State {
     plant.initial_state(s.initial_pose_world, s.initial_twist_body)
-}
-
-/// How a plant makes its start state from a pose and a body twist.
-pub trait InitialState<const N: usize>: Plant<N> {
-    /// The state at rest-relative start: pose, twist, everything else consistent with them.
-    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State;
-}
-
-impl<const N: usize> InitialState<N> for ModelPlant<N> {
-    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State {
-        ModelPlant::<N>::state(pose_world, twist_body)
-    }
-}
-
-impl<const N: usize> InitialState<N> for SlipPlant<N> {
-    fn initial_state(&self, pose_world: Vector3<f64>, twist_body: Vector3<f64>) -> Self::State {
-        self.state(pose_world, twist_body)
-    }
 }
 
 pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
@@ -380,12 +406,8 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
         mode => {
             let check = || {
                 check_supply(&*controller, &s.trajectory, s.duration_s, s.timing.sample_period_s()).map_err(|mut e| {
-                    e.proposal = crate::run::planned::proposal(
-                        s.controller.own_robot().unwrap_or(&s.robot),
-                        &s.trajectory,
-                        s.duration_s,
-                        e.report.limit_v,
-                    );
+                    e.proposal =
+                        s.trajectory.time_scaled_proposal(s.controller.own_robot().unwrap_or(&s.robot), s.duration_s, e.report.limit_v);
                     e
                 })
             };
@@ -501,6 +523,48 @@ pub(super) fn time_n<const N: usize>(s: &Scenario, repeat: usize) -> Result<Vec<
         }
     });
     Ok(times)
+}
+
+/// Running a scenario: the runtime wheel count becomes the const generic here, once for each
+/// entry point.
+impl Scenario {
+    fn check_wheels(&self) -> Result<usize, ScenarioError> {
+        let n = self.robot.wheel_count();
+        if let Some(r) = self.controller.own_robot()
+            && r.wheel_count() != n
+        {
+            return Err(ScenarioError::WheelCountMismatch { plant: n, controller: r.wheel_count() });
+        }
+        Ok(n)
+    }
+
+    /// Runs the scenario.
+    pub fn run(&self, options: RunOptions<'_>) -> Result<RunResult, ScenarioError> {
+        let n = self.check_wheels()?;
+        crate::with_wheel_count!(n, run_n(self, options), n => Err(ScenarioError::WheelCount(n)))
+    }
+
+    /// Everything a run does before its first sample, without the run: the plant (with the
+    /// step-stability check), the controller, the feedback. An error where the run would
+    /// fail before it starts.
+    pub fn set_up(&self) -> Result<(), ScenarioError> {
+        let n = self.check_wheels()?;
+        crate::with_wheel_count!(n, set_up_n(self), n => Err(ScenarioError::WheelCount(n)))
+    }
+
+    /// The largest voltage following the reference exactly needs under the controller's
+    /// model, V (`None` for a controller without a model, an open loop).
+    pub fn required_peak_voltage(&self) -> Result<Option<f64>, ScenarioError> {
+        let n = self.check_wheels()?;
+        crate::with_wheel_count!(n, peak_n(self), n => Err(ScenarioError::WheelCount(n)))
+    }
+
+    /// Runs the closed loop `repeat` times (built once, no log, no preflight) and returns the
+    /// wall time of each run, seconds.
+    pub fn time_runs(&self, repeat: usize) -> Result<Vec<f64>, ScenarioError> {
+        let n = self.check_wheels()?;
+        crate::with_wheel_count!(n, time_n(self, repeat), n => Err(ScenarioError::WheelCount(n)))
+    }
 }
 
 #[cfg(test)]

@@ -19,8 +19,9 @@ use omnitrack_core::{Command, Estimate, Reference, Trajectory};
 use crate::plant::Plant;
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, hold_period, unphysical};
 use crate::run::controller::Controller;
-use crate::run::runner::{AnyFeedback, AnyPlant, InitialState, SpeedGuard, build, build_feedback};
-use crate::run::scenario::{Scenario, ScenarioError, TrajectorySpec};
+use crate::run::error::ScenarioError;
+use crate::run::runner::{AnyFeedback, AnyPlant, SpeedGuard, build, build_feedback};
+use crate::run::scenario::{Scenario, TrajectorySpec};
 use crate::run::summary::{Summary, SummaryAccumulator};
 use crate::sensing::feedback::Feedback;
 use crate::sensing::feedback::FeedbackInfo;
@@ -98,7 +99,7 @@ struct StepN<const N: usize, P: Plant<N>> {
     failed: Option<(f64, String)>,
 }
 
-impl<const N: usize, P: InitialState<N>> StepN<N, P> {
+impl<const N: usize, P: Plant<N>> StepN<N, P> {
     /// What the feedback shows at this sample, drawn the first time it is asked for.
     fn shown(&mut self, t: f64) -> (Estimate<f64>, FeedbackInfo) {
         if self.shown.is_none() {
@@ -176,7 +177,7 @@ impl<const N: usize, P: InitialState<N>> StepN<N, P> {
     }
 }
 
-impl<const N: usize, P: InitialState<N> + Send> Stepping for StepN<N, P>
+impl<const N: usize, P: Plant<N> + Send> Stepping for StepN<N, P>
 where
     P::State: Send,
 {
@@ -295,7 +296,7 @@ fn stepper_n<const N: usize>(s: &Scenario) -> Result<Stepper, StepError> {
         let steps = (s.duration_s / period_s).round() as usize;
         let guard = SpeedGuard::for_scenario(s, limit_v);
         let initial = (s.initial_pose_world, s.initial_twist_body);
-        fn boxed<const N: usize, P: InitialState<N> + Send + 'static>(
+        fn boxed<const N: usize, P: Plant<N> + Send + 'static>(
             plant: P,
             s: &Scenario,
             timing: (crate::Integrator, usize, f64),

@@ -3,7 +3,9 @@
 
 use crate::integrate::Integrator;
 use crate::run::closed_loop::ControlTiming;
-use crate::run::scenario::{RunOptions, Scenario, ScenarioError};
+use crate::run::error::ScenarioError;
+use crate::run::runner::RunOptions;
+use crate::run::scenario::Scenario;
 
 /// One candidate's figures.
 #[derive(Debug, Clone, PartialEq)]

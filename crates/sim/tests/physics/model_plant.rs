@@ -2,7 +2,7 @@
 
 use nalgebra::{SVector, Vector3, Vector6};
 use omnitrack_core::{DynamicModel, ModelVariant, RobotParams, WheelLayout};
-use omnitrack_sim::integrate::rk4_step;
+use omnitrack_sim::ode::rk4_step;
 use omnitrack_sim::{ModelPlant, Plant};
 
 fn model(variant: ModelVariant, params: &RobotParams<f64>) -> DynamicModel<f64, 4> {

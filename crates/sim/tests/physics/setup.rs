@@ -6,7 +6,7 @@
 //! mass 19.381445835858763 kg) and none panics.
 
 use omnitrack_core::ModelVariant;
-use omnitrack_sim::run::scenario::{fig5, fig5_slip_aware, fig7_slip_aware_fused};
+use omnitrack_sim::run::presets::{fig5, fig5_slip_aware, fig7_slip_aware_fused};
 use omnitrack_sim::{Rng, Scenario};
 
 /// A value in `lo..hi` decades, log-uniform; zero one time in twenty when `zero`.
