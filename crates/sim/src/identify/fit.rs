@@ -26,6 +26,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 use omnitrack_core::SlipLaw;
 
+use super::series::{Geometry, Series, end_diffs, trapezoid, v3};
 use super::{IdentifyError, IdentifyOptions};
 use crate::run::error::ScenarioError;
 use crate::run::measurements::MeasurementLog;
@@ -69,53 +70,6 @@ struct Window {
     held: bool,
 }
 
-/// Differences of local means (half width `h` samples) between sample `a` and `b` of a
-/// per-sample signal `x` (`d` values per sample) and of its running integral, whose
-/// increments from sample i to i + 1 are `inc`.
-fn end_diffs(x: &[f64], inc: &[f64], d: usize, spans: &[(usize, usize)], h: usize) -> Vec<(Vec<f64>, Vec<f64>)> {
-    let n = x.len() / d;
-    // cumulative sums of x and of its prefix integral, so a local mean is two reads
-    let mut cx = vec![0.0; (n + 1) * d];
-    let mut cp = vec![0.0; (n + 1) * d];
-    let mut p = vec![0.0; d];
-    for i in 0..n {
-        for c in 0..d {
-            if i > 0 {
-                p[c] += inc[(i - 1) * d + c];
-            }
-            cx[(i + 1) * d + c] = cx[i * d + c] + x[i * d + c];
-            cp[(i + 1) * d + c] = cp[i * d + c] + p[c];
-        }
-    }
-    let w = (2 * h + 1) as f64;
-    let mean = |cum: &[f64], i: usize, c: usize| (cum[(i + h + 1) * d + c] - cum[(i - h) * d + c]) / w;
-    spans
-        .iter()
-        .map(|&(a, b)| {
-            let dx = (0..d).map(|c| mean(&cx, b, c) - mean(&cx, a, c)).collect();
-            let dp = (0..d).map(|c| mean(&cp, b, c) - mean(&cp, a, c)).collect();
-            (dx, dp)
-        })
-        .collect()
-}
-
-/// Trapezoid increments of a per-sample signal.
-fn trapezoid(t: &[f64], x: &[f64], d: usize) -> Vec<f64> {
-    let n = t.len();
-    let mut inc = vec![0.0; (n.max(1) - 1) * d];
-    for i in 0..n.saturating_sub(1) {
-        let dt = t[i + 1] - t[i];
-        for c in 0..d {
-            inc[i * d + c] = 0.5 * (x[i * d + c] + x[(i + 1) * d + c]) * dt;
-        }
-    }
-    inc
-}
-
-fn v3(v: &[f64]) -> Vector3<f64> {
-    Vector3::new(v[0], v[1], v[2])
-}
-
 /// The structure, for the regression and for rebuilding the matrices.
 pub(super) struct Structure<const N: usize> {
     pub j: SMatrix<f64, N, 3>,
@@ -138,143 +92,57 @@ impl<const N: usize> Structure<N> {
     }
 }
 
-/// The per-sample data of one log.
-struct Series<const N: usize> {
-    t: Vec<f64>,
-    /// R ω per sample (N), the voltage over each speed's averaging period (N), R ω̇ (N).
-    rw: Vec<f64>,
-    u_held: Vec<f64>,
-    rw_dot: Vec<f64>,
-    /// Each wheel's normal load (N): the weight and its transfer by the body's acceleration.
-    load: Vec<f64>,
-    /// Twist from the wheels (3).
-    vw: Vec<f64>,
-    /// Shifted-clock voltage increments (N).
-    u_inc: Vec<f64>,
-    /// Windows `(a, b)` kept, and how many were left out for slip.
-    spans: Vec<(usize, usize)>,
-    slipped: usize,
+/// The regression, once the logs are series: what every step of the fit reads.
+struct Problem<'a, const N: usize> {
+    st: Structure<N>,
+    pinv: SMatrix<f64, 3, N>,
+    /// The reflected rotor inertia for this mass, kg; the mass, kg.
+    m_r: f64,
+    mass: f64,
+    law: SlipLaw,
+    floor_mu: Option<f64>,
+    opts: &'a IdentifyOptions,
+    /// Each axis' weight (the yaw rows in force units).
+    weights: [f64; 3],
+    /// Unknowns; every `every`-th window held out; windows in all.
+    pdim: usize,
+    every: usize,
+    total: usize,
+    series: Vec<(Series<N>, usize)>,
 }
 
-/// Fits the structure to `logs`. `floor_mu`: the floor's μ when known (the creep then follows
-/// the guess's slip law, `s = −k μ σ⁻¹(f / (μ N))`), else the linear creep `s = −k f / N`.
-pub(super) fn fit<const N: usize>(
-    robot: &RobotSpec,
-    logs: &[MeasurementLog],
-    opts: &IdentifyOptions,
-    mass: f64,
-    floor_mu: Option<f64>,
-) -> Result<(Fit, Structure<N>), IdentifyError> {
-    let layout = robot.layout::<N>()?;
-    let j = *layout.j();
-    let jtj_inv = (j.transpose() * j).try_inverse().ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
-    let pinv = jtj_inv * j.transpose();
-    let p = &robot.params;
-    let radius = p.wheel_radius;
-    let m_r = omnitrack_core::Drive::new(p).reflected_inertia * mass / p.mass;
-    let st = Structure { j, h: layout.h(), hfhf: layout.h_f().transpose() * layout.h_f(), mass, m_r };
-    let gravity = robot.contact.map_or(9.81, |c| c.gravity_m_s2);
-    let law = robot.contact.map_or(SlipLaw::Tanh, |c| c.slip_law);
-    let split = omnitrack_core::LoadSplit::new(&layout).ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
-    let loads = split.loads_standing(mass, gravity, 0.0, &nalgebra::Vector2::zeros());
-    let cog_height = robot.contact.map_or(0.0, |c| c.cog_height_m);
-    let mut peak_v = Vector3::<f64>::zeros();
-    let mut series = Vec::new();
-    for log in logs {
-        let Some(dt_mean) = super::mean_period::<N>(log)? else { continue };
-        let n = log.len();
-        let m = ((opts.window_s / dt_mean).round() as usize).max(1);
-        let h = (opts.end_average_s / dt_mean).round() as usize;
-        let mut rw = Vec::with_capacity(n * N);
-        let mut vw = Vec::with_capacity(n * 3);
-        let mut slip = Vec::with_capacity(n);
-        for w in &log.wheel_speeds_rad_s {
-            let r = SVector::<f64, N>::from_iterator(w.iter().map(|x| x * radius));
-            let v = pinv * r;
-            peak_v = peak_v.zip_map(&v, |a, b| a.max(b.abs()));
-            slip.push((r - j * v).norm());
-            rw.extend(r.iter());
-            vw.extend(v.iter());
-        }
-        // the measured speeds are period averages (at t − dt/2); the voltage held from row
-        // i − 1 covers the half period before row i's measurement time
-        let mut u_held = Vec::with_capacity(n * N);
-        let mut u_inc = vec![0.0; (n - 1) * N];
-        for i in 0..n {
-            u_held.extend(&log.voltages_v[i.saturating_sub(1)]);
-            if i + 1 < n {
-                let dt = log.t_s[i + 1] - log.t_s[i];
-                let dt_prev = if i > 0 { log.t_s[i] - log.t_s[i - 1] } else { 0.0 };
-                for w in 0..N {
-                    u_inc[i * N + w] = 0.5 * dt_prev * log.voltages_v[i.saturating_sub(1)][w] + 0.5 * dt * log.voltages_v[i][w];
-                }
-            }
-        }
-        // R ω̇ by a central difference over the end-mean width (only for the creep's small
-        // rotor-inertia part)
-        let hd = h.max(1);
-        let mut rw_dot = vec![0.0; n * N];
-        for i in 0..n {
-            let (a, b) = (i.saturating_sub(hd), (i + hd).min(n - 1));
-            if b > a {
-                let dt = log.t_s[b] - log.t_s[a];
-                for w in 0..N {
-                    rw_dot[i * N + w] = (rw[b * N + w] - rw[a * N + w]) / dt;
-                }
-            }
-        }
-        // the loads shift with the body's acceleration (the centre of gravity's, in the body
-        // frame: V̇ + ω × V), as the guess's centre-of-gravity height has it
-        let mut load = Vec::with_capacity(n * N);
-        for i in 0..n {
-            let acc = pinv * SVector::<f64, N>::from_column_slice(&rw_dot[i * N..(i + 1) * N]);
-            let (vx, vy, om) = (vw[i * 3], vw[i * 3 + 1], vw[i * 3 + 2]);
-            let a = nalgebra::Vector2::new(acc.x - om * vy, acc.y + om * vx);
-            let l = split.loads(mass, gravity, cog_height, &a);
-            load.extend(l.iter().map(|v| v.max(0.05 * mass * gravity / N as f64)));
-        }
-        let mut spans = Vec::new();
-        let mut slipped = 0;
-        let mut a = h + 1;
-        while a + m + h < n {
-            if slip[a - h..=a + m + h].iter().any(|&s| s > opts.slip_threshold_m_s) {
-                slipped += 1;
-            } else {
-                spans.push((a, a + m));
-            }
-            a += m;
-        }
-        series.push((Series::<N> { t: log.t_s.clone(), rw, u_held, rw_dot, load, vw, u_inc, spans, slipped }, h));
+/// A least-squares solution: θ, the residual sum of squares, the (unscaled) covariance and the
+/// rows fitted.
+type Solution = (Vec<f64>, f64, DMatrix<f64>, usize);
+
+/// The corrected twist's window integrals at creep `k` and `th`.
+fn corrected<const N: usize>(w: &Window, k: f64, th: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut dv, mut iv) = (w.dvw + w.dq[0] * k, w.ivw + w.iq[0] * k);
+    for i in 0..2 * N {
+        dv += w.dq[1 + i] * (k * th[2 + i]);
+        iv += w.iq[1 + i] * (k * th[2 + i]);
     }
-    for (axis, v, threshold, name) in [(0, 0.05, "0.05 m/s", "x"), (1, 0.05, "0.05 m/s", "y"), (2, 0.2, "0.2 rad/s", "rotation")] {
-        if peak_v[axis] < v {
-            return Err(IdentifyError::Excitation { axis: name, threshold });
-        }
-    }
-    let pdim = 2 + 2 * N;
-    let total: usize = series.iter().map(|(s, _)| s.spans.len()).sum();
-    let slipped: usize = series.iter().map(|(s, _)| s.slipped).sum();
-    let every = (1.0 / opts.holdout.clamp(0.05, 0.5)).round() as usize;
-    let need = 4 * pdim;
-    let fit_n = total - total / every;
-    if fit_n < need {
-        return Err(IdentifyError::Short { windows: total, window_s: opts.window_s, need: need + need / 3 });
-    }
-    let mean_load = loads.iter().sum::<f64>() / N as f64;
-    // the yaw rows in force units: divided by the wheels' mean distance
-    let l_mean = layout.positions().iter().map(|q| q.norm()).sum::<f64>() / N as f64;
-    let weights = [1.0, 1.0, 1.0 / l_mean.max(1e-9)];
-    // the windows' integrals of everything but the creep's parts (which depend on the law's
-    // weights, and with a saturating law on θ)
-    // with the floor's μ known, a window whose wheels pass more than `traction_use_limit` of
-    // their grip (by the fitted drive's forces over the static loads) is left out too: a
-    // symmetric slip, all wheels at once along a rigid motion, is one the slip signal cannot
-    // see
-    let base = |theta: Option<&[f64]>| -> (Vec<Window>, usize) {
+    (dv, iv)
+}
+
+impl<const N: usize> Problem<'_, N> {
+    /// The windows' integrals of everything but the creep's parts (which depend on the law's
+    /// weights, and with a saturating law on θ), and how many were left out: with the floor's
+    /// μ known, a window whose wheels pass more than `traction_use_limit` of their grip (by the
+    /// fitted drive's forces over the static loads) is left out too, since a symmetric slip,
+    /// all wheels at once along a rigid motion, is one the slip signal cannot see.
+    fn windows(&self, theta: Option<&[f64]>) -> (Vec<Window>, usize) {
+        let floor_mu = self.floor_mu;
+        let law = self.law;
+        let m_r = self.m_r;
+        let pinv = self.pinv;
+        let opts = self.opts;
+        let every = self.every;
+        let total = self.total;
         let mut out = Vec::with_capacity(total);
         let mut over = 0;
         let mut index = 0;
-        for (s, h) in &series {
+        for (s, h) in &self.series {
             let n = s.t.len();
             let vw_inc = trapezoid(&s.t, &s.vw, 3);
             let c: Vec<f64> = (0..n).flat_map(|i| [-s.vw[i * 3 + 2] * s.vw[i * 3 + 1], s.vw[i * 3 + 2] * s.vw[i * 3], 0.0]).collect();
@@ -350,20 +218,16 @@ pub(super) fn fit<const N: usize>(
             }
         }
         (out, over)
-    };
-    // the corrected twist's window integrals at `k`, `th`
-    let corrected = |w: &Window, k: f64, th: &[f64]| -> (Vector3<f64>, Vector3<f64>) {
-        let (mut dv, mut iv) = (w.dvw + w.dq[0] * k, w.ivw + w.iq[0] * k);
-        for i in 0..2 * N {
-            dv += w.dq[1 + i] * (k * th[2 + i]);
-            iv += w.iq[1 + i] * (k * th[2 + i]);
-        }
-        (dv, iv)
-    };
-    // one window's three rows at creep k, with θ_p for the yaw row's I and the roller term
-    // (fixed-size rows: the search solves thousands of times)
-    let rows = |w: &Window, k: f64, th_p: &[f64]| -> [([f64; MAX_P], f64); 3] {
-        let (dv_p, iv_p) = corrected(w, k, th_p);
+    }
+
+    /// One window's three rows at creep `k`, with `th_p` for the yaw row's I and the roller
+    /// term (fixed-size rows: the search solves thousands of times).
+    fn rows(&self, w: &Window, k: f64, th_p: &[f64]) -> [([f64; MAX_P], f64); 3] {
+        let mass = self.mass;
+        let m_r = self.m_r;
+        let weights = self.weights;
+        let st = &self.st;
+        let (dv_p, iv_p) = corrected::<N>(w, k, th_p);
         let roller = st.hfhf * iv_p;
         let hdrw: Vector3<f64> = st.h * SVector::<f64, N>::from_column_slice(&w.drw);
         core::array::from_fn(|a| {
@@ -389,15 +253,17 @@ pub(super) fn fit<const N: usize>(
             }
             (x, y * weights[a])
         })
-    };
-    // least squares of the fitted windows' rows (normal equations, columns scaled)
-    let solve = |ws: &[Window], k: f64, th_p: &[f64]| -> Option<(Vec<f64>, f64, DMatrix<f64>, usize)> {
+    }
+
+    /// Least squares of the fitted windows' rows (normal equations, columns scaled).
+    fn solve(&self, ws: &[Window], k: f64, th_p: &[f64]) -> Option<Solution> {
+        let pdim = self.pdim;
         let mut xtx = [[0.0; MAX_P]; MAX_P];
         let mut xty = [0.0; MAX_P];
         let mut yty = 0.0;
         let mut count = 0;
         for w in ws.iter().filter(|w| !w.held) {
-            for (x, y) in rows(w, k, th_p) {
+            for (x, y) in self.rows(w, k, th_p) {
                 for r in 0..pdim {
                     xty[r] += x[r] * y;
                     let xr = x[r];
@@ -420,14 +286,15 @@ pub(super) fn fit<const N: usize>(
         let rss = (yty - 2.0 * thv.dot(&xty) + (thv.transpose() * &xtx * &thv)[(0, 0)]).max(0.0);
         let cov = DMatrix::from_fn(pdim, pdim, |r, c| inv[(r, c)] / (scale[r] * scale[c]));
         th.iter().all(|v| v.is_finite()).then_some((th, rss, cov, count))
-    };
-    // at creep k: the yaw row's I and the roller term iterated to a fixed point
-    // (`iterations` caps it: the search, warm-started, compares residuals after a few)
-    let at_most = |ws: &[Window], k: f64, start: &[f64], iterations: usize| -> Option<(Vec<f64>, f64, DMatrix<f64>, usize)> {
+    }
+
+    /// At creep `k`: the yaw row's I and the roller term iterated to a fixed point
+    /// (`iterations` caps it: the search, warm-started, compares residuals after a few).
+    fn at_most(&self, ws: &[Window], k: f64, start: &[f64], iterations: usize) -> Option<Solution> {
         let mut th = start.to_vec();
         let mut last = None;
         for _ in 0..iterations {
-            let (next, rss, cov, count) = solve(ws, k, &th)?;
+            let (next, rss, cov, count) = self.solve(ws, k, &th)?;
             let change = next.iter().zip(&th).map(|(a, b)| (a - b).abs() / a.abs().max(1e-12)).fold(0.0, f64::max);
             th = next;
             last = Some((th.clone(), rss, cov, count));
@@ -436,34 +303,23 @@ pub(super) fn fit<const N: usize>(
             }
         }
         last
-    };
-    let at = |ws: &[Window], k: f64, start: &[f64]| at_most(ws, k, start, 40);
-    let (mut windows, mut over) = base(None);
-    // the rigid fit first (k = 0: the yaw row needs no iteration)
-    let zero = vec![0.0; pdim];
-    let (rigid, _, _, _) = at(&windows, 0.0, &zero).ok_or(IdentifyError::Short { windows: total, window_s: opts.window_s, need })?;
-    // the guess's drive, as forces for this mass: where the fit with a known μ starts (which
-    // windows pass the grip is judged by it first; a rigid fit to a log that slips much can be
-    // far off)
-    let drive = omnitrack_core::Drive::new(p);
-    let s_m = mass / p.mass;
-    let mut guess_th = vec![p.inertia_z * s_m, drive.roller_damping * s_m];
-    guess_th.extend(core::iter::repeat_n(drive.force_per_volt * s_m, N));
-    guess_th.extend(core::iter::repeat_n((drive.back_emf_damping + drive.hub_damping) * s_m, N));
-    // creep up to twice the guess's drive damping (s / v = 2 in steady driving): far past any
-    // floor
-    let c_h_guess = guess_th[2 + N];
-    let k_max = if c_h_guess > 0.0 { 2.0 * mean_load / c_h_guess } else { 0.0 };
-    // the creep that leaves the least residual: a scan of [lo, hi], then golden section in the
-    // best cell
-    let search = |ws: &[Window], start: &[f64], lo: f64, hi: f64, grid: usize| -> (f64, Vec<f64>) {
+    }
+
+    /// [`Problem::at_most`] to convergence (40 iterations at most).
+    fn at(&self, ws: &[Window], k: f64, start: &[f64]) -> Option<Solution> {
+        self.at_most(ws, k, start, 40)
+    }
+
+    /// The creep that leaves the least residual in `[lo, hi]`: a scan of `grid` cells, then
+    /// golden section in the best one; with its θ.
+    fn search(&self, ws: &[Window], start: &[f64], lo: f64, hi: f64, grid: usize) -> (f64, Vec<f64>) {
         // each evaluation starts from the one before (k moves little between them)
         let warm = core::cell::RefCell::new(start.to_vec());
         let eval = |k: f64| {
             let from = warm.borrow().clone();
             // a drive that pulls backwards, or damping that drives, is no answer
             let physical = |th: &[f64]| th[0] > 0.0 && th[2..].iter().all(|v| *v > 0.0);
-            at_most(ws, k, &from, 3).filter(|r| physical(&r.0)).map_or((f64::INFINITY, start.to_vec()), |(th, rss, _, _)| {
+            self.at_most(ws, k, &from, 3).filter(|r| physical(&r.0)).map_or((f64::INFINITY, start.to_vec()), |(th, rss, _, _)| {
                 *warm.borrow_mut() = th.clone();
                 (rss, th)
             })
@@ -499,75 +355,136 @@ pub(super) fn fit<const N: usize>(
         let k = 0.5 * (a + b);
         let e = eval(k);
         if e.0 <= best.0 { (k, e.1) } else { (node(best_j), best.1) }
-    };
+    }
+
+    /// R² of the held-out windows' velocity changes (the creep-corrected twist), per axis.
+    fn held_out_r2(&self, windows: &[Window], k: f64, th: &[f64]) -> [f64; 3] {
+        let mass = self.mass;
+        let weights = self.weights;
+        // R² of the held-out windows' velocity changes (the creep-corrected twist)
+        let mut sums = [(0.0, 0.0, 0.0, 0usize); 3];
+        for w in windows.iter().filter(|w| w.held) {
+            let (dv, _) = corrected::<N>(w, k, th);
+            for (a, (x, y)) in self.rows(w, k, th).iter().enumerate() {
+                let pred: f64 = x.iter().zip(th).map(|(a, b)| a * b).sum();
+                let inertia = if a < 2 { mass } else { th[0] };
+                let err = (y - pred) / (weights[a] * inertia);
+                sums[a].0 += err * err;
+                sums[a].1 += dv[a];
+                sums[a].2 += dv[a] * dv[a];
+                sums[a].3 += 1;
+            }
+        }
+        sums.map(|(res, s, s2, n)| {
+            let tot = s2 - s * s / n.max(1) as f64;
+            if n > 0 && tot > 0.0 { 1.0 - res / tot } else { f64::NAN }
+        })
+    }
+}
+
+/// Fits the structure to `logs`. `floor_mu`: the floor's μ when known (the creep then follows
+/// the guess's slip law, `s = −k μ σ⁻¹(f / (μ N))`), else the linear creep `s = −k f / N`.
+pub(super) fn fit<const N: usize>(
+    robot: &RobotSpec,
+    logs: &[MeasurementLog],
+    opts: &IdentifyOptions,
+    mass: f64,
+    floor_mu: Option<f64>,
+) -> Result<(Fit, Structure<N>), IdentifyError> {
+    let layout = robot.layout::<N>()?;
+    let j = *layout.j();
+    let jtj_inv = (j.transpose() * j).try_inverse().ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
+    let pinv = jtj_inv * j.transpose();
+    let p = &robot.params;
+    let m_r = omnitrack_core::Drive::new(p).reflected_inertia * mass / p.mass;
+    let st = Structure { j, h: layout.h(), hfhf: layout.h_f().transpose() * layout.h_f(), mass, m_r };
+    let gravity = robot.contact.map_or(9.81, |c| c.gravity_m_s2);
+    let law = robot.contact.map_or(SlipLaw::Tanh, |c| c.slip_law);
+    let split = omnitrack_core::LoadSplit::new(&layout).ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
+    let loads = split.loads_standing(mass, gravity, 0.0, &nalgebra::Vector2::zeros());
+    let cog_height = robot.contact.map_or(0.0, |c| c.cog_height_m);
+    let geometry = Geometry { j, pinv, radius: p.wheel_radius, split, mass, gravity, cog_height };
+    let mut peak_v = Vector3::<f64>::zeros();
+    let mut series = Vec::new();
+    for log in logs {
+        if let Some((s, h, peak)) = Series::<N>::from_log(log, opts, &geometry)? {
+            peak_v = peak_v.zip_map(&peak, f64::max);
+            series.push((s, h));
+        }
+    }
+    for (axis, v, threshold, name) in [(0, 0.05, "0.05 m/s", "x"), (1, 0.05, "0.05 m/s", "y"), (2, 0.2, "0.2 rad/s", "rotation")] {
+        if peak_v[axis] < v {
+            return Err(IdentifyError::Excitation { axis: name, threshold });
+        }
+    }
+    let pdim = 2 + 2 * N;
+    let total: usize = series.iter().map(|(s, _)| s.spans.len()).sum();
+    let slipped: usize = series.iter().map(|(s, _)| s.slipped).sum();
+    let every = (1.0 / opts.holdout.clamp(0.05, 0.5)).round() as usize;
+    let need = 4 * pdim;
+    let fit_n = total - total / every;
+    if fit_n < need {
+        return Err(IdentifyError::Short { windows: total, window_s: opts.window_s, need: need + need / 3 });
+    }
+    let mean_load = loads.iter().sum::<f64>() / N as f64;
+    // the yaw rows in force units: divided by the wheels' mean distance
+    let l_mean = layout.positions().iter().map(|q| q.norm()).sum::<f64>() / N as f64;
+    let weights = [1.0, 1.0, 1.0 / l_mean.max(1e-9)];
+    let pb = Problem { st, pinv, m_r, mass, law, floor_mu, opts, weights, pdim, every, total, series };
+    let (mut windows, mut over) = pb.windows(None);
+    // the rigid fit first (k = 0: the yaw row needs no iteration)
+    let zero = vec![0.0; pb.pdim];
+    let (rigid, _, _, _) = pb.at(&windows, 0.0, &zero).ok_or(IdentifyError::Short { windows: total, window_s: opts.window_s, need })?;
+    // the guess's drive, as forces for this mass: where the fit with a known μ starts (which
+    // windows pass the grip is judged by it first; a rigid fit to a log that slips much can be
+    // far off)
+    let drive = omnitrack_core::Drive::new(p);
+    let s_m = mass / p.mass;
+    let mut guess_th = vec![p.inertia_z * s_m, drive.roller_damping * s_m];
+    guess_th.extend(core::iter::repeat_n(drive.force_per_volt * s_m, N));
+    guess_th.extend(core::iter::repeat_n((drive.back_emf_damping + drive.hub_damping) * s_m, N));
+    // creep up to twice the guess's drive damping (s / v = 2 in steady driving): far past any
+    // floor
+    let c_h_guess = guess_th[2 + N];
+    let k_max = if c_h_guess > 0.0 { 2.0 * mean_load / c_h_guess } else { 0.0 };
     let (mut k, mut th) = (0.0, if floor_mu.is_some() { guess_th.clone() } else { rigid.clone() });
     if !opts.creep && floor_mu.is_some() {
         // rigid, but with the windows past the grip left out as below
         for _ in 0..3 {
-            (windows, over) = base(Some(&th));
-            th = at(&windows, 0.0, &th).map(|r| r.0).ok_or(IdentifyError::Short { windows: total, window_s: opts.window_s, need })?;
+            (windows, over) = pb.windows(Some(&th));
+            th = pb.at(&windows, 0.0, &th).map(|r| r.0).ok_or(IdentifyError::Short { windows: total, window_s: opts.window_s, need })?;
         }
     } else if floor_mu.is_some() {
         // the law's weights and the grip each window uses depend on the forces: taken from the
         // fit before (first the guess's drive), three times
         for pass in 0..3 {
-            (windows, over) = base(Some(&th));
+            (windows, over) = pb.windows(Some(&th));
             let (lo, hi, grid): (f64, f64, usize) = if pass == 0 { (0.0, k_max, 8) } else { (0.7 * k, (1.3 * k).min(k_max), 4) };
-            let (k2, th2) = search(&windows, &th, lo, hi, grid);
+            let (k2, th2) = pb.search(&windows, &th, lo, hi, grid);
             // past the narrow bracket's edge: the whole range again
             (k, th) = if pass > 0 && (k2 <= lo * 1.001 || k2 >= hi * 0.999) && hi < k_max {
-                search(&windows, &th, 0.0, k_max, 8)
+                pb.search(&windows, &th, 0.0, k_max, 8)
             } else {
                 (k2, th2)
             };
         }
     } else if opts.creep {
-        (k, th) = search(&windows, &rigid, 0.0, k_max, 12);
+        (k, th) = pb.search(&windows, &rigid, 0.0, k_max, 12);
     }
-    let (th, rss_final, cov, count) = at(&windows, k, &th).ok_or(IdentifyError::Short { windows: total, window_s: opts.window_s, need })?;
+    let (th, rss_final, cov, count) =
+        pb.at(&windows, k, &th).ok_or(IdentifyError::Short { windows: total, window_s: opts.window_s, need })?;
     // σ² from the residual: the covariance of the scaled normal equations times it
-    let s2 = rss_final / (count.saturating_sub(pdim)).max(1) as f64;
+    let s2 = rss_final / (count.saturating_sub(pb.pdim)).max(1) as f64;
     let cov = cov * s2;
-    // R² of the held-out windows' velocity changes (the creep-corrected twist)
-    let mut sums = [(0.0, 0.0, 0.0, 0usize); 3];
-    for w in windows.iter().filter(|w| w.held) {
-        let (dv, _) = corrected(w, k, &th);
-        for (a, (x, y)) in rows(w, k, &th).iter().enumerate() {
-            let pred: f64 = x.iter().zip(&th).map(|(a, b)| a * b).sum();
-            let inertia = if a < 2 { mass } else { th[0] };
-            let err = (y - pred) / (weights[a] * inertia);
-            sums[a].0 += err * err;
-            sums[a].1 += dv[a];
-            sums[a].2 += dv[a] * dv[a];
-            sums[a].3 += 1;
-        }
-    }
-    let r2 = sums.map(|(res, s, s2, n)| {
-        let tot = s2 - s * s / n.max(1) as f64;
-        if n > 0 && tot > 0.0 { 1.0 - res / tot } else { f64::NAN }
-    });
+    let r2 = pb.held_out_r2(&windows, k, &th);
     let held = windows.iter().filter(|w| w.held).count();
     let at_bound = k_max > 0.0 && k > 0.999 * k_max;
-    Ok((Fit { theta: th, cov, creep_m_s: k, creep_at_bound: at_bound, r2, windows: (windows.len() - held, held, slipped + over) }, st))
+    Ok((Fit { theta: th, cov, creep_m_s: k, creep_at_bound: at_bound, r2, windows: (windows.len() - held, held, slipped + over) }, pb.st))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn end_differences_are_exact_for_a_ramp_and_its_integral() {
-        // x = 3 t on a 1 ms grid: Δ of the local means is 3 Δt; of the running integral
-        // (1.5 t²), 1.5 (t_b² − t_a²) — the means' spread is the same at both ends
-        let t: Vec<f64> = (0..200).map(|k| k as f64 * 1e-3).collect();
-        let x: Vec<f64> = t.iter().map(|t| 3.0 * t).collect();
-        let inc = trapezoid(&t, &x, 1);
-        let d = end_diffs(&x, &inc, 1, &[(20, 70), (100, 150)], 10);
-        for ((dx, dp), (a, b)) in d.iter().zip([(20, 70), (100, 150)]) {
-            assert!((dx[0] - 3.0 * (t[b] - t[a])).abs() < 1e-12, "{dx:?}");
-            assert!((dp[0] - 1.5 * (t[b] * t[b] - t[a] * t[a])).abs() < 1e-12, "{dp:?}");
-        }
-    }
 
     #[test]
     fn the_structure_rebuilds_the_models_matrices_entry_by_entry() {

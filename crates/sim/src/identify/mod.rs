@@ -22,6 +22,7 @@ use crate::run::measurements::MeasurementLog;
 use crate::run::robot::RobotSpec;
 
 mod fit;
+mod series;
 mod workflow;
 
 pub use workflow::{Identification, IdentifyRobotError, identify_robot};
