@@ -1,5 +1,6 @@
 //! The wheel–floor contact, written once: normal loads (the weight, load transfer through the
-//! centre of gravity's height, lift-off; MODEL.md §7) and the traction law with its inverse.
+//! centre of gravity's height, lift-off; MODEL.md §7), the traction law with its inverse and
+//! the friction ellipse that bounds a wheel's two forces together.
 //! The slipping plant uses them to simulate, the slip-aware controller to predict each wheel's
 //! grip, and slip-compensated odometry to take the traction slip out of the wheel speeds.
 
@@ -46,6 +47,78 @@ impl SlipLaw {
         match self {
             SlipLaw::Tanh => y.atanh(),
             SlipLaw::Algebraic => y / (T::one() - y * y).root(),
+        }
+    }
+}
+
+/// A wheel's friction ellipse, written once: the floor gives a wheel at most `grip_n` = μ N
+/// along its hub direction and κ μ N across it (the rollers' axis, κ the roller grip ratio),
+/// with `(f/μN)² + (f_a/κμN)² ≤ 1` for both together. The slipping plant limits its contact
+/// forces with it, the feasible set measures a motion's use of it, the slip-aware
+/// allocation plans within it and its μ estimate inverts it
+/// ([`FrictionEllipse::grip_for`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrictionEllipse<T: Real> {
+    /// The hub axis μ N, N (≥ 0; 0: a lifted wheel).
+    pub grip_n: T,
+    /// The roller axis κ μ N, N.
+    pub roller_grip_n: T,
+}
+
+impl<T: Real> FrictionEllipse<T> {
+    /// The ellipse of a wheel with `grip_n` = μ N and roller grip ratio κ.
+    #[inline]
+    pub fn new(grip_n: T, roller_grip_ratio: T) -> Self {
+        Self { grip_n, roller_grip_n: roller_grip_ratio * grip_n }
+    }
+
+    /// `(f/μN)² + (f_a/κμN)²` of the hub force `hub_n` and roller force `roller_n`: ≤ 1 inside.
+    /// For a positive grip only.
+    #[inline]
+    pub fn use_squared(&self, hub_n: T, roller_n: T) -> T {
+        let (x, y) = (hub_n / self.grip_n, roller_n / self.roller_grip_n);
+        x * x + y * y
+    }
+
+    /// The forces the floor can give for the wanted `(hub_n, roller_n)`: those, inside the
+    /// ellipse, or scaled together onto it; with [`FrictionEllipse::use_squared`] of the
+    /// wanted pair. For a positive grip only.
+    #[inline]
+    pub fn limit(&self, hub_n: T, roller_n: T) -> (T, T, T) {
+        let q = self.use_squared(hub_n, roller_n);
+        if q > T::one() {
+            let k = T::one() / q.root();
+            (hub_n * k, roller_n * k, q)
+        } else {
+            (hub_n, roller_n, q)
+        }
+    }
+
+    /// The hub force still available beside the roller force `roller_n`:
+    /// `μN √(1 − (f_a/κμN)²)` (0 when the rollers take it all or the wheel is lifted).
+    #[inline]
+    pub fn hub_room(&self, roller_n: T) -> T {
+        if self.grip_n > T::zero() {
+            let y = roller_n / self.roller_grip_n;
+            (T::one() - y * y).max(T::zero()).root() * self.grip_n
+        } else {
+            T::zero()
+        }
+    }
+
+    /// The grip μ N that makes a wheel slipping at traction fraction `sigma` (the slip law's
+    /// σ) pass the hub force `hub_n` beside the rollers' wanted force `roller_n` (κ taken as
+    /// `roller_grip_ratio`): `f/σ` while the pair is inside the ellipse, else the root of
+    /// `σ² X² − f² σ² X − f² b² = 0` with `X = (μN)²`, `b = f_a/κ` (the pair scaled onto it).
+    #[inline]
+    pub fn grip_for(hub_n: T, sigma: T, roller_n: T, roller_grip_ratio: T) -> T {
+        let (f, b) = (hub_n.abs(), (roller_n / roller_grip_ratio).abs());
+        let inside = f / sigma;
+        if (sigma * sigma + (b / inside) * (b / inside)) <= T::one() {
+            inside
+        } else {
+            let (s2, f2) = (sigma * sigma, f * f);
+            ((f2 * s2 + (f2 * f2 * s2 * s2 + T::lit(4.0) * s2 * f2 * b * b).root()) / (T::lit(2.0) * s2)).root()
         }
     }
 }
@@ -197,6 +270,37 @@ impl<T: Real, const N: usize> LoadSplit<T, N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_friction_ellipse_limits_measures_leaves_room_and_inverts() {
+        for kappa in [1.0, 0.4, 2.5] {
+            let e = FrictionEllipse::new(80.0, kappa);
+            assert_eq!(e.roller_grip_n, 80.0 * kappa);
+            // inside: unchanged, its use the sum of the squared fractions
+            let (f, fa, q) = e.limit(30.0, -10.0 * kappa);
+            assert_eq!((f, fa), (30.0, -10.0 * kappa));
+            assert!((q - ((30.0f64 / 80.0).powi(2) + (10.0f64 / 80.0).powi(2))).abs() < 1e-15);
+            // outside: scaled together onto the ellipse, the direction kept
+            let (f, fa, q) = e.limit(-120.0, 60.0 * kappa);
+            assert!(q > 1.0 && (e.use_squared(f, fa) - 1.0).abs() < 1e-12, "{f} {fa}");
+            assert!((fa / f - (60.0 * kappa) / -120.0).abs() < 1e-12);
+            // the hub room beside a roller force reaches the ellipse exactly, and none is left
+            // past the roller axis or on a lifted wheel
+            for roller in [0.0, 20.0 * kappa, -79.0 * kappa] {
+                let room = e.hub_room(roller);
+                assert!((e.use_squared(room, roller) - 1.0).abs() < 1e-12, "{roller}: {room}");
+            }
+            assert_eq!(e.hub_room(81.0 * kappa), 0.0);
+            assert_eq!(FrictionEllipse::new(0.0, kappa).hub_room(1.0), 0.0);
+            // the grip that passes the floor's force: inside the ellipse f/σ, on it the pair
+            // scaled back; both give back the grip the force was made with
+            for (sigma, roller) in [(0.6, 5.0), (0.9, 70.0), (0.99, 200.0)] {
+                let (f, _, _) = e.limit(-80.0 * sigma, -roller * kappa);
+                let grip = FrictionEllipse::grip_for(f, sigma, -roller * kappa, kappa);
+                assert!((grip - 80.0).abs() < 1e-9, "sigma {sigma}, roller {roller}: {grip}");
+            }
+        }
+    }
 
     fn split() -> LoadSplit<f64, 4> {
         LoadSplit::new(&WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap()).unwrap()

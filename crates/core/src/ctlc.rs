@@ -11,11 +11,11 @@ use nalgebra::{SMatrix, SVector, Vector2, Vector3};
 
 use crate::allocation::VoltageLimit;
 use crate::error::{Domain, ParamError, check};
+use crate::frames::{rotate, wrap_angle};
 use crate::model::DynamicModel;
 use crate::real::Real;
 use crate::state::Estimate;
 use crate::trajectory::Reference;
-use crate::{rotate, wrap_angle};
 
 /// Diagonal PD gains of eq. (19)–(20), per world axis (x, y, θ).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -209,7 +209,7 @@ mod tests {
         // Ẍ = T (V̇ − ω (V_y, −V_x, 0))
         let v = est.twist_body;
         let th = est.pose_world.z;
-        let xddot = crate::body_to_world(th, &(vdot - Vector3::new(v.z * v.y, -v.z * v.x, 0.0)));
+        let xddot = crate::frames::body_to_world(th, &(vdot - Vector3::new(v.z * v.y, -v.z * v.x, 0.0)));
         let want = r.accel_world - (c.gains().kv.component_mul(&cmd.error_rate_world) + c.gains().kp.component_mul(&cmd.error_world));
         assert!((xddot - want).norm() < 1e-10, "{xddot} vs {want}");
         assert!((cmd.u_feedforward + cmd.u_feedback - cmd.u).norm() < 1e-12);

@@ -15,10 +15,10 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{Domain, ParamError, check};
+use crate::frames::wrap_angle;
 use crate::odometry::integrate_twist;
 use crate::real::Real;
 use crate::state::Estimate;
-use crate::wrap_angle;
 
 /// Noise and tuning of the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -31,6 +31,8 @@
 //! - [`onboard`]: the robot's whole control period (checks, watchdog, estimate, control),
 //!   the one the simulator, the bridge and the firmware drive.
 //! - [`plan`]: the feasible set, time-scaled paths, point-to-point moves, the replanner.
+//! - [`frames`]: the rotation between the body and world frames, a body point's velocity,
+//!   angles wrapped.
 //! - [`error`], [`real`]: parameter ranges and their errors; the float type (`f32`, `f64`).
 //!
 //! Units are SI everywhere: m, s, rad, kg, N, V, A. Poses and their derivatives are in the
@@ -53,6 +55,7 @@ pub mod ctlc;
 pub mod drive;
 pub mod error;
 pub mod estimator;
+pub mod frames;
 pub mod geometry;
 pub mod model;
 pub mod odometry;
@@ -66,11 +69,12 @@ pub mod trajectory;
 pub mod twist;
 
 pub use allocation::{SaturationPolicy, VoltageLimit};
-pub use contact::{LoadSplit, SlipCompensation, SlipLaw};
+pub use contact::{FrictionEllipse, LoadSplit, SlipCompensation, SlipLaw};
 pub use ctlc::{Command, Ctlc, CtlcGains, FeedforwardForm};
 pub use drive::Drive;
 pub use error::{Domain, ParamError};
 pub use estimator::{EkfConfig, PoseEkf, UpdateOutcome};
+pub use frames::{body_to_world, point_velocity, rotate, rotate_planar, world_to_body, wrap_angle};
 pub use geometry::{LayoutError, WheelLayout};
 pub use model::{DynamicModel, ModelVariant};
 pub use odometry::{Odometry, OdometryReading, integrate_twist};
@@ -85,76 +89,3 @@ pub use twist::{CommandOutcome, TwistFollow, TwistLimits};
 
 /// Re-export of the linear-algebra crate, so users build vectors of the same version.
 pub use nalgebra;
-
-/// The planar rotation `T(θ)` of eq. (2): body frame {R} to world frame {O}.
-///
-/// `Ẋ_world = T(θ) V_body`. `theta` in radians.
-#[inline]
-pub fn body_to_world<T: Real>(theta: T, v_body: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
-    let (s, c) = theta.sincos();
-    rotate(c, s, v_body)
-}
-
-/// `T(θ)⁻¹`: world frame {O} to body frame {R}. `theta` in radians.
-#[inline]
-pub fn world_to_body<T: Real>(theta: T, v_world: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
-    let (s, c) = theta.sincos();
-    rotate(c, -s, v_world)
-}
-
-/// Rotates the planar part of `v` by the angle whose cosine and sine are `c`, `s`: the one
-/// rotation every frame change here goes through.
-#[inline]
-pub fn rotate<T: Real>(c: T, s: T, v: &nalgebra::Vector3<T>) -> nalgebra::Vector3<T> {
-    nalgebra::Vector3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z)
-}
-
-/// Wraps an angle to (−π, π], radians.
-#[inline]
-pub fn wrap_angle<T: Real>(angle: T) -> T {
-    let pi = T::pi();
-    let two_pi = T::two_pi();
-    if angle > -pi && angle <= pi {
-        return angle;
-    }
-    let mut a = angle - two_pi * (angle / two_pi).round();
-    if a <= -pi {
-        a += two_pi;
-    } else if a > pi {
-        a -= two_pi;
-    }
-    a
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::Vector3;
-
-    #[test]
-    fn wrap_angle_maps_into_half_open_interval() {
-        let pi = core::f64::consts::PI;
-        assert_eq!(wrap_angle(0.5_f64), 0.5);
-        assert!((wrap_angle(3.0 * pi) - pi).abs() < 1e-12);
-        assert!((wrap_angle(-pi) - pi).abs() < 1e-12);
-        assert!((wrap_angle(2.0 * pi + 0.25) - 0.25).abs() < 1e-12);
-        assert!((wrap_angle(-2.0 * pi - 0.25) + 0.25).abs() < 1e-12);
-        for k in -50..50 {
-            let a = wrap_angle(0.37 * k as f64);
-            assert!(a > -pi && a <= pi, "{a}");
-        }
-    }
-
-    #[test]
-    fn rotations_are_inverse_and_match_eq_2() {
-        let v = Vector3::new(1.0_f64, 2.0, 0.3);
-        let th = 0.7_f64;
-        let w = body_to_world(th, &v);
-        // eq. (2) written out
-        assert!((w.x - (th.cos() * 1.0 - th.sin() * 2.0)).abs() < 1e-15);
-        assert!((w.y - (th.sin() * 1.0 + th.cos() * 2.0)).abs() < 1e-15);
-        assert_eq!(w.z, 0.3);
-        let b = world_to_body(th, &w);
-        assert!((b - v).norm() < 1e-14);
-    }
-}

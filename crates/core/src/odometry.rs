@@ -154,7 +154,7 @@ mod tests {
         let mut p = p0;
         let n = 200_000;
         for _ in 0..n {
-            p = p + crate::body_to_world(p.z, &tw) * (0.37 / n as f64);
+            p = p + crate::frames::body_to_world(p.z, &tw) * (0.37 / n as f64);
         }
         assert!((exact - p).norm() < 1e-5, "{exact} vs {p}");
         // and the small-angle series is the same arc: against the general formula evaluated

@@ -293,9 +293,7 @@ pub(super) fn trajectory_from(
             margin_ok(*margin)?;
             need_limit("point-to-point")?;
             // the start: the initial pose and twist (body frame in the file, world frame here)
-            let (sn, cs) = initial_pose.z.sin_cos();
-            let v = initial_twist_body;
-            let start = State { pose: initial_pose, twist: Vector3::new(cs * v.x - sn * v.y, sn * v.x + cs * v.y, v.z) };
+            let start = State { pose: initial_pose, twist: omnitrack_core::body_to_world(initial_pose.z, &initial_twist_body) };
             let goal = State { pose: Vector3::from(*goal_pose), twist: Vector3::from(twist) };
             let limits = PlanLimits { voltage_limit_v: limit_v, margin: *margin };
             let tolerance = match replan {

@@ -178,7 +178,7 @@ impl<T: Real, const N: usize, const H: usize> Estimator<T, N, H> {
                         // the correction along the motion, per second since the last one,
                         // against the speed: ≈ K (true / odometry speed − 1)
                         let d = f.estimate().pose_world - before;
-                        let v = crate::body_to_world(before.z, &twist);
+                        let v = crate::frames::body_to_world(before.z, &twist);
                         let v2 = v.x * v.x + v.y * v.y;
                         if let Some(t0) = self.t_last_pose
                             && v2 > T::lit(0.01)

@@ -21,7 +21,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3};
 
-use crate::contact::LoadSplit;
+use crate::contact::{FrictionEllipse, LoadSplit};
 use crate::drive::Drive;
 use crate::error::{Domain, ParamError, check};
 use crate::geometry::WheelLayout;
@@ -154,8 +154,7 @@ impl<T: Real, const N: usize> FeasibleSet<T, N> {
             let grip = l.floor_mu * loads[i];
             let (f, fa) = (hub[i], roller[i]);
             let used = if grip > T::zero() {
-                let (x, y) = (f / grip, fa / (l.roller_grip_ratio * grip));
-                (x * x + y * y).sqrt()
+                FrictionEllipse::new(grip, l.roller_grip_ratio).use_squared(f, fa).sqrt()
             } else if f == T::zero() && fa == T::zero() {
                 T::zero()
             } else {

@@ -5,6 +5,7 @@
 use nalgebra::{SVector, Vector2, Vector3};
 
 use super::SlipAware;
+use crate::contact::FrictionEllipse;
 use crate::real::Real;
 
 /// The largest value of `max_i |a_i + b_i λ| / w_i` and its minimiser over `[lo, hi]`: the
@@ -80,9 +81,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let grip = |k: T| -> ([T; N], [T; N], [T; N]) {
             let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &(a_cog * k));
             let left: [T; N] = core::array::from_fn(|i| {
-                let cap = mu * loads[i];
-                let fa = self.drive.roller_force(roller[i]) / tr.roller_grip_ratio;
-                if cap > zero { ((one - (fa / cap) * (fa / cap)).max(zero).root() * cap).max(floor) } else { floor }
+                FrictionEllipse::new(mu * loads[i], tr.roller_grip_ratio).hub_room(self.drive.roller_force(roller[i])).max(floor)
             });
             let shared = core::array::from_fn(|i| (self.state.share[i] * left[i]).max(floor));
             (loads, left, shared)

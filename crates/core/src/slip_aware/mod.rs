@@ -45,15 +45,16 @@ use crate::contact::LoadSplit;
 use crate::ctlc::{Command, tracking_error};
 use crate::drive::Drive;
 use crate::error::ParamError;
+use crate::frames::rotate;
 use crate::geometry::WheelLayout;
 use crate::model::{DynamicModel, ModelError, ModelVariant};
 use crate::params::RobotParams;
 use crate::real::Real;
-use crate::rotate;
 use crate::state::Estimate;
 use crate::trajectory::Reference;
 
 mod allocation;
+mod estimates;
 mod params;
 #[cfg(test)]
 mod tests;
@@ -312,120 +313,18 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let beta = self.gains.observer_bandwidth_rad_s;
         let dt = if dt_s.is_finite() && dt_s > zero { dt_s } else { zero };
 
-        // 0. do the wheels slip together? (the median |rim − hub| past the threshold)
-        let slip = match (wheel_speeds_rad_s, self.traction) {
-            (Some(w), Some(_)) => Some(w * self.wheel_radius - self.j * v),
-            _ => None,
-        };
-        let median_slip = slip.as_ref().map_or(zero, median_abs);
-        let slipping_now = self.traction.is_some_and(|tr| median_slip > tr.slip_threshold_m_s);
-        self.state.floor_slipping = slipping_now;
-        // spinning together: the median slip past 2 v_s, where the traction law is saturated
-        let spinning = self.traction.is_some_and(|tr| median_slip > T::lit(2.0) * tr.slip_speed_m_s);
-        self.state.spinning_for_s = if spinning { self.state.spinning_for_s + dt } else { zero };
-
-        // 1. the disturbance observer: ŵ = β (G V − ∫ (known + ŵ) dt)
-        let gv = g * v;
-        if !self.state.started {
-            self.state.momentum = gv;
-            self.state.disturbance = Vector3::zeros();
-            self.state.started = true;
-        } else if dt > zero {
-            let st = &mut self.state;
-            st.momentum += (st.known_force + st.disturbance) * dt;
-            st.disturbance = (gv - st.momentum) * beta;
-            if !st.disturbance.iter().all(|x| x.is_finite()) {
-                st.momentum = gv;
-                st.disturbance = Vector3::zeros();
-            }
-        }
-
-        // 4a. the plant's damping per axis: y = E_ff V_ref − E V − ŵ ≈ δ ∘ V (RLS, forgetting)
+        // 0. do the wheels slip together? 1. the disturbance observer
+        let (slip, slipping_now) = self.detect_slip(wheel_speeds_rad_s, v, dt);
+        self.observe(g * v, dt, beta);
+        // 4. what the controller learns of the plant and the floor (estimates.rs)
         let v_ref = rotate(c, -s, &reference.velocity_world);
         if dt > zero && self.gains.damping_memory_s > zero && beta > zero && !slipping_now {
-            let lam = one - (dt / self.gains.damping_memory_s).min(T::lit(0.5));
-            let y = self.damping_force(&v_ref) - self.model.e() * v - self.state.disturbance;
-            let e_diag = self.model.e().diagonal();
-            let vmin = [T::lit(0.05), T::lit(0.05), T::lit(0.1)];
-            for k in 0..3 {
-                let phi = v[k];
-                if phi.abs() < vmin[k] {
-                    continue;
-                }
-                let p = self.state.damping_p[k];
-                let den = lam + phi * p * phi;
-                let gain = p * phi / den;
-                let d = self.state.damping_delta[k] + gain * (y[k] - phi * self.state.damping_delta[k]);
-                self.state.damping_delta[k] = d.clamp(-e_diag[k], T::lit(10.0) * e_diag[k]);
-                // (p − gain φ p) / λ = p / (λ + φ p φ), without the cancellation that costs an
-                // f32 firmware most of its digits while p is large
-                self.state.damping_p[k] = (p / den).min(T::lit(1e4));
-            }
+            self.learn_damping(v, v_ref, dt);
         }
-
-        // 4b. slip: each wheel's rim speed against the hub speed of the estimated twist
         if let (Some(slip), Some(tr)) = (slip, self.traction) {
-            let thr = tr.slip_threshold_m_s;
-            // the centre of gravity's acceleration, measured, low-passed as the loads follow it
-            if let (Some(vp), true) = (self.state.twist_prev, dt > zero) {
-                let a = (v - vp) / dt;
-                let a_cog = Vector2::new(a.x - v.z * v.y, a.y + v.z * v.x);
-                let k = (dt / T::lit(0.02)).min(one);
-                self.state.accel_measured += (a_cog - self.state.accel_measured) * k;
-            }
-            self.state.twist_prev = Some(v);
-            let least = slip.iter().fold(T::max_value().unwrap_or(one), |a, x| a.min(x.abs()));
-            for i in 0..N {
-                // a wheel slipping more than the best-gripping one (by more than the threshold)
-                // gets a smaller share of the traction: (thr / excess)²; a floor that makes
-                // every wheel slip alike is the μ estimate's business
-                let r = (slip[i].abs() - least) / thr;
-                let target = if r <= one { one } else { one / (r * r) };
-                let sh = &mut self.state.share[i];
-                *sh = if target < *sh { target } else { (*sh + dt / T::lit(0.1)).min(target) };
-                *sh = sh.max(T::lit(0.05));
-            }
-            // μ, wheel by wheel, from the traction law inverted: a wheel slipping by s past the
-            // threshold pushes the floor with its hub force f (the drive law: the voltage it
-            // had, its rim's speed and acceleration), and the plant's law is f = μ N σ(s/v_s)
-            // scaled back onto the friction ellipse when the rollers' drag B (their model
-            // force) takes part of it; solved for μ. Loads from the measured acceleration.
-            // Without such evidence the estimate relaxes to the prior (60 s).
+            self.learn_shares(&tr, &slip, v, dt);
             if tr.estimate_mu && dt > zero {
-                let rims = self.j * v + slip;
-                let roller = self.h_f * v;
-                let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &self.state.accel_measured);
-                let least = T::lit(0.2) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
-                let (mut sum, mut count) = (zero, 0usize);
-                if let Some(prev) = self.state.rim_speed {
-                    for i in 0..N {
-                        let (sigma, _) = tr.slip_law.sigma_and_slope(slip[i].abs() / tr.slip_speed_m_s);
-                        if slip[i].abs() <= thr || loads[i] < least || sigma < T::lit(0.3) {
-                            continue;
-                        }
-                        let f = self.drive.hub_force(self.state.u[i], rims[i], (rims[i] - prev[i]) / dt).abs();
-                        let b = (self.drive.roller_damping * roller[i] / tr.roller_grip_ratio).abs();
-                        // X = (μN)²: σ² X² − f² σ² X − f² b² = 0 on the ellipse; μN = f/σ inside it
-                        let inside = f / sigma;
-                        let mu_n = if (sigma * sigma + (b / inside) * (b / inside)) <= one {
-                            inside
-                        } else {
-                            let (s2, f2) = (sigma * sigma, f * f);
-                            ((f2 * s2 + (f2 * f2 * s2 * s2 + T::lit(4.0) * s2 * f2 * b * b).root()) / (T::lit(2.0) * s2)).root()
-                        };
-                        sum += mu_n / loads[i];
-                        count += 1;
-                    }
-                }
-                let mu = self.state.mu;
-                self.state.mu = if count > 0 {
-                    let sample = sum / T::lit(count as f64);
-                    mu + (dt / T::lit(0.1)).min(one) * (sample - mu)
-                } else {
-                    mu + (dt / T::lit(60.0)).min(one) * (tr.floor_mu - mu)
-                }
-                .clamp(T::lit(0.02), T::lit(10.0));
-                self.state.rim_speed = Some(rims);
+                self.estimate_mu(&tr, &slip, v, dt);
             }
         }
 
@@ -435,26 +334,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             let cap = T::lit(0.05);
             self.state.integral.apply(|x| *x = x.clamp(-cap, cap));
         }
-        let fb_world =
-            -(self.gains.kv.component_mul(&edot) + self.gains.kp.component_mul(&e) + self.gains.ki.component_mul(&self.state.integral));
-        // V̇_R = T⁻¹ Ẍ + ω (V_y, −V_x, 0)ᵀ (E5)
-        let e5 = Vector3::new(v.z * v.y, -v.z * v.x, zero);
-        let acc_ff = rotate(c, -s, &reference.accel_world) + e5;
-        let mut acc = acc_ff + rotate(c, -s, &fb_world);
-        let mut a_cog = Vector2::new(acc.x - e5.x, acc.y - e5.y);
-        // no floor gives more than μ g, and past the acceleration at which a wheel unloads the
-        // robot tips: a robot far behind its reference (it cannot follow it) is asked for at
-        // most the smaller (with 10 % to spare for tipping), in the direction the law wants
-        if let Some(tr) = self.traction {
-            let n = a_cog.norm_squared().root();
-            let tip = if n > zero { self.split.lift_off_accel(tr.gravity_m_s2, tr.cog_height_m, &(a_cog / n)) } else { n };
-            let cap = (self.state.mu * tr.gravity_m_s2).min(T::lit(0.9) * tip);
-            if n > cap {
-                a_cog *= cap / n;
-                acc.x = a_cog.x + e5.x;
-                acc.y = a_cog.y + e5.y;
-            }
-        }
+        let (acc_ff, acc, a_cog) = self.accelerations(&e, &edot, &v, (c, s), reference);
         let rest = self.model.coriolis(&v) + self.damping_force(&v_ref) - self.state.disturbance;
         // the grip scales the translation only: the heading's correction is kept (the
         // direction of motion too), a robot that cannot keep up still faces the right way
@@ -464,34 +344,12 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let rest = rest + g * acc_turn;
         let u_ff = self.model.allocate(&(g * acc_ff + self.model.coriolis(&v) + self.damping_force(&v_ref)));
 
-        // 3. allocation inside grip and voltage
+        // 3. allocation inside grip and voltage, then traction control
         let (u_alloc, scale) = self.allocate(&inertial, &rest, &acc_move, &acc_turn, &a_cog, &v);
         let u_unlimited = u_alloc;
         let mut u = u_unlimited;
-        // traction control, wheel by wheel: past the voltage at which a wheel, slipping by
-        // 2 v_s (96 % of the traction law's limit), gives the floor's whole grip μ N, more
-        // voltage only spins it faster; so no wheel gets more (the floor's force, and with it
-        // the body's, is the same either way)
-        // (only once the wheels have spun together for 50 ms, and only for a wheel measured
-        // spinning past that slip: an edge that blocks a wheel for a moment, or more friction in
-        // the motor than the model has, need more voltage for the same force)
-        if let (Some(tr), Some(slip), true) = (self.traction, slip, self.state.spinning_for_s > T::lit(0.05)) {
-            let hub = self.j * v;
-            let s_max = T::lit(2.0) * tr.slip_speed_m_s;
-            let c = self.drive.force_per_volt;
-            let damp = self.drive.hub_total_damping();
-            let least = T::lit(0.1) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
-            for i in 0..N {
-                if slip[i].abs() <= s_max {
-                    continue;
-                }
-                let grip = self.state.mu * self.state.loads[i].max(least);
-                if slip[i] > zero {
-                    u[i] = u[i].min((grip + damp * (hub[i] + s_max)) / c);
-                } else {
-                    u[i] = u[i].max((-grip + damp * (hub[i] - s_max)) / c);
-                }
-            }
+        if let Some(slip) = slip {
+            self.traction_control(&mut u, &slip, v);
         }
         // past the limit the whole vector is scaled, whatever the limit's policy: clipping
         // single wheels turns the body force (a yaw correction can even change sign)
@@ -510,6 +368,112 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             saturated: st.saturated,
             error_world: e,
             error_rate_world: edot,
+        }
+    }
+
+    /// Step 0: each wheel's slip (rim − hub speed of the estimated twist), when the wheels are
+    /// measured and the floor modelled, and whether the wheels slip together (the median
+    /// |slip| past the threshold); counts how long they have spun together (past 2 v_s, where
+    /// the traction law is saturated).
+    #[inline]
+    fn detect_slip(&mut self, wheel_speeds_rad_s: Option<&SVector<T, N>>, v: Vector3<T>, dt: T) -> (Option<SVector<T, N>>, bool) {
+        let zero = T::zero();
+        let slip = match (wheel_speeds_rad_s, self.traction) {
+            (Some(w), Some(_)) => Some(w * self.wheel_radius - self.j * v),
+            _ => None,
+        };
+        let median_slip = slip.as_ref().map_or(zero, median_abs);
+        let slipping_now = self.traction.is_some_and(|tr| median_slip > tr.slip_threshold_m_s);
+        self.state.floor_slipping = slipping_now;
+        // spinning together: the median slip past 2 v_s, where the traction law is saturated
+        let spinning = self.traction.is_some_and(|tr| median_slip > T::lit(2.0) * tr.slip_speed_m_s);
+        self.state.spinning_for_s = if spinning { self.state.spinning_for_s + dt } else { zero };
+
+        (slip, slipping_now)
+    }
+
+    /// Step 1: the disturbance observer, `ŵ = β (G V − ∫ (known + ŵ) dt)` with `gv = G V`.
+    #[inline]
+    fn observe(&mut self, gv: Vector3<T>, dt: T, beta: T) {
+        let zero = T::zero();
+        if !self.state.started {
+            self.state.momentum = gv;
+            self.state.disturbance = Vector3::zeros();
+            self.state.started = true;
+        } else if dt > zero {
+            let st = &mut self.state;
+            st.momentum += (st.known_force + st.disturbance) * dt;
+            st.disturbance = (gv - st.momentum) * beta;
+            if !st.disturbance.iter().all(|x| x.is_finite()) {
+                st.momentum = gv;
+                st.disturbance = Vector3::zeros();
+            }
+        }
+    }
+
+    /// Step 2's accelerations: the reference's (feedforward, body frame), the commanded one
+    /// (with the PD(+I) feedback) and its centre-of-gravity part, capped by the grip μ g and
+    /// by the acceleration at which a wheel would unload.
+    #[inline]
+    fn accelerations(
+        &self,
+        e: &Vector3<T>,
+        edot: &Vector3<T>,
+        v: &Vector3<T>,
+        (c, s): (T, T),
+        reference: &Reference<T>,
+    ) -> (Vector3<T>, Vector3<T>, Vector2<T>) {
+        let zero = T::zero();
+        let fb_world =
+            -(self.gains.kv.component_mul(edot) + self.gains.kp.component_mul(e) + self.gains.ki.component_mul(&self.state.integral));
+        // V̇_R = T⁻¹ Ẍ + ω (V_y, −V_x, 0)ᵀ (E5)
+        let e5 = Vector3::new(v.z * v.y, -v.z * v.x, zero);
+        let acc_ff = rotate(c, -s, &reference.accel_world) + e5;
+        let mut acc = acc_ff + rotate(c, -s, &fb_world);
+        let mut a_cog = Vector2::new(acc.x - e5.x, acc.y - e5.y);
+        // no floor gives more than μ g, and past the acceleration at which a wheel unloads the
+        // robot tips: a robot far behind its reference (it cannot follow it) is asked for at
+        // most the smaller (with 10 % to spare for tipping), in the direction the law wants
+        if let Some(tr) = self.traction {
+            let n = a_cog.norm_squared().root();
+            let tip = if n > zero { self.split.lift_off_accel(tr.gravity_m_s2, tr.cog_height_m, &(a_cog / n)) } else { n };
+            let cap = (self.state.mu * tr.gravity_m_s2).min(T::lit(0.9) * tip);
+            if n > cap {
+                a_cog *= cap / n;
+                acc.x = a_cog.x + e5.x;
+                acc.y = a_cog.y + e5.y;
+            }
+        }
+        (acc_ff, acc, a_cog)
+    }
+
+    /// Step 3's traction control, wheel by wheel: past the voltage at which a wheel, slipping
+    /// by 2 v_s (96 % of the traction law's limit), gives the floor's whole grip μ N, more
+    /// voltage only spins it faster; so no wheel gets more (the floor's force, and with it the
+    /// body's, is the same either way). Only once the wheels have spun together for 50 ms,
+    /// and only for a wheel measured spinning past that slip: an edge that blocks a wheel for
+    /// a moment, or more friction in the motor than the model has, need more voltage for the
+    /// same force.
+    #[inline]
+    fn traction_control(&self, u: &mut SVector<T, N>, slip: &SVector<T, N>, v: Vector3<T>) {
+        let zero = T::zero();
+        if let (Some(tr), true) = (self.traction, self.state.spinning_for_s > T::lit(0.05)) {
+            let hub = self.j * v;
+            let s_max = T::lit(2.0) * tr.slip_speed_m_s;
+            let c = self.drive.force_per_volt;
+            let damp = self.drive.hub_total_damping();
+            let least = T::lit(0.1) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
+            for i in 0..N {
+                if slip[i].abs() <= s_max {
+                    continue;
+                }
+                let grip = self.state.mu * self.state.loads[i].max(least);
+                if slip[i] > zero {
+                    u[i] = u[i].min((grip + damp * (hub[i] + s_max)) / c);
+                } else {
+                    u[i] = u[i].max((-grip + damp * (hub[i] - s_max)) / c);
+                }
+            }
         }
     }
 }

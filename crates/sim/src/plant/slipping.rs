@@ -17,15 +17,18 @@
 
 use core::ops::{Add, Mul};
 
-use nalgebra::{Matrix2, Matrix3, SVector, Vector2, Vector3};
+use nalgebra::{Matrix3, SVector, Vector2, Vector3};
 pub use omnitrack_core::contact::SlipLaw;
 use omnitrack_core::error::{Domain, check};
-use omnitrack_core::{Drive, LoadSplit, ParamError, RobotParams, WheelLayout};
+use omnitrack_core::frames::{point_velocity, rotate_planar};
+use omnitrack_core::{Drive, FrictionEllipse, LoadSplit, ParamError, RobotParams, WheelLayout};
 
 use crate::ode::OdeState;
 pub use crate::plant::contact::SlipParams;
-use crate::plant::terrain::{RideHeight, Terrain};
+use crate::plant::terrain::Terrain;
 use crate::plant::{Plant, WheelReport};
+
+mod floor;
 
 /// The slipping plant's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -250,38 +253,14 @@ impl<const N: usize> SlipPlant<N> {
     fn eval(&self, t: f64, x: &SlipState<N>, u: &SVector<f64, N>, full: bool) -> Evaluation<N> {
         let p = &self.p;
         let sp = &self.slip;
-        let (r, n) = (p.wheel_radius, p.gear_ratio);
         let b = &x.body;
-        let th = b[2];
         let v = Vector3::new(b[3], b[4], b[5]);
         let a_lt = Vector2::new(b[6], b[7]);
-        let (s_th, c_th) = th.sin_cos();
-        let rot = |q: Vector2<f64>| Vector2::new(c_th * q.x - s_th * q.y, s_th * q.x + c_th * q.y);
-        let unrot = |q: Vector2<f64>| Vector2::new(c_th * q.x + s_th * q.y, -s_th * q.x + c_th * q.y);
-        let mut loads = self.static_loads(&a_lt);
-        let mut edge_static = loads;
-        let features = self.terrain.has_floor_features();
-        let mut ride = [RideHeight::FLAT; N];
-        let mut mu = [sp.floor_mu; N];
-        if features {
-            for i in 0..N {
-                let ri = self.layout.positions()[i];
-                let pw = Vector2::new(b[0], b[1]) + rot(ri);
-                mu[i] = self.terrain.mu_at(&pw, sp.floor_mu);
-                if !self.terrain.obstacles.is_empty() {
-                    ride[i] = self.terrain.ride_height(&pw, r, sp.edge_smoothing_m);
-                    if ride[i].grad != Vector2::zeros() || ride[i].hess != Matrix2::zeros() {
-                        // the corner's vertical acceleration along the ride height, for the
-                        // traction limit (with the lagged acceleration, as the load transfer)
-                        let vp = rot(Vector2::new(v.x - v.z * ri.y, v.y + v.z * ri.x));
-                        let ap = rot(a_lt - ri * (v.z * v.z));
-                        let zdd = vp.dot(&(ride[i].hess * vp)) + ride[i].grad.dot(&ap);
-                        edge_static[i] = self.static_loads(&Vector2::zeros())[i];
-                        loads[i] = (loads[i] + self.corner_mass * zdd).max(0.0);
-                    }
-                }
-            }
-        }
+        let heading = b[2].sin_cos();
+        let (s_th, c_th) = heading;
+        let rot = |q: Vector2<f64>| rotate_planar(c_th, s_th, &q);
+        let unrot = |q: Vector2<f64>| rotate_planar(c_th, -s_th, &q);
+        let floor = self.floor_under(b, &v, &a_lt, heading);
         let j = self.layout.j();
         let hf = self.layout.h_f();
         let mut force = Vector3::zeros();
@@ -289,11 +268,11 @@ impl<const N: usize> SlipPlant<N> {
         let mut rep = WheelReport {
             speed_rad_s: [0.0; N],
             slip_m_s: [0.0; N],
-            load_n: loads,
+            load_n: floor.loads,
             traction_use: [0.0; N],
             hub_force_n: [0.0; N],
             current_a: [0.0; N],
-            ride_height_m: ride.map(|r| r.z),
+            ride_height_m: floor.ride.map(|r| r.z),
         };
         let (mut hub_f, mut rol_f, mut term_u) = ([0.0; N], [0.0; N], [0.0; N]);
         let mut pw = Powers::default();
@@ -302,132 +281,39 @@ impl<const N: usize> SlipPlant<N> {
             let w = x.wheel_speed[i];
             let vd = j[(i, 0)] * v.x + j[(i, 1)] * v.y + j[(i, 2)] * v.z;
             let va = hf[(i, 0)] * v.x + hf[(i, 1)] * v.y + hf[(i, 2)] * v.z;
-            let emf = p.back_emf_constant * n * w;
-            let (cur, didt, um) = if sp.armature_inductance_h > 0.0 {
-                let cur = x.current[i];
-                let mut didt = (u[i] - p.armature_resistance * cur - emf) / sp.armature_inductance_h;
-                if cur.abs() >= sp.current_limit_a && didt * cur > 0.0 {
-                    didt = 0.0;
-                }
-                (cur, didt, p.armature_resistance * cur + emf + sp.armature_inductance_h * didt)
-            } else {
-                let cur = ((u[i] - emf) / p.armature_resistance).clamp(-sp.current_limit_a, sp.current_limit_a);
-                (cur, 0.0, p.armature_resistance * cur + emf)
-            };
-            let s = vd - r * w;
-            let lim = mu[i] * loads[i];
-            let (mut fd, mut fa) = (0.0, 0.0);
-            if full {
-                stiff[i] = -self.shaft_damping(u[i], w) / self.wheel_inertia;
-            }
-            if lim > 0.0 {
-                let (sigma, slope) = sp.slip_law.sigma_and_slope(s / sp.slip_speed_m_s);
-                fd = -lim * sigma;
-                fa = -(n / r) * p.roller_friction * va;
-                let q = (fd / lim).powi(2) + (fa / (sp.roller_grip_ratio * lim)).powi(2);
-                if q > 1.0 {
-                    let k = 1.0 / q.sqrt();
-                    fd *= k;
-                    fa *= k;
-                }
-                if full {
-                    stiff[i] -= r * r * lim * slope / (sp.slip_speed_m_s * self.wheel_inertia);
-                    rep.traction_use[i] = q.sqrt().min(1.0);
-                }
-            }
+            let wh = self.wheel(w, x.current[i], u[i], (vd, va), floor.mu[i] * floor.loads[i], full);
+            let (fd, fa, cur) = (wh.hub_force_n, wh.roller_force_n, wh.current_a);
             force += Vector3::new(j[(i, 0)] * fd + hf[(i, 0)] * fa, j[(i, 1)] * fd + hf[(i, 1)] * fa, j[(i, 2)] * fd + hf[(i, 2)] * fa);
-            // the ground pushes the rim back with −f_d
-            d.wheel_speed[i] = (n * p.torque_constant * cur - n * p.hub_friction * r * w - r * fd) / self.wheel_inertia;
-            d.current[i] = didt;
+            d.wheel_speed[i] = wh.spin_rate;
+            d.current[i] = wh.current_rate;
             rep.speed_rad_s[i] = w;
-            rep.slip_m_s[i] = s;
+            rep.slip_m_s[i] = wh.slip_m_s;
             rep.hub_force_n[i] = fd;
             rep.current_a[i] = cur;
             hub_f[i] = fd;
             rol_f[i] = fa;
-            term_u[i] = um;
+            term_u[i] = wh.terminal_v;
             if full {
-                pw.electrical += um * cur;
+                stiff[i] = wh.stiffness;
+                rep.traction_use[i] = wh.traction_use;
+                pw.electrical += wh.terminal_v * cur;
                 pw.joule += p.armature_resistance * cur * cur;
-                pw.shaft_damping += n * p.hub_friction * r * w * w;
+                pw.shaft_damping += p.gear_ratio * p.hub_friction * p.wheel_radius * w * w;
                 pw.roller -= fa * va;
-                pw.slip -= fd * s;
-                pw.conversion += (p.back_emf_constant - p.torque_constant) * n * w * cur;
-                pw.magnetic_rate += sp.armature_inductance_h * cur * didt;
+                pw.slip -= fd * wh.slip_m_s;
+                pw.conversion += (p.back_emf_constant - p.torque_constant) * p.gear_ratio * w * cur;
+                pw.magnetic_rate += sp.armature_inductance_h * cur * wh.current_rate;
             }
         }
         for push in self.terrain.pushes_at(t) {
             let fb = unrot(Vector2::from(push.force_world_n));
             let pt = Vector2::from(push.point_body_m);
             force += Vector3::new(fb.x, fb.y, pt.x * fb.y - pt.y * fb.x);
-            pw.push += fb.x * (v.x - v.z * pt.y) + fb.y * (v.y + v.z * pt.x);
+            let pv = point_velocity(&v, &pt);
+            pw.push += fb.x * pv.x + fb.y * pv.y;
         }
-        // terrain: the normal force's horizontal part, −N ∇z, at each climbing wheel. Its
-        // N = N_static + m_c z̈ holds the corner's vertical acceleration z̈ = k + Gᵀ q, which
-        // depends on the body's acceleration q = (a_x, a_y, α) itself: solved together,
-        // (M + Σ m_c G Gᵀ) q = F − Σ (N_static + m_c k) G, an added mass that is symmetric and
-        // positive, so climbing an edge stores and returns energy and never makes any. (With
-        // the lagged acceleration in its place the edge force fed back 20 ms late, and past
-        // m_c |∇z|² ≈ m, a 50 mm edge, it drove the robot to hundreds of m/s.)
-        let mut added = Matrix3::<f64>::zeros();
-        let mut edge_force = Vector3::zeros();
-        let mut active = [false; N];
-        let mut edge_terms = [(Vector3::zeros(), 0.0); N];
-        if !self.terrain.obstacles.is_empty() {
-            for i in 0..N {
-                if ride[i].grad != Vector2::zeros() {
-                    let ri = self.layout.positions()[i];
-                    let gb = unrot(ride[i].grad);
-                    let g = Vector3::new(gb.x, gb.y, ri.x * gb.y - ri.y * gb.x);
-                    let vp = rot(Vector2::new(v.x - v.z * ri.y, v.y + v.z * ri.x));
-                    let k = vp.dot(&(ride[i].hess * vp)) - v.z * v.z * gb.dot(&ri);
-                    edge_terms[i] = (g, edge_static[i] + self.corner_mass * k);
-                    active[i] = true;
-                }
-            }
-        }
-        let m = p.mass;
-        let inertia = Matrix3::from_diagonal(&Vector3::new(m, m, p.inertia_z));
-        let mut q = Vector3::new(force.x / m, force.y / m, force.z / p.inertia_z);
-        // a wheel whose normal force would pull (N < 0) has lifted off its edge: drop it, solve
-        // again (on a flat floor, or off every edge, there is nothing to solve)
-        for _ in 0..=N {
-            if !active.iter().any(|a| *a) {
-                q = Vector3::new(force.x / m, force.y / m, force.z / p.inertia_z);
-                break;
-            }
-            added.fill(0.0);
-            edge_force.fill(0.0);
-            for i in 0..N {
-                if active[i] {
-                    let (g, n0) = edge_terms[i];
-                    added += self.corner_mass * g * g.transpose();
-                    edge_force -= n0 * g;
-                }
-            }
-            q = super::solve3(&(inertia + added), &(force + edge_force)).unwrap_or(q);
-            let mut changed = false;
-            for i in 0..N {
-                if active[i] {
-                    let (g, n0) = edge_terms[i];
-                    if n0 + self.corner_mass * g.dot(&q) < 0.0 {
-                        active[i] = false;
-                        changed = true;
-                    }
-                }
-            }
-            if !changed {
-                break;
-            }
-        }
-        for i in 0..N {
-            if active[i] {
-                let (g, n0) = edge_terms[i];
-                let fb = -(n0 + self.corner_mass * g.dot(&q)) * g;
-                let ri = self.layout.positions()[i];
-                pw.terrain += fb.x * (v.x - v.z * ri.y) + fb.y * (v.y + v.z * ri.x);
-            }
-        }
+        let (q, terrain_power) = self.body_acceleration(&force, &floor, &v, heading);
+        pw.terrain = terrain_power;
         // body: A V̇ + m ω (−V_y, V_x, 0) = force, with the edges' part: q = (a_cog, α)
         let acc_cog = Vector2::new(q.x, q.y);
         let vdot = Vector3::new(acc_cog.x + v.z * v.y, acc_cog.y - v.z * v.x, q.z);
@@ -452,6 +338,75 @@ impl<const N: usize> SlipPlant<N> {
             wheel_stiffness: stiff,
         }
     }
+
+    /// One wheel at one instant, spinning at `w` (rad/s) with armature current `current` (A)
+    /// under `u_v` (V), its hub and roller directions moving at `(vd, va)` (m/s) over a floor
+    /// that holds it with at most `grip` (μ N, N): its motor, its slip and the floor's force on
+    /// it inside the friction ellipse (MODEL.md §7).
+    #[inline]
+    fn wheel(&self, w: f64, current: f64, u_v: f64, (vd, va): (f64, f64), grip: f64, full: bool) -> WheelForces {
+        let p = &self.p;
+        let sp = &self.slip;
+        let (r, n) = (p.wheel_radius, p.gear_ratio);
+        let emf = p.back_emf_constant * n * w;
+        let (cur, didt, um) = if sp.armature_inductance_h > 0.0 {
+            let cur = current;
+            let mut didt = (u_v - p.armature_resistance * cur - emf) / sp.armature_inductance_h;
+            if cur.abs() >= sp.current_limit_a && didt * cur > 0.0 {
+                didt = 0.0;
+            }
+            (cur, didt, p.armature_resistance * cur + emf + sp.armature_inductance_h * didt)
+        } else {
+            let cur = ((u_v - emf) / p.armature_resistance).clamp(-sp.current_limit_a, sp.current_limit_a);
+            (cur, 0.0, p.armature_resistance * cur + emf)
+        };
+        let s = vd - r * w;
+        let lim = grip;
+        let (mut fd, mut fa) = (0.0, 0.0);
+        let (mut stiffness, mut traction_use) = (0.0, 0.0);
+        if full {
+            stiffness = -self.shaft_damping(u_v, w) / self.wheel_inertia;
+        }
+        if lim > 0.0 {
+            let (sigma, slope) = sp.slip_law.sigma_and_slope(s / sp.slip_speed_m_s);
+            let q;
+            (fd, fa, q) = FrictionEllipse::new(lim, sp.roller_grip_ratio).limit(-lim * sigma, -(n / r) * p.roller_friction * va);
+            if full {
+                stiffness -= r * r * lim * slope / (sp.slip_speed_m_s * self.wheel_inertia);
+                traction_use = q.sqrt().min(1.0);
+            }
+        }
+        WheelForces {
+            current_a: cur,
+            current_rate: didt,
+            terminal_v: um,
+            slip_m_s: s,
+            hub_force_n: fd,
+            roller_force_n: fa,
+            // the ground pushes the rim back with −f_d
+            spin_rate: (n * p.torque_constant * cur - n * p.hub_friction * r * w - r * fd) / self.wheel_inertia,
+            stiffness,
+            traction_use,
+        }
+    }
+}
+
+/// One wheel at one instant ([`SlipPlant::wheel`]).
+struct WheelForces {
+    /// Armature current, A; its rate, A/s; the terminal voltage, V.
+    current_a: f64,
+    current_rate: f64,
+    terminal_v: f64,
+    /// Slip `v_d − R ω`, m/s.
+    slip_m_s: f64,
+    /// The floor's force along the hub and the roller directions, N.
+    hub_force_n: f64,
+    roller_force_n: f64,
+    /// ω̇, rad/s²; its own stiffness ∂ω̇/∂ω, 1/s (only with `full`); the ellipse's use, [0, 1]
+    /// (only with `full`).
+    spin_rate: f64,
+    stiffness: f64,
+    traction_use: f64,
 }
 
 impl<const N: usize> Plant<N> for SlipPlant<N> {
