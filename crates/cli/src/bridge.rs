@@ -214,28 +214,18 @@ fn run_n<const N: usize>(
     let fresh = |columns: Columns| -> Result<Bridge<N>> {
         Ok(Bridge::new(columns, s.sensed::<N>()?.estimator().clone(), s.controller.build::<N>(&s.robot)?, s.trajectory.clone(), limits))
     };
-    let mut bridge = fresh(Columns::default_for(N))?;
-    let mut ros = ros2.as_ref().map(|o| Ros2Side::open(s, o)).transpose()?;
-    let limit_v = s.controller.limit.max_abs_v();
-    let mut recorder: Option<CsvRows<std::io::BufWriter<std::fs::File>>> = None;
-    let open_record = |columns: &Columns| -> Result<Option<CsvRows<std::io::BufWriter<std::fs::File>>>> {
-        let Some(path) = record else { return Ok(None) };
-        let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        let mut names = columns.names();
-        names.extend((1..=N).map(|i| format!("u{i}")));
-        Ok(Some(CsvRows::new(std::io::BufWriter::new(f), &names).with_context(|| format!("writing {}", path.display()))?))
-    };
-
-    let rx = spawn_reader();
     let stdout = std::io::stdout();
-    let mut out = stdout.lock();
-    let say = |out: &mut std::io::StdoutLock<'_>, text: &str| -> Result<()> {
-        eprintln!("{text}");
-        writeln!(out, "# {text}").context("writing to stdout")?;
-        out.flush().context("writing to stdout")
+    let mut session = Session {
+        bridge: fresh(Columns::default_for(N))?,
+        ros: ros2.as_ref().map(|o| Ros2Side::open(s, o)).transpose()?,
+        recorder: None,
+        out: stdout.lock(),
+        limit_v: s.controller.limit.max_abs_v(),
+        lineno: 0,
+        estimate_lost: false,
     };
-    let zeros = SVector::<f64, N>::zeros();
-    let (mut lineno, mut data_seen, mut silent_notice, mut estimate_lost) = (0usize, false, false, false);
+    let rx = spawn_reader();
+    let (mut data_seen, mut silent_notice) = (false, false);
     // a gap too long for a Duration (period_s × watchdog_periods past ~1.8e19 s) waits for ever
     let wall_watchdog = Duration::try_from_secs_f64(max_gap_s).unwrap_or(Duration::MAX);
     // silence is judged from the last measurement line: blank, comment or keep-alive lines
@@ -244,28 +234,24 @@ fn run_n<const N: usize>(
     let mut comments_said = false;
     loop {
         let wait = wall_watchdog.saturating_sub(last_data.elapsed()).max(Duration::from_millis(1));
-        let quiet = |data_seen: bool, silent_notice: bool| data_seen && !silent_notice && last_data.elapsed() >= wall_watchdog;
-        if quiet(data_seen, silent_notice) {
-            say(
-                &mut out,
-                &format!("watchdog: no measurement for {max_gap_s:.3} s; the robot should hold 0 V (its driver's own watchdog)"),
-            )?;
+        if data_seen && !silent_notice && last_data.elapsed() >= wall_watchdog {
+            session
+                .say(&format!("watchdog: no measurement for {max_gap_s:.3} s; the robot should hold 0 V (its driver's own watchdog)"))?;
             silent_notice = true;
         }
         let line = match rx.recv_timeout(if silent_notice || !data_seen { wall_watchdog } else { wait }) {
             Ok(Input::Line(l)) => l,
             Ok(Input::TooLong) => {
-                lineno += 1;
-                say(&mut out, &format!("line {lineno}: longer than {MAX_LINE_BYTES} bytes; skipped, answering 0 V"))?;
-                writeln!(out, "{}", format_answer("nan", &zeros)).context("writing to stdout")?;
-                out.flush().context("writing to stdout")?;
+                session.lineno += 1;
+                session.say(&format!("line {}: longer than {MAX_LINE_BYTES} bytes; skipped, answering 0 V", session.lineno))?;
+                session.answer("nan", &SVector::zeros())?;
                 continue;
             }
             // a notice, once per silence (said above); answers only ever follow measurements
             Err(RecvTimeoutError::Timeout) => continue,
             Err(RecvTimeoutError::Disconnected) => break,
         };
-        lineno += 1;
+        session.lineno += 1;
         let line = line.trim();
         if line.is_empty() {
             continue;
@@ -273,61 +259,116 @@ fn run_n<const N: usize>(
         if line.starts_with('#') {
             if data_seen {
                 if !comments_said {
-                    eprintln!("line {lineno}: a comment or header after data is ignored (said once)");
+                    eprintln!("line {}: a comment or header after data is ignored (said once)", session.lineno);
                     comments_said = true;
                 }
                 continue;
             }
             match Columns::from_header(line, N) {
-                Ok(c) => bridge = fresh(c)?,
-                Err(e) => bail!("line {lineno}: {e}"),
+                Ok(c) => session.bridge = fresh(c)?,
+                Err(e) => bail!("line {}: {e}", session.lineno),
             }
             continue;
         }
         if !data_seen {
-            recorder = open_record(bridge.columns())?;
+            session.recorder = open_record::<N>(record, session.bridge.columns())?;
         }
         data_seen = true;
         silent_notice = false;
         last_data = std::time::Instant::now();
-        let t = time_field(bridge.columns(), line);
+        session.measurement(line)?;
+    }
+    session.finish()
+}
+
+/// The `--record` file, its header the measurement columns and the voltages answered.
+fn open_record<const N: usize>(record: Option<&Path>, columns: &Columns) -> Result<Option<CsvRows<std::io::BufWriter<std::fs::File>>>> {
+    let Some(path) = record else { return Ok(None) };
+    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut names = columns.names();
+    names.extend((1..=N).map(|i| format!("u{i}")));
+    Ok(Some(CsvRows::new(std::io::BufWriter::new(f), &names).with_context(|| format!("writing {}", path.display()))?))
+}
+
+/// The bridge between its driver's lines: the onboard loop, the ROS 2 side, the recording and
+/// what has been said.
+struct Session<'a, const N: usize> {
+    bridge: Bridge<N>,
+    ros: Option<Ros2Side>,
+    recorder: Option<CsvRows<std::io::BufWriter<std::fs::File>>>,
+    out: std::io::StdoutLock<'a>,
+    limit_v: f64,
+    /// The input's line number.
+    lineno: usize,
+    /// Whether the estimate was last said lost.
+    estimate_lost: bool,
+}
+
+impl<const N: usize> Session<'_, N> {
+    /// `text` on stderr and, as a comment, on stdout.
+    fn say(&mut self, text: &str) -> Result<()> {
+        eprintln!("{text}");
+        writeln!(self.out, "# {text}").context("writing to stdout")?;
+        self.out.flush().context("writing to stdout")
+    }
+
+    /// The answer line for stamp `t`.
+    fn answer(&mut self, t: &str, u: &SVector<f64, N>) -> Result<()> {
+        writeln!(self.out, "{}", format_answer(t, u)).context("writing to stdout")?;
+        self.out.flush().context("writing to stdout")
+    }
+
+    /// One measurement line: the period run on it, its voltages answered (0 V for a line
+    /// refused or voltages past the limit), the estimator's health and the recording.
+    fn measurement(&mut self, line: &str) -> Result<()> {
+        let lineno = self.lineno;
+        let limit_v = self.limit_v;
+        let t = time_field(self.bridge.columns(), line);
         let t_s = t.parse::<f64>().ok().filter(|v| v.is_finite());
-        if let (Some(r), Some(t_s)) = (ros.as_mut(), t_s) {
-            r.take(&mut bridge, t_s);
+        if let (Some(r), Some(t_s)) = (self.ros.as_mut(), t_s) {
+            r.take(&mut self.bridge, t_s);
         }
-        let answer = bridge.line(line);
-        if let (Some(r), Some(t_s), Ok(_)) = (ros.as_mut(), t_s, &answer) {
-            r.after(&mut bridge, t_s);
+        let answer = self.bridge.line(line);
+        if let (Some(r), Some(t_s), Ok(_)) = (self.ros.as_mut(), t_s, &answer) {
+            r.after(&mut self.bridge, t_s);
         }
         if let Ok(Answer { restarted_from_s: Some(previous), .. }) = answer {
-            say(
-                &mut out,
-                &format!(
-                    "line {lineno}: resync: t went back from {previous} s to {t} s (a restarted driver?); the estimator and controller restart here"
-                ),
-            )?;
+            self.say(&format!(
+                "line {lineno}: resync: t went back from {previous} s to {t} s (a restarted driver?); the estimator and controller restart here"
+            ))?;
         }
         let u = match answer {
             Ok(Answer { u_v: u, .. }) if u.iter().all(|v| v.is_finite() && v.abs() <= limit_v) => u,
             Ok(Answer { u_v: u, .. }) => {
                 // never reached with the controllers here (they clip or scale); checked anyway,
                 // as the last thing before the voltages leave
-                say(&mut out, &format!("line {lineno}: voltages {u:?} beyond the {limit_v} V limit; answering 0 V"))?;
-                zeros
+                self.say(&format!("line {lineno}: voltages {u:?} beyond the {limit_v} V limit; answering 0 V"))?;
+                SVector::zeros()
             }
             Err(e) => {
-                say(&mut out, &format!("line {lineno}: {e}; answering 0 V"))?;
-                zeros
+                self.say(&format!("line {lineno}: {e}; answering 0 V"))?;
+                SVector::zeros()
             }
         };
-        writeln!(out, "{}", format_answer(t, &u)).context("writing to stdout")?;
-        out.flush().context("writing to stdout")?;
-        // the estimator's health, said when it changes: past LOST_SIGMA_M of position
-        // uncertainty (no pose measurement for long) the estimate is no longer worth steering by
-        if let Some(sigma) = bridge.position_sigma_m() {
+        self.answer(t, &u)?;
+        self.health()?;
+        if let Some(r) = self.recorder.as_mut()
+            && let Ok((_, mut values)) = self.bridge.parse_values(line)
+        {
+            values.extend(u.iter());
+            r.write_row(&values).context("writing the recording")?;
+        }
+        Ok(())
+    }
+
+    /// The estimator's health, said when it changes: past LOST_SIGMA_M of position
+    /// uncertainty (no pose measurement for long) the estimate is no longer worth steering by.
+    fn health(&mut self) -> Result<()> {
+        let lineno = self.lineno;
+        if let Some(sigma) = self.bridge.position_sigma_m() {
             let lost = sigma > LOST_SIGMA_M;
-            if lost != estimate_lost {
-                estimate_lost = lost;
+            if lost != self.estimate_lost {
+                self.estimate_lost = lost;
                 let text = if lost {
                     format!(
                         "line {lineno}: estimator: position uncertainty {sigma:.3} m (over {LOST_SIGMA_M} m): no pose measurement has reached it for long; the estimate drifts"
@@ -335,26 +376,25 @@ fn run_n<const N: usize>(
                 } else {
                     format!("line {lineno}: estimator: position uncertainty back to {sigma:.3} m")
                 };
-                say(&mut out, &text)?;
+                self.say(&text)?;
             }
         }
-        if let Some(r) = recorder.as_mut()
-            && let Ok((_, mut values)) = bridge.parse_values(line)
-        {
-            values.extend(u.iter());
-            r.write_row(&values).context("writing the recording")?;
+        Ok(())
+    }
+
+    /// The end of the input: the recording finished, the ROS 2 side's report and close.
+    fn finish(self) -> Result<()> {
+        if let Some(r) = self.recorder {
+            r.finish().context("writing the recording")?;
         }
+        if let Some(r) = self.ros {
+            let rep = &r.report;
+            eprintln!(
+                "ROS 2: {} commands ({} refused, {} scaled into the limits); {} odometry messages",
+                rep.commands, rep.commands_refused, rep.commands_clipped, rep.odom_published
+            );
+            r.ends.close();
+        }
+        Ok(())
     }
-    if let Some(r) = recorder {
-        r.finish().context("writing the recording")?;
-    }
-    if let Some(r) = ros {
-        let rep = &r.report;
-        eprintln!(
-            "ROS 2: {} commands ({} refused, {} scaled into the limits); {} odometry messages",
-            rep.commands, rep.commands_refused, rep.commands_clipped, rep.odom_published
-        );
-        r.ends.close();
-    }
-    Ok(())
 }

@@ -38,104 +38,10 @@ pub fn config_source(s: &Scenario, bridge: &BridgeFile) -> Result<String> {
     }
     let r = s.controller.own_robot().unwrap_or(&s.robot);
     let p = &r.params;
-    let law = match &s.controller.law {
-        ControlLaw::Ctlc { variant, gains, form, .. } => {
-            if *form != omnitrack_core::FeedforwardForm::Exact {
-                bail!("{}: the firmware runs the exact feedforward only", s.name);
-            }
-            format!(
-                "Law::Ctlc {{ variant: ModelVariant::{variant:?}, kp: {}, kv: {} }}",
-                arr(gains.kp.as_slice()),
-                arr(gains.kv.as_slice())
-            )
-        }
-        ControlLaw::SlipAware { variant, gains, traction, .. } => {
-            let traction = match traction {
-                None => "None".to_string(),
-                Some(t) => format!(
-                    "Some(TractionModel {{ floor_mu: {}, cog_height_m: {}, gravity_m_s2: {}, roller_grip_ratio: {}, slip_threshold_m_s: {}, slip_speed_m_s: {}, slip_law: SlipLaw::{:?}, estimate_mu: {} }})",
-                    lit(t.floor_mu),
-                    lit(t.cog_height_m),
-                    lit(t.gravity_m_s2),
-                    lit(t.roller_grip_ratio),
-                    lit(t.slip_threshold_m_s),
-                    lit(t.slip_speed_m_s),
-                    t.slip_law,
-                    t.estimate_mu
-                ),
-            };
-            format!(
-                "Law::SlipAware {{\n        variant: ModelVariant::{variant:?},\n        kp: {},\n        kv: {},\n        ki: {},\n        observer_bandwidth_rad_s: {},\n        damping_memory_s: {},\n        traction: {traction},\n    }}",
-                arr(gains.kp.as_slice()),
-                arr(gains.kv.as_slice()),
-                arr(gains.ki.as_slice()),
-                lit(gains.observer_bandwidth_rad_s),
-                lit(gains.damping_memory_s)
-            )
-        }
-        _ => bail!("{}: the firmware runs the CTLC or the slip-aware controller", s.name),
-    };
-    let (sensors, threshold, ekf, scale) = match &s.feedback {
-        FeedbackSpec::Truth => bail!("{}: the firmware estimates from its sensors: give feedback.kind = \"odometry\" or \"fused\"", s.name),
-        FeedbackSpec::Odometry { compensate_slip: true, .. } | FeedbackSpec::Fused { compensate_slip: true, .. } => {
-            bail!("{}: the firmware does not compensate the traction slip (compensate_slip)", s.name)
-        }
-        FeedbackSpec::Odometry { sensors, slip_threshold_m_s, .. } => (sensors, *slip_threshold_m_s, None, false),
-        FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf, estimate_odometry_scale, .. } => {
-            (sensors, *slip_threshold_m_s, Some(*ekf), *estimate_odometry_scale)
-        }
-    };
+    let law = law_source(s)?;
     let period_s = s.timing.sample_period_s();
-    if let Some(pose) = &sensors.pose {
-        let need = (pose.latency_s / period_s).ceil() as usize + 1;
-        if need > HISTORY {
-            bail!(
-                "{}: a pose latency of {} s at {period_s} s needs {need} periods of history; the firmware keeps {HISTORY}",
-                s.name,
-                pose.latency_s
-            );
-        }
-    }
-    let ekf = match ekf {
-        None => "None".to_string(),
-        Some(e) => format!(
-            "Some(Ekf {{\n        twist_sigma: {},\n        twist_sigma_per_speed: {},\n        max_consecutive_rejections: {},\n        slip_inflation: {},\n        pose_sigma: {},\n        gate_chi2: {},\n        compensate_latency: {},\n    }})",
-            arr(e.twist_sigma.as_slice()),
-            arr(e.twist_sigma_per_speed.as_slice()),
-            e.max_consecutive_rejections,
-            lit(e.slip_inflation),
-            arr(e.pose_sigma.as_slice()),
-            lit(e.gate_chi2),
-            e.compensate_latency
-        ),
-    };
-    let path = match &s.trajectory {
-        TrajectorySpec::Circle(c) => {
-            let (center, radius, rate, heading) = c.parts();
-            let heading = match heading {
-                HeadingMode::Fixed(h) => format!("Some({})", lit(h)),
-                HeadingMode::AlongPath => "None".into(),
-            };
-            format!(
-                "Path::Circle {{ center_m: {}, radius_m: {}, angular_rate_rad_s: {}, heading_rad: {heading} }}",
-                arr(&center),
-                lit(radius),
-                lit(rate)
-            )
-        }
-        TrajectorySpec::Line(l) => {
-            let (start, dir, speed, ramp) = l.parts();
-            format!(
-                "Path::Line {{ start: {}, direction_rad: {}, speed_m_s: {}, ramp_s: {} }}",
-                arr(start.as_slice()),
-                lit(dir),
-                lit(speed),
-                lit(ramp)
-            )
-        }
-        TrajectorySpec::Commanded(_) => bail!("{}: the firmware follows a circle or a line (commanded twists are not carried yet)", s.name),
-        TrajectorySpec::Planned(_) => bail!("{}: the firmware follows a circle or a line (a planned move is not carried yet)", s.name),
-    };
+    let (sensors, threshold, ekf, scale) = feedback_source(s, period_s)?;
+    let path = path_source(s)?;
     let positions: Vec<String> = r.wheel_positions_m.iter().map(|p| arr(p)).collect();
     let directions: Vec<String> = r.drive_directions.iter().map(|p| arr(p)).collect();
     let mut o = String::new();
@@ -175,6 +81,117 @@ pub fn config_source(s: &Scenario, bridge: &BridgeFile) -> Result<String> {
     let _ = writeln!(o, "    rad_per_count: {},", lit(sensors.encoder.wheel_rad_per_count(s.robot.params.gear_ratio)));
     let _ = writeln!(o, "}};");
     Ok(o)
+}
+
+/// The controller as the firmware's `Law`.
+fn law_source(s: &Scenario) -> Result<String> {
+    Ok(match &s.controller.law {
+        ControlLaw::Ctlc { variant, gains, form, .. } => {
+            if *form != omnitrack_core::FeedforwardForm::Exact {
+                bail!("{}: the firmware runs the exact feedforward only", s.name);
+            }
+            format!(
+                "Law::Ctlc {{ variant: ModelVariant::{variant:?}, kp: {}, kv: {} }}",
+                arr(gains.kp.as_slice()),
+                arr(gains.kv.as_slice())
+            )
+        }
+        ControlLaw::SlipAware { variant, gains, traction, .. } => {
+            let traction = match traction {
+                None => "None".to_string(),
+                Some(t) => format!(
+                    "Some(TractionModel {{ floor_mu: {}, cog_height_m: {}, gravity_m_s2: {}, roller_grip_ratio: {}, slip_threshold_m_s: {}, slip_speed_m_s: {}, slip_law: SlipLaw::{:?}, estimate_mu: {} }})",
+                    lit(t.floor_mu),
+                    lit(t.cog_height_m),
+                    lit(t.gravity_m_s2),
+                    lit(t.roller_grip_ratio),
+                    lit(t.slip_threshold_m_s),
+                    lit(t.slip_speed_m_s),
+                    t.slip_law,
+                    t.estimate_mu
+                ),
+            };
+            format!(
+                "Law::SlipAware {{\n        variant: ModelVariant::{variant:?},\n        kp: {},\n        kv: {},\n        ki: {},\n        observer_bandwidth_rad_s: {},\n        damping_memory_s: {},\n        traction: {traction},\n    }}",
+                arr(gains.kp.as_slice()),
+                arr(gains.kv.as_slice()),
+                arr(gains.ki.as_slice()),
+                lit(gains.observer_bandwidth_rad_s),
+                lit(gains.damping_memory_s)
+            )
+        }
+        _ => bail!("{}: the firmware runs the CTLC or the slip-aware controller", s.name),
+    })
+}
+
+/// The feedback as the firmware takes it: the sensors, the slip threshold, the EKF (as source)
+/// and whether it estimates the odometry scale; a pose latency past its history refused.
+fn feedback_source(s: &Scenario, period_s: f64) -> Result<(&omnitrack_sim::SensorConfig, f64, String, bool)> {
+    let (sensors, threshold, ekf, scale) = match &s.feedback {
+        FeedbackSpec::Truth => bail!("{}: the firmware estimates from its sensors: give feedback.kind = \"odometry\" or \"fused\"", s.name),
+        FeedbackSpec::Odometry { compensate_slip: true, .. } | FeedbackSpec::Fused { compensate_slip: true, .. } => {
+            bail!("{}: the firmware does not compensate the traction slip (compensate_slip)", s.name)
+        }
+        FeedbackSpec::Odometry { sensors, slip_threshold_m_s, .. } => (sensors, *slip_threshold_m_s, None, false),
+        FeedbackSpec::Fused { sensors, slip_threshold_m_s, ekf, estimate_odometry_scale, .. } => {
+            (sensors, *slip_threshold_m_s, Some(*ekf), *estimate_odometry_scale)
+        }
+    };
+    if let Some(pose) = &sensors.pose {
+        let need = (pose.latency_s / period_s).ceil() as usize + 1;
+        if need > HISTORY {
+            bail!(
+                "{}: a pose latency of {} s at {period_s} s needs {need} periods of history; the firmware keeps {HISTORY}",
+                s.name,
+                pose.latency_s
+            );
+        }
+    }
+    let ekf = match ekf {
+        None => "None".to_string(),
+        Some(e) => format!(
+            "Some(Ekf {{\n        twist_sigma: {},\n        twist_sigma_per_speed: {},\n        max_consecutive_rejections: {},\n        slip_inflation: {},\n        pose_sigma: {},\n        gate_chi2: {},\n        compensate_latency: {},\n    }})",
+            arr(e.twist_sigma.as_slice()),
+            arr(e.twist_sigma_per_speed.as_slice()),
+            e.max_consecutive_rejections,
+            lit(e.slip_inflation),
+            arr(e.pose_sigma.as_slice()),
+            lit(e.gate_chi2),
+            e.compensate_latency
+        ),
+    };
+    Ok((sensors, threshold, ekf, scale))
+}
+
+/// The trajectory as the firmware's `Path`.
+fn path_source(s: &Scenario) -> Result<String> {
+    Ok(match &s.trajectory {
+        TrajectorySpec::Circle(c) => {
+            let (center, radius, rate, heading) = c.parts();
+            let heading = match heading {
+                HeadingMode::Fixed(h) => format!("Some({})", lit(h)),
+                HeadingMode::AlongPath => "None".into(),
+            };
+            format!(
+                "Path::Circle {{ center_m: {}, radius_m: {}, angular_rate_rad_s: {}, heading_rad: {heading} }}",
+                arr(&center),
+                lit(radius),
+                lit(rate)
+            )
+        }
+        TrajectorySpec::Line(l) => {
+            let (start, dir, speed, ramp) = l.parts();
+            format!(
+                "Path::Line {{ start: {}, direction_rad: {}, speed_m_s: {}, ramp_s: {} }}",
+                arr(start.as_slice()),
+                lit(dir),
+                lit(speed),
+                lit(ramp)
+            )
+        }
+        TrajectorySpec::Commanded(_) => bail!("{}: the firmware follows a circle or a line (commanded twists are not carried yet)", s.name),
+        TrajectorySpec::Planned(_) => bail!("{}: the firmware follows a circle or a line (a planned move is not carried yet)", s.name),
+    })
 }
 
 /// The whole `scenarios.rs` for `scenarios` (with their `[bridge]` tables).

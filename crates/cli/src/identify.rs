@@ -224,21 +224,52 @@ pub const MIN_R2: f64 = 0.9;
 /// physical parameters and `DIR/robot.toml`; `fit.counts_per_wheel_rev` for files of counts. A
 /// fit whose held-out R² is below [`MIN_R2`] is refused unless `fit.accept_poor_fit`.
 pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, force: bool, as_json: bool, fit: &Fit<'_>) -> Result<()> {
-    let (fix, counts_per_wheel_rev) = (fit.fix, fit.counts_per_wheel_rev);
     if files.is_empty() {
         bail!("give at least one measurements file");
     }
     let robot = config::load_robot(robot_path)?;
+    let logs = read_logs(files, fit)?;
+    let mass = fixed_mass(fit.fix)?;
+    let found = omnitrack_sim::identify::identify_robot(&robot, &logs, mass)?;
+    let id = &found.identified;
+    let worst = id.r2_holdout.iter().copied().fold(f64::INFINITY, f64::min);
+    if (worst.is_nan() || worst < MIN_R2) && !fit.accept_poor_fit {
+        bail!(
+            "the fit does not hold up: held-out R^2 x {:.3}, y {:.3}, theta {:.3} (at least {MIN_R2} is needed); a time axis stretched or paused, a sample rate that disagrees with the stamps, or a log of another robot would do this. Nothing was written; give --accept-poor-fit to write it anyway",
+            id.r2_holdout[0],
+            id.r2_holdout[1],
+            id.r2_holdout[2]
+        );
+    }
+    let summary = summary_json(&robot, files, &found)?;
+    if let Some(out) = out {
+        write_identification(out, force, &summary, &robot, robot_path, files, &found)?;
+    }
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_identification(&found);
+    }
+    Ok(())
+}
+
+/// The measurements files, read and checked against `fit`'s counts and period.
+fn read_logs(files: &[std::path::PathBuf], fit: &Fit<'_>) -> Result<Vec<MeasurementLog>> {
     let mut logs = Vec::new();
     for f in files {
         let text = read_log(f)?;
-        let log = MeasurementLog::parse_counts(&text, &f.display().to_string(), counts_per_wheel_rev)?;
+        let log = MeasurementLog::parse_counts(&text, &f.display().to_string(), fit.counts_per_wheel_rev)?;
         if let Some(p) = fit.sample_period_s {
             check_period(&log, f, p)?;
         }
         logs.push(log);
     }
-    let mass = match fix {
+    Ok(logs)
+}
+
+/// The mass `--fix body.mass_kg=VALUE` gives, kg.
+fn fixed_mass(fix: Option<&str>) -> Result<Option<f64>> {
+    Ok(match fix {
         None => None,
         Some(f) => {
             let Some(v) = f.strip_prefix("body.mass_kg=") else {
@@ -250,20 +281,20 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
             }
             Some(m)
         }
-    };
-    let found = omnitrack_sim::identify::identify_robot(&robot, &logs, mass)?;
-    let (id, phys, traction, assumed_mu) = (found.identified, found.physical, found.traction, found.assumed_mu);
-    let worst = id.r2_holdout.iter().copied().fold(f64::INFINITY, f64::min);
-    if (worst.is_nan() || worst < MIN_R2) && !fit.accept_poor_fit {
-        bail!(
-            "the fit does not hold up: held-out R^2 x {:.3}, y {:.3}, theta {:.3} (at least {MIN_R2} is needed); a time axis stretched or paused, a sample rate that disagrees with the stamps, or a log of another robot would do this. Nothing was written; give --accept-poor-fit to write it anyway",
-            id.r2_holdout[0],
-            id.r2_holdout[1],
-            id.r2_holdout[2]
-        );
-    }
+    })
+}
+
+/// identification.json: the fit, its uncertainty, the creep, the traction test and the
+/// physical parameters; with the guess's matrices and, when the fit is the guess run faster or
+/// slower throughout, the warning (also said on stderr).
+fn summary_json(
+    robot: &RobotSpec,
+    files: &[std::path::PathBuf],
+    found: &omnitrack_sim::identify::Identification,
+) -> Result<serde_json::Value> {
+    let (id, phys, traction, assumed_mu) = (&found.identified, &found.physical, &found.traction, found.assumed_mu);
     let broke_away = traction.as_ref().is_some_and(|t| t.broke_away);
-    let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(&robot), n => bail!("{n} wheels"))?;
+    let guess = omnitrack_sim::with_wheel_count!(robot.wheel_count(), guess_matrices(robot), n => bail!("{n} wheels"))?;
     let dm = |m: &omnitrack_core::nalgebra::Matrix3<f64>| omnitrack_core::nalgebra::DMatrix::from_fn(3, 3, |r, c| m[(r, c)]);
     let time_scale = uniform_time_scale((&rows(&dm(&id.g_inv_e)), &rows(&id.g_inv_h)), (&guess.0, &guess.1));
     let time_scale_warning = time_scale.map(|k| {
@@ -274,7 +305,7 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
     if let Some(w) = &time_scale_warning {
         eprintln!("{w}");
     }
-    let summary = json!({
+    Ok(json!({
         "robot_guess": robot.name,
         "files": files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
         "G_inv_E": rows(&dm(&id.g_inv_e)),
@@ -318,76 +349,84 @@ pub fn run(files: &[std::path::PathBuf], robot_path: &Path, out: Option<&Path>, 
             "misfit": p.misfit,
             "kept_from_the_guess": ["armature_resistance_ohm", "back_emf_constant", "rotor_inertia", "geometry", "contact, but floor_mu and slip_speed_m_s when the wheels broke away"],
         })),
-    });
-    if let Some(out) = out {
-        let staging = Staging::begin(out, force)?;
-        std::fs::write(staging.path().join("identification.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
-        let plot = ratio_plot(&summary);
-        crate::plots::write(&plot, staging.path())?;
-        std::fs::write(staging.path().join("report.html"), report_html(&summary, &plot.stem, &plot.title))?;
-        if let Some(p) = &phys {
-            let mut text = std::fs::read_to_string(robot_path).with_context(|| format!("reading {}", robot_path.display()))?;
-            for (field, v) in [
-                ("mass", p.mass_kg),
-                ("inertia_z", p.inertia_kg_m2),
-                ("torque_constant", p.torque_constant_nm_per_a),
-                ("hub_friction", p.hub_friction),
-                ("roller_friction", p.roller_friction),
-            ] {
-                text = set_key(&text, field, v)?;
-            }
-            if let Some(t) = traction.as_ref().filter(|t| t.broke_away && robot.contact.is_some()) {
-                text = set_key(&text, "floor_mu", t.mu)?;
-                if let Some(vs) = id.slip_speed_m_s.filter(|v| (1e-6..=10.0).contains(v)) {
-                    text = set_key(&text, "slip_speed_m_s", vs)?;
-                }
-            }
-            let header = format!(
-                "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and the rest of [contact] kept from {}).\n",
-                files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "),
-                p.mass_kg,
-                robot_path.display()
-            );
-            let written = staging.path().join("robot.toml");
-            std::fs::write(&written, header + &text)?;
-            // every command must accept it
-            config::load_robot(&written).with_context(|| "the identified robot file does not read back")?;
+    }))
+}
+
+/// `out`: identification.json, its plot and report; with the physical parameters, the robot
+/// file with them written in (and read back, as every command will).
+fn write_identification(
+    out: &Path,
+    force: bool,
+    summary: &serde_json::Value,
+    robot: &RobotSpec,
+    robot_path: &Path,
+    files: &[std::path::PathBuf],
+    found: &omnitrack_sim::identify::Identification,
+) -> Result<()> {
+    let (id, phys, traction) = (&found.identified, &found.physical, &found.traction);
+    let staging = Staging::begin(out, force)?;
+    std::fs::write(staging.path().join("identification.json"), serde_json::to_string_pretty(summary)? + "\n")?;
+    let plot = ratio_plot(summary);
+    crate::plots::write(&plot, staging.path())?;
+    std::fs::write(staging.path().join("report.html"), report_html(summary, &plot.stem, &plot.title))?;
+    if let Some(p) = &phys {
+        let mut text = std::fs::read_to_string(robot_path).with_context(|| format!("reading {}", robot_path.display()))?;
+        for (field, v) in [
+            ("mass", p.mass_kg),
+            ("inertia_z", p.inertia_kg_m2),
+            ("torque_constant", p.torque_constant_nm_per_a),
+            ("hub_friction", p.hub_friction),
+            ("roller_friction", p.roller_friction),
+        ] {
+            text = set_key(&text, field, v)?;
         }
-        staging.commit()?;
-    }
-    if as_json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        println!(
-            "identified from {} windows ({} held out, {} left out for slip); held-out R^2 x {:.4}, y {:.4}, theta {:.4}",
-            id.windows.0, id.windows.1, id.windows.2, id.r2_holdout[0], id.r2_holdout[1], id.r2_holdout[2]
+        if let Some(t) = traction.as_ref().filter(|t| t.broke_away && robot.contact.is_some()) {
+            text = set_key(&text, "floor_mu", t.mu)?;
+            if let Some(vs) = id.slip_speed_m_s.filter(|v| (1e-6..=10.0).contains(v)) {
+                text = set_key(&text, "slip_speed_m_s", vs)?;
+            }
+        }
+        let header = format!(
+            "# Identified by `omnitrack identify` from {} (mass fixed at {} kg; armature resistance, back-EMF\n# constant, rotor inertia, geometry and the rest of [contact] kept from {}).\n",
+            files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "),
+            p.mass_kg,
+            robot_path.display()
         );
-        println!("G^-1 E (1/s):");
-        for r in 0..3 {
-            println!(
-                "  {}",
-                (0..3).map(|c| format!("{:>10.4} +- {:<8.4}", id.g_inv_e[(r, c)], id.g_inv_e_std[(r, c)])).collect::<String>()
-            );
-        }
-        if let Some(t) = &traction {
-            println!(
-                "floor mu from the traction test ({} rows): {:.3}{}",
-                t.rows,
-                t.mu,
-                if t.broke_away { "" } else { " at least (no wheel broke away)" }
-            );
-        }
-        println!("G^-1 H' (per V):");
-        for r in 0..3 {
-            println!(
-                "  {}",
-                (0..id.g_inv_h.ncols())
-                    .map(|c| format!("{:>10.5} +- {:<8.5}", id.g_inv_h[(r, c)], id.g_inv_h_std[(r, c)]))
-                    .collect::<String>()
-            );
-        }
+        let written = staging.path().join("robot.toml");
+        std::fs::write(&written, header + &text)?;
+        // every command must accept it
+        config::load_robot(&written).with_context(|| "the identified robot file does not read back")?;
     }
+    staging.commit()?;
     Ok(())
+}
+
+/// The fit on stdout, for a reader.
+fn print_identification(found: &omnitrack_sim::identify::Identification) {
+    let (id, traction) = (&found.identified, &found.traction);
+    println!(
+        "identified from {} windows ({} held out, {} left out for slip); held-out R^2 x {:.4}, y {:.4}, theta {:.4}",
+        id.windows.0, id.windows.1, id.windows.2, id.r2_holdout[0], id.r2_holdout[1], id.r2_holdout[2]
+    );
+    println!("G^-1 E (1/s):");
+    for r in 0..3 {
+        println!("  {}", (0..3).map(|c| format!("{:>10.4} +- {:<8.4}", id.g_inv_e[(r, c)], id.g_inv_e_std[(r, c)])).collect::<String>());
+    }
+    if let Some(t) = &traction {
+        println!(
+            "floor mu from the traction test ({} rows): {:.3}{}",
+            t.rows,
+            t.mu,
+            if t.broke_away { "" } else { " at least (no wheel broke away)" }
+        );
+    }
+    println!("G^-1 H' (per V):");
+    for r in 0..3 {
+        println!(
+            "  {}",
+            (0..id.g_inv_h.ncols()).map(|c| format!("{:>10.5} +- {:<8.5}", id.g_inv_h[(r, c)], id.g_inv_h_std[(r, c)])).collect::<String>()
+        );
+    }
 }
 
 type Rows = Vec<Vec<f64>>;

@@ -229,21 +229,71 @@ pub fn write(path: &Path, s: &Scenario, result: &RunResult) -> Result<Written> {
     let col = |name: &str| log.column(name).with_context(|| format!("the log has no `{name}` column"));
     let (t, x, y, th) = (col("t")?, col("x")?, col("y")?, col("theta")?);
     let n = result.wheel_count;
-    let r = &s.robot;
-    let radius = r.params.wheel_radius;
     let wheel_cols = |name: &str| (1..=n).map(|i| log.column(&format!("{name}{i}"))).collect::<Option<Vec<_>>>();
     let (slip, force) = (wheel_cols("slip"), wheel_cols("f"));
-    let floor_mu = match &s.plant {
-        PlantSpec::Slipping { slip, .. } => Some(slip.floor_mu),
-        _ => None,
-    };
 
     let tf = out.channel("/tf", &schema_frame_transform())?;
     let world = out.channel("/scene/world", &schema_scene_update())?;
     let robot = out.channel("/scene/robot", &schema_scene_update())?;
     let trail = out.channel("/scene/trail", &schema_scene_update())?;
     let rows = out.channel("/log", &schema_log_row(log.columns()))?;
+    out.write(world, 0.0, &json!({"deletions": [], "entities": world_entities(s, &x, &y)}))?;
+    let drawing = RobotDrawing::of(&s.robot);
 
+    // scene frames at SCENE_HZ: the log's rows nearest each frame time
+    let step_s = 1.0 / SCENE_HZ;
+    let mut next = 0.0;
+    let mut last_trail: Option<(f64, f64)> = None;
+    for i in 0..t.len() {
+        let last = i + 1 == t.len();
+        if t[i] + 1e-12 < next && !last {
+            continue;
+        }
+        next = t[i] + step_s;
+        out.write(
+            tf,
+            t[i],
+            &json!({
+                "timestamp": stamp(t[i]), "parent_frame_id": "world", "child_frame_id": "base_link",
+                "translation": {"x": x[i], "y": y[i], "z": 0.0}, "rotation": quat_z(th[i]),
+            }),
+        )?;
+        let e = drawing.entity(t[i], slip.as_deref().zip(force.as_deref()).map(|(sl, f)| (sl, f, i)));
+        out.write(robot, t[i], &json!({"deletions": [], "entities": [e]}))?;
+        let here = (x[i], y[i]);
+        if let Some(prev) = last_trail {
+            let seg = entity(
+                t[i],
+                "world",
+                &format!("trail-{i}"),
+                false,
+                &[("lines", vec![line(&[prev, here], 0.004, 3.0, color(0.85, 0.1, 0.1, 1.0), 0)])],
+            );
+            out.write(trail, t[i], &json!({"deletions": [], "entities": [seg]}))?;
+        }
+        last_trail = Some(here);
+    }
+
+    // every logged sample, every column
+    let columns = log.columns();
+    for i in 0..log.len() {
+        let row = log.row(i);
+        let m: serde_json::Map<String, Value> =
+            columns.iter().zip(row).map(|(c, v)| (c.clone(), json!(if v.is_finite() { Some(*v) } else { None }))).collect();
+        out.write(rows, row[0], &Value::Object(m))?;
+    }
+    let counts = out.counts.iter().map(|(_, t, s, n)| (t.clone(), s.clone(), *n)).collect();
+    out.w.finish()?;
+    Ok(Written { channels: counts })
+}
+
+/// The world's entities: the floor (sized to the path and the reference with a margin), its
+/// patches and obstacles, the reference path over the whole run.
+fn world_entities(s: &Scenario, x: &[f64], y: &[f64]) -> Vec<Value> {
+    let floor_mu = match &s.plant {
+        PlantSpec::Slipping { slip, .. } => Some(slip.floor_mu),
+        _ => None,
+    };
     // the world: floor, patches, obstacles, the reference path over the whole run
     let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
     let samples = 400usize;
@@ -253,7 +303,7 @@ pub fn write(path: &Path, s: &Scenario, result: &RunResult) -> Result<Written> {
             (p.x, p.y)
         })
         .collect();
-    for &(px, py) in reference.iter().chain(x.iter().zip(&y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>().iter()) {
+    for &(px, py) in reference.iter().chain(x.iter().zip(y).map(|(a, b)| (*a, *b)).collect::<Vec<_>>().iter()) {
         lo = (lo.0.min(px), lo.1.min(py));
         hi = (hi.0.max(px), hi.1.max(py));
     }
@@ -288,89 +338,65 @@ pub fn write(path: &Path, s: &Scenario, result: &RunResult) -> Result<Written> {
             ));
         }
     }
-    let world_entities = vec![
+    vec![
         entity(0.0, "world", "floor", false, &[("cubes", cubes), ("texts", texts)]),
         entity(0.0, "world", "reference", false, &[("lines", vec![line(&reference, 0.003, 3.0, color(0.1, 0.4, 0.9, 0.9), 0)])]),
-    ];
-    out.write(world, 0.0, &json!({"deletions": [], "entities": world_entities}))?;
+    ]
+}
 
-    // the robot's outline: a ring through the wheels, and a plate
-    let reach = r.wheel_positions_m.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max);
-    let outline: Vec<(f64, f64)> = (0..48)
-        .map(|k| {
-            let a = std::f64::consts::TAU * k as f64 / 48.0;
-            (reach * a.cos(), reach * a.sin())
-        })
-        .collect();
-    let body_z = 2.0 * radius;
+/// The log's per-wheel slip and hub-force columns (wheel, then row) and the row to draw.
+type WheelLogs<'a> = (&'a [Vec<f64>], &'a [Vec<f64>], usize);
 
-    // scene frames at SCENE_HZ: the log's rows nearest each frame time
-    let step_s = 1.0 / SCENE_HZ;
-    let mut next = 0.0;
-    let mut last_trail: Option<(f64, f64)> = None;
-    for i in 0..t.len() {
-        let last = i + 1 == t.len();
-        if t[i] + 1e-12 < next && !last {
-            continue;
-        }
-        next = t[i] + step_s;
-        out.write(
-            tf,
-            t[i],
-            &json!({
-                "timestamp": stamp(t[i]), "parent_frame_id": "world", "child_frame_id": "base_link",
-                "translation": {"x": x[i], "y": y[i], "z": 0.0}, "rotation": quat_z(th[i]),
-            }),
-        )?;
+/// The robot as drawn in its own frame: a ring through the wheels, a plate, the wheels and,
+/// where the log has them, each wheel's hub force and slip.
+struct RobotDrawing<'a> {
+    robot: &'a omnitrack_sim::RobotSpec,
+    radius: f64,
+    reach: f64,
+    body_z: f64,
+    outline: Vec<(f64, f64)>,
+}
+
+impl<'a> RobotDrawing<'a> {
+    fn of(r: &'a omnitrack_sim::RobotSpec) -> Self {
+        let radius = r.params.wheel_radius;
+        let reach = r.wheel_positions_m.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max);
+        let outline: Vec<(f64, f64)> = (0..48)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 48.0;
+                (reach * a.cos(), reach * a.sin())
+            })
+            .collect();
+        Self { robot: r, radius, reach, body_z: 2.0 * radius, outline }
+    }
+
+    /// The robot's entity at `t`; `wheel_logs`: the log's slip and force columns and the row.
+    fn entity(&self, t: f64, wheel_logs: Option<WheelLogs<'_>>) -> Value {
+        let (r, radius, reach, body_z) = (self.robot, self.radius, self.reach, self.body_z);
         let mut wheels = Vec::new();
         let mut arrows = vec![arrow(0.0, 0.0, body_z + 0.01, 0.0, reach * 1.2, color(0.9, 0.2, 0.1, 1.0))];
         for (k, (p, d)) in r.wheel_positions_m.iter().zip(&r.drive_directions).enumerate() {
             let a = d[1].atan2(d[0]);
             wheels.push(cube(p[0], p[1], radius, a, [2.0 * radius, 0.03, 2.0 * radius], color(0.15, 0.15, 0.15, 1.0)));
-            if let (Some(sl), Some(f)) = (&slip, &force) {
+            if let Some((sl, f, i)) = wheel_logs {
                 // the plant's hub force (log column f_i) and slip, along the drive direction
                 arrows.push(arrow(p[0], p[1], 0.01, a, f[k][i] / NEWTONS_PER_M, color(0.1, 0.7, 0.2, 1.0)));
                 arrows.push(arrow(p[0], p[1], 2.0 * radius + 0.02, a, sl[k][i] / SLIP_M_S_PER_M, color(0.95, 0.6, 0.0, 1.0)));
             }
         }
         let plate = cube(0.0, 0.0, body_z, 0.0, [1.6 * reach, 1.6 * reach, 0.01], color(0.3, 0.5, 0.8, 0.35));
-        let e = entity(
-            t[i],
+        entity(
+            t,
             "base_link",
             "robot",
             true,
             &[
                 ("cubes", std::iter::once(plate).chain(wheels).collect()),
-                ("lines", vec![line(&outline, body_z, 2.0, color(0.1, 0.2, 0.5, 1.0), 1)]),
+                ("lines", vec![line(&self.outline, body_z, 2.0, color(0.1, 0.2, 0.5, 1.0), 1)]),
                 ("arrows", arrows),
             ],
-        );
-        out.write(robot, t[i], &json!({"deletions": [], "entities": [e]}))?;
-        let here = (x[i], y[i]);
-        if let Some(prev) = last_trail {
-            let seg = entity(
-                t[i],
-                "world",
-                &format!("trail-{i}"),
-                false,
-                &[("lines", vec![line(&[prev, here], 0.004, 3.0, color(0.85, 0.1, 0.1, 1.0), 0)])],
-            );
-            out.write(trail, t[i], &json!({"deletions": [], "entities": [seg]}))?;
-        }
-        last_trail = Some(here);
+        )
     }
-
-    // every logged sample, every column
-    let columns = log.columns();
-    for i in 0..log.len() {
-        let row = log.row(i);
-        let m: serde_json::Map<String, Value> =
-            columns.iter().zip(row).map(|(c, v)| (c.clone(), json!(if v.is_finite() { Some(*v) } else { None }))).collect();
-        out.write(rows, row[0], &Value::Object(m))?;
-    }
-    let counts = out.counts.iter().map(|(_, t, s, n)| (t.clone(), s.clone(), *n)).collect();
-    out.w.finish()?;
-    Ok(Written { channels: counts })
 }
 
 /// The summary of an MCAP file: (topic, schema name, messages) per channel, and the first and
