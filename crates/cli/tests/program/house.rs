@@ -1,5 +1,5 @@
-//! The house's rules, read off the sources: no circle of imports between the files of a crate
-//! (issue 20). A file's imports are its `crate::…`, `super::…` and `self::…` paths outside
+//! The house's rules, read off the sources (issue 20): no source file over 600 lines, no
+//! function over 120, and no circle of imports between the files of a crate. A file's imports are its `crate::…`, `super::…` and `self::…` paths outside
 //! comments and its `#[cfg(test)] mod tests`, each resolved to the longest module it names; a
 //! path into the file's own ancestors (`super::*` in a child) is not an edge, and neither are
 //! the crate root's re-exports (`crate::Summary`), which are the public face, not a layer.
@@ -170,4 +170,79 @@ fn the_circle_finder_finds_a_circle() {
     let sim = graph(&repo().join("crates/sim/src"));
     assert!(sim["run::runner"].contains("run::scenario"), "{:?}", sim["run::runner"]);
     assert!(sim["plant"].contains("ode"), "{:?}", sim["plant"]);
+}
+
+/// Every Rust source of the repository's crates (`src/`, `tests/`, `benches/`; no build output).
+fn all_sources() -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let crates = repo().join("crates");
+    for dir in ["core", "sim", "cli", "python", "ros2", "firmware", "firmware/board", "baseline", "bench"] {
+        for sub in ["src", "tests", "benches"] {
+            let d = crates.join(dir).join(sub);
+            if d.is_dir() {
+                sources(&d, &mut out);
+            }
+        }
+    }
+    out
+}
+
+/// The functions of `src` over `most` lines, as (name, first line, lines): a `fn` at any
+/// indentation whose body ends at the first `}` at that indentation.
+fn long_functions(src: &str, most: usize) -> Vec<(String, usize, usize)> {
+    let lines: Vec<&str> = src.lines().collect();
+    let mut out = Vec::new();
+    for (i, l) in lines.iter().enumerate() {
+        let body = l.trim_start();
+        let indent = &l[..l.len() - body.len()];
+        let after_vis = body
+            .strip_prefix("pub ")
+            .or_else(|| body.strip_prefix("pub(crate) "))
+            .or_else(|| body.strip_prefix("pub(super) "))
+            .unwrap_or(body);
+        let after_kw = after_vis.strip_prefix("const ").unwrap_or(after_vis);
+        let Some(rest) = after_kw.strip_prefix("fn ") else { continue };
+        let name: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+        // the header, to its body's `{` (a `;` first: a declaration without a body)
+        let Some(open) = (i..lines.len()).find(|&k| lines[k].contains('{') || lines[k].trim_end().ends_with(';')) else { continue };
+        if !lines[open].contains('{') || lines[open].trim_end().ends_with('}') {
+            continue;
+        }
+        let close = format!("{indent}}}");
+        if let Some(end) = (open + 1..lines.len()).find(|&k| lines[k] == close) {
+            let n = end - i + 1;
+            if n > most {
+                out.push((name, i + 1, n));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn no_source_file_is_over_600_lines_and_no_function_over_120() {
+    let files = all_sources();
+    assert!(files.len() > 120, "{} files", files.len());
+    let mut over = Vec::new();
+    for f in &files {
+        let src = std::fs::read_to_string(f).unwrap();
+        let rel = f.strip_prefix(repo()).unwrap_or(f).display().to_string();
+        let n = src.lines().count();
+        if n > 600 {
+            over.push(format!("{rel}: {n} lines"));
+        }
+        for (name, line, len) in long_functions(&src, 120) {
+            over.push(format!("{rel}:{line}: fn {name} is {len} lines"));
+        }
+    }
+    assert!(over.is_empty(), "split these (issue 20):\n{}", over.join("\n"));
+}
+
+#[test]
+fn the_length_rules_see_a_long_function() {
+    // the check above cannot pass by measuring nothing
+    let body: String = (0..130).map(|k| format!("    let x{k} = {k};\n")).collect();
+    let src = format!("fn short() {{\n}}\n\npub fn long() {{\n{body}}}\n\ntrait T {{\n    fn declared(&self);\n}}\n");
+    assert_eq!(long_functions(&src, 120), vec![("long".to_string(), 4, 132)]);
+    assert_eq!(long_functions(&src, 200), vec![]);
 }

@@ -1,6 +1,8 @@
 //! Identification: `omnitrack experiment sysid`, `measurements.csv` from a run with sensors,
 //! `omnitrack identify`, and its clear errors for bad logs.
 
+use std::path::Path;
+
 use super::runs::{text, tmp};
 use super::{bin, repo};
 
@@ -96,16 +98,36 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         let r2 = id["r2_holdout"][axis].as_f64().unwrap();
         assert!(r2 > 0.98, "held-out R^2 in {axis}: {r2}");
     }
-    // findings (reports): identify writes a report: the fit's quality, the matrices against the
-    // file's, each entry's ratio to the file's as a picture
+    identification_report(&out, &id);
+    bad_time_axes_are_refused(&run);
+    encoder_counts_fit_the_same(&run, &a, &b);
+    // on the model plant nothing slips: the traction test gives a lower bound only
+    assert_eq!(id["traction"]["broke_away"], false, "{}", id["traction"]);
+    assert!(id["traction"]["floor_mu"].as_f64().unwrap() > 1.5, "{}", id["traction"]);
+    // the physical parameters with the mass fixed: the plant's within 1 %
+    let phys = &id["physical"];
+    for (key, want) in [("inertia_kg_m2", 0.2709), ("mu_t", 0.494), ("mu_f", 0.147), ("torque_constant_nm_per_a", 0.0364 * 1.11 / 1.1655)] {
+        let got = phys[key].as_f64().unwrap();
+        assert!((got / want - 1.0).abs() < 0.01, "{key}: {got} against the plant's {want}");
+    }
+    the_identified_robot_closes_the_loop(&out, &robot_path);
+}
+
+/// Findings (reports): identify writes a report: the fit's quality, the matrices against the
+/// file's, each entry's ratio to the file's as a picture.
+fn identification_report(out: &Path, id: &serde_json::Value) {
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let r2x = omnitrack_cli::report::sig4(id["r2_holdout"]["x"].as_f64().unwrap());
     assert!(html.contains("held-out R² of x") && html.contains(&r2x), "{html}");
     assert!(html.contains("G<sup>-1</sup> E (1/s)") && html.contains("fit_over_guess.svg"), "{html}");
     assert!(!html.contains("e-16") && !html.contains("e-14"), "round-off residue shown as 0: {html}");
     assert!(std::fs::read_to_string(out.join("fit_over_guess.svg")).unwrap().contains("[3,4]"));
-    // findings 7: the same log with its time axis stretched 1000 times, or a 600 s pause in
-    // it, exited 0 with a fit that held nothing (R^2 -1e8 and 0.35): refused, nothing written
+}
+
+/// Findings 7: the sysid log with its time axis stretched 1000 times, or a 600 s pause in it,
+/// exited 0 with a fit that held nothing (R^2 -1e8 and 0.35): refused, nothing written; a log
+/// stamped at twice its rate is said loudly, and refused when the robot's period is given.
+fn bad_time_axes_are_refused(run: &Path) {
     let log = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
     let retimed = |f: &dyn Fn(f64) -> f64| -> String {
         let mut lines = log.lines();
@@ -163,8 +185,11 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
         .unwrap();
     let (_, se) = text(&o);
     assert!(o.status.success() && !se.contains("warning"), "{se}");
-    // the same log as encoder counts (2048 a motor turn, geared 14:1) gives the same fit, and a
-    // counter that wraps is refused
+}
+
+/// The sysid log as encoder counts (2048 a motor turn, geared 14:1) gives the same fit, and a
+/// counter that wraps is refused.
+fn encoder_counts_fit_the_same(run: &Path, a: &[Vec<f64>], b: &[Vec<f64>]) {
     let measured = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
     let cpr = 2048.0 * 14.0;
     let (mut angle, mut last_t) = ([0.0f64; 4], None::<f64>);
@@ -202,20 +227,14 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
     let (so, se) = text(&o);
     assert!(o.status.success(), "{se}");
     let idc: serde_json::Value = serde_json::from_str(&so).unwrap();
-    assert!(worst(&idc["G_inv_E"], &a) < 0.01 && worst(&idc["G_inv_H_prime"], &b) < 0.015, "{idc}");
+    assert!(worst(&idc["G_inv_E"], a) < 0.01 && worst(&idc["G_inv_H_prime"], b) < 0.015, "{idc}");
     let (_, se) = text(&from_counts("wrapped.csv"));
     assert!(se.contains("row 5001: c2 jumps by") && se.contains("a counter that wraps?"), "{se}");
-    // on the model plant nothing slips: the traction test gives a lower bound only
-    assert_eq!(id["traction"]["broke_away"], false, "{}", id["traction"]);
-    assert!(id["traction"]["floor_mu"].as_f64().unwrap() > 1.5, "{}", id["traction"]);
-    // the physical parameters with the mass fixed: the plant's within 1 %
-    let phys = &id["physical"];
-    for (key, want) in [("inertia_kg_m2", 0.2709), ("mu_t", 0.494), ("mu_f", 0.147), ("torque_constant_nm_per_a", 0.0364 * 1.11 / 1.1655)] {
-        let got = phys[key].as_f64().unwrap();
-        assert!((got / want - 1.0).abs() < 0.01, "{key}: {got} against the plant's {want}");
-    }
-    // closing the loop: Fig. 5 on the plant robot, the CTLC built from the identified robot
-    // file, from the true one and from the guess
+}
+
+/// Closing the loop: Fig. 5 on the plant robot, the CTLC built from the identified robot file,
+/// from the true one and from the guess.
+fn the_identified_robot_closes_the_loop(out: &Path, robot_path: &Path) {
     let fig5 = std::fs::read_to_string(repo().join("configs/scenarios/fig5.toml")).unwrap();
     let rms = |controller_robot: &std::path::Path, name: &str| -> f64 {
         let edited = fig5.replacen("robot = \"../robots/paper.toml\"", &format!("robot = \"{}\"", robot_path.display()), 1).replacen(
@@ -233,7 +252,7 @@ fn a_model_plant_robot_unlike_its_guess_is_identified_from_the_sysid_experiment(
     };
     let (identified, truth, guessed) = (
         rms(&out.join("robot.toml"), "loop-id"),
-        rms(&robot_path, "loop-true"),
+        rms(robot_path, "loop-true"),
         rms(&repo().join("configs/robots/paper.toml"), "loop-guess"),
     );
     assert!((identified / truth - 1.0).abs() < 0.1, "rms error {identified} m with the identified robot, {truth} m with the true one");

@@ -23,6 +23,7 @@ mod identify;
 mod output;
 mod plan;
 mod readme;
+mod refusals;
 mod ros2;
 mod runs;
 mod view;

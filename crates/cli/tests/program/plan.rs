@@ -1,7 +1,8 @@
 //! Planned trajectories: `kind = "point-to-point"` and `kind = "path"` run on the slipping
 //! plant, `omnitrack plan`, the supply check's proposal, and bad plan tables.
 
-use super::runs::{bad_scenario_edits, bad_scenario_file, check_outputs, text, tmp};
+use super::refusals::{bad_scenario_edits, bad_scenario_file};
+use super::runs::{check_outputs, text, tmp};
 use super::{bin, repo};
 
 /// The last row of a log, `t, x, y, theta`.
@@ -88,7 +89,7 @@ fn bad_moving_goals_are_clear_errors() {
         // faster than the motors can follow: the plan says so, it is not run
         ("mg-fast", "velocity_m_s = [-0.8, 0.0]", "velocity_m_s = [-3.0, 0.0]", "trajectory"),
     ] {
-        super::runs::bad_scenario_edits("intercept.toml", name, &[(from, to)], key);
+        super::refusals::bad_scenario_edits("intercept.toml", name, &[(from, to)], key);
     }
 }
 

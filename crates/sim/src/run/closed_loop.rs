@@ -317,35 +317,7 @@ where
     Tr: Trajectory<f64> + Clone,
     O: Observer<N> + ?Sized,
 {
-    if matches!(timing, ControlTiming::Continuous { .. }) && !feedback.is_truth() {
-        return Err(SimError::BadTiming {
-            field: "timing",
-            value: 0.0,
-            why: "a continuous controller needs truth feedback (sensors sample at the control period)",
-        });
-    }
-    if !(duration_s.is_finite() && duration_s > 0.0) {
-        return Err(SimError::BadTiming { field: "duration_s", value: duration_s, why: "must be a finite number > 0 s" });
-    }
-    let period = timing.sample_period_s();
-    if !(period.is_finite() && period > 0.0) {
-        let field = match timing {
-            ControlTiming::Sampled { .. } => "period_s",
-            ControlTiming::Continuous { .. } => "step_s",
-        };
-        return Err(SimError::BadTiming { field, value: period, why: "must be a finite number > 0 s" });
-    }
-    let substeps = match timing {
-        ControlTiming::Sampled { substeps, .. } => substeps,
-        ControlTiming::Continuous { .. } => 1,
-    };
-    if substeps == 0 {
-        return Err(SimError::BadTiming { field: "substeps", value: 0.0, why: "must be at least 1" });
-    }
-    let steps = (duration_s / period).round() as usize;
-    if steps == 0 {
-        return Err(SimError::BadTiming { field: "period_s", value: period, why: "is longer than the run" });
-    }
+    let (period, substeps, steps) = checked_timing(timing, duration_s, feedback.is_truth())?;
     let wants_wheels = observer.wants_wheels();
     let replans = controller.replans().is_some();
     let mut x = initial;
@@ -422,6 +394,41 @@ where
         }
     }
     Ok(SimOutcome { final_state: x, samples: steps + 1 })
+}
+
+/// The control period, the plant's substeps in it and the periods in `duration_s`, or why
+/// `timing` cannot run (a continuous controller needs `truth_feedback`).
+fn checked_timing(timing: ControlTiming, duration_s: f64, truth_feedback: bool) -> Result<(f64, usize, usize), SimError> {
+    if matches!(timing, ControlTiming::Continuous { .. }) && !truth_feedback {
+        return Err(SimError::BadTiming {
+            field: "timing",
+            value: 0.0,
+            why: "a continuous controller needs truth feedback (sensors sample at the control period)",
+        });
+    }
+    if !(duration_s.is_finite() && duration_s > 0.0) {
+        return Err(SimError::BadTiming { field: "duration_s", value: duration_s, why: "must be a finite number > 0 s" });
+    }
+    let period = timing.sample_period_s();
+    if !(period.is_finite() && period > 0.0) {
+        let field = match timing {
+            ControlTiming::Sampled { .. } => "period_s",
+            ControlTiming::Continuous { .. } => "step_s",
+        };
+        return Err(SimError::BadTiming { field, value: period, why: "must be a finite number > 0 s" });
+    }
+    let substeps = match timing {
+        ControlTiming::Sampled { substeps, .. } => substeps,
+        ControlTiming::Continuous { .. } => 1,
+    };
+    if substeps == 0 {
+        return Err(SimError::BadTiming { field: "substeps", value: 0.0, why: "must be at least 1" });
+    }
+    let steps = (duration_s / period).round() as usize;
+    if steps == 0 {
+        return Err(SimError::BadTiming { field: "period_s", value: period, why: "is longer than the run" });
+    }
+    Ok((period, substeps, steps))
 }
 
 /// The onboard loop's input at `t`: the sensors' readings, or (truth feedback) the true

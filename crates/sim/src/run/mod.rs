@@ -19,6 +19,7 @@ pub mod robustness;
 pub mod runner;
 pub mod scenario;
 pub mod sink;
+mod stability;
 pub mod stepper;
 pub mod study;
 pub mod summary;
