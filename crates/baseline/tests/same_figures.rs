@@ -3,7 +3,7 @@
 
 use omnitrack_baseline::Fig5C;
 use omnitrack_sim::RunOptions;
-use omnitrack_sim::run::presets::fig5;
+use omnitrack_sim::spec::presets::fig5;
 
 #[test]
 fn c_baseline_and_rust_loop_agree_on_fig5() {

@@ -8,7 +8,7 @@ use omnitrack_core::{
     Circle, Ctlc, CtlcGains, DynamicModel, Estimate, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout,
 };
 use omnitrack_sim::ode::rk4_step;
-use omnitrack_sim::run::presets::fig5;
+use omnitrack_sim::spec::presets::fig5;
 use omnitrack_sim::{ModelPlant, Plant, SummaryAccumulator, simulate};
 
 fn main() {
@@ -205,7 +205,7 @@ fn fig7_batch_run(b: Bencher) {
 
 /// The Fig. 7 slipping plant at cruise, with voltages near the cruise's.
 fn fig7_plant() -> (omnitrack_sim::SlipPlant<4>, omnitrack_sim::SlipState<4>, SVector<f64, 4>) {
-    let s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+    let s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
     let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
     let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
     let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
@@ -231,7 +231,7 @@ fn slipping_plant_derivatives(b: Bencher) {
 /// Dormand–Prince at rtol 1e-3 (the default before) in the same run.
 #[divan::bench(args = ["rosenbrock-w2-adaptive", "dormand-prince"], sample_count = 20)]
 fn fig7_closed_loop_10s_slipping(b: Bencher, integrator: &str) {
-    let mut s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+    let mut s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
     s.duration_s = 10.0;
     let integrator = match integrator {
         "dormand-prince" => omnitrack_sim::Integrator::DormandPrince45 { rtol: 1e-3 },
@@ -318,8 +318,8 @@ fn bridge_round_trip(b: Bencher) {
         rad_per_count: 1e-4,
         period_s: 0.0,
     };
-    let mut bridge = omnitrack_sim::run::bridge::Bridge::new(
-        omnitrack_sim::run::bridge::Columns::default_for(4),
+    let mut bridge = omnitrack_sim::bridge::Bridge::new(
+        omnitrack_sim::bridge::Columns::default_for(4),
         f.estimator().clone(),
         Box::new(c),
         traj,
@@ -332,9 +332,9 @@ fn bridge_round_trip(b: Bencher) {
         line.clear();
         use std::fmt::Write as _;
         let _ = write!(line, "{} -3.5 -3.6 3.5 3.6", k as f64 * 1e-3);
-        let t = omnitrack_sim::run::bridge::time_field(bridge.columns(), &line).to_string();
+        let t = omnitrack_sim::bridge::time_field(bridge.columns(), &line).to_string();
         let a = bridge.line(black_box(&line)).unwrap();
-        black_box(omnitrack_sim::run::bridge::format_answer(&t, &a.u_v))
+        black_box(omnitrack_sim::bridge::format_answer(&t, &a.u_v))
     });
 }
 
@@ -346,9 +346,9 @@ fn tanh_f64(b: Bencher) {
 
 /// A 60 s log at 1 kHz of the paper's robot on the model plant under the sysid experiment's
 /// schedule (the voltages as the schedule ramps them, the wheel spins as the plant has them).
-fn sysid_log_60s() -> omnitrack_sim::run::measurements::MeasurementLog {
-    let robot = omnitrack_sim::run::robot::RobotSpec::paper();
-    let segments = omnitrack_sim::run::experiment::sysid(&robot, 24.0, 2.0, None).unwrap();
+fn sysid_log_60s() -> omnitrack_sim::record::measurements::MeasurementLog {
+    let robot = omnitrack_sim::spec::robot::RobotSpec::paper();
+    let segments = omnitrack_sim::spec::experiment::sysid(&robot, 24.0, 2.0, None).unwrap();
     let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
     let layout = robot.layout::<4>().unwrap();
     let mut x = ModelPlant::<4>::state(Vector3::zeros(), Vector3::zeros());
@@ -365,7 +365,7 @@ fn sysid_log_60s() -> omnitrack_sim::run::measurements::MeasurementLog {
         }
         u
     };
-    let mut log = omnitrack_sim::run::measurements::MeasurementLog {
+    let mut log = omnitrack_sim::record::measurements::MeasurementLog {
         wheels: 4,
         t_s: Vec::new(),
         wheel_speeds_rad_s: Vec::new(),
@@ -393,7 +393,7 @@ fn sysid_log_60s() -> omnitrack_sim::run::measurements::MeasurementLog {
 #[divan::bench(args = ["creep-aware", "rigid"], sample_count = 10)]
 fn identify_60s_log(b: Bencher, fit: &str) {
     let log = sysid_log_60s();
-    let robot = omnitrack_sim::run::robot::RobotSpec::paper();
+    let robot = omnitrack_sim::spec::robot::RobotSpec::paper();
     let opts = omnitrack_sim::identify::IdentifyOptions {
         floor_mu: Some(1.5),
         mass_kg: Some(20.0),

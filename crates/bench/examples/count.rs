@@ -41,7 +41,7 @@ fn slip_aware() -> omnitrack_core::SlipAware<f64, 4> {
 
 fn main() {
     let what = std::env::args().nth(1).unwrap_or_default();
-    let s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+    let s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
     let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
     let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
     let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
@@ -72,10 +72,10 @@ fn main() {
             black_box(s.time_runs(1).unwrap());
         }
         "fig7-slip-aware" => {
-            black_box(omnitrack_sim::run::presets::fig7_slip_aware().time_runs(1).unwrap());
+            black_box(omnitrack_sim::spec::presets::fig7_slip_aware().time_runs(1).unwrap());
         }
         "fig5" => {
-            black_box(omnitrack_sim::run::presets::fig5().time_runs(1).unwrap());
+            black_box(omnitrack_sim::spec::presets::fig5().time_runs(1).unwrap());
         }
         other => panic!("unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware or fig5"),
     }

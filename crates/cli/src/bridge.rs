@@ -1,5 +1,5 @@
 //! `omnitrack control --stdio SCENARIO`: the controller and estimator of a scenario against a
-//! plant outside the program. The protocol is in `omnitrack_sim::run::bridge` and the README.
+//! plant outside the program. The protocol is in `omnitrack_sim::bridge` and the README.
 //!
 //! stdout carries exactly one answer (`t u1 … uN`) per measurement line, in order, and lines
 //! starting with `#` for everything else; stderr repeats the notices for a person.
@@ -12,8 +12,8 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use omnitrack_core::nalgebra::SVector;
 use omnitrack_core::onboard::Limits;
-use omnitrack_sim::run::bridge::{Answer, Bridge, Columns, format_answer, time_field};
-use omnitrack_sim::run::log::CsvRows;
+use omnitrack_sim::bridge::{Answer, Bridge, Columns, format_answer, time_field};
+use omnitrack_sim::record::log::CsvRows;
 use omnitrack_sim::{FeedbackSpec, Scenario};
 
 use crate::config::BridgeFile;
@@ -88,7 +88,7 @@ impl Ros2Side {
     fn after<const N: usize>(&mut self, bridge: &mut Bridge<N>, t: f64) {
         let Some(out) = bridge.last().copied() else { return };
         let Some(command) = out.command else { return };
-        let frame = omnitrack_sim::run::sink::Frame {
+        let frame = omnitrack_sim::record::sink::Frame {
             t_s: t,
             // a real robot's truth is not known here: the estimate stands for it
             pose_world: out.estimate.pose_world,

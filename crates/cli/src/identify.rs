@@ -7,8 +7,8 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use omnitrack_core::ModelVariant;
 use omnitrack_sim::RobotSpec;
-use omnitrack_sim::run::experiment;
-use omnitrack_sim::run::measurements::MeasurementLog;
+use omnitrack_sim::record::measurements::MeasurementLog;
+use omnitrack_sim::spec::experiment;
 use serde_json::json;
 
 use crate::config;
@@ -37,7 +37,7 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Opt
     };
     let mut t = String::new();
     writeln!(t, "# System identification for `{}`: open-loop steps, coast-downs and slow ramps along x, y and", robot.name)?;
-    writeln!(t, "# rotation, both signs, then translation and rotation together (omnitrack_sim::run::experiment).")?;
+    writeln!(t, "# rotation, both signs, then translation and rotation together (omnitrack_sim::spec::experiment).")?;
     writeln!(t, "# Sized to {limit_v} V and {room_m} m of free floor. `omnitrack run` writes what the sensors")?;
     writeln!(t, "# produced to measurements.csv; `omnitrack identify measurements.csv --robot robot.toml --out DIR`")?;
     writeln!(t, "# fits the model. On a real robot: run it through the bridge with --record (docs/IDENTIFICATION.md).")?;

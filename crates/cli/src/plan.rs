@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::{Result, bail};
-use omnitrack_sim::run::planned::{self, PlanRow, Planned};
+use omnitrack_sim::motion::planned::{self, PlanRow, Planned};
 use omnitrack_sim::{Scenario, TrajectorySpec};
 use serde_json::json;
 

@@ -31,7 +31,7 @@ pub fn run_into_with(
     s: &Scenario,
     dir: &Path,
     progress: &Progress,
-    frames: Option<&mut dyn omnitrack_sim::run::sink::FrameSink>,
+    frames: Option<&mut dyn omnitrack_sim::record::sink::FrameSink>,
 ) -> Result<RunResult> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let path = dir.join("log.csv");
@@ -50,7 +50,7 @@ pub fn run_into_with(
             log_stride: samples.div_ceil(MAX_ROWS_IN_MEMORY),
             stream_csv: Some(&mut csv),
             measurements_csv: measured.as_mut().map(|w| w as &mut dyn std::io::Write),
-            frames: frames.map(|f| &mut *f as &mut dyn omnitrack_sim::run::sink::FrameSink),
+            frames: frames.map(|f| &mut *f as &mut dyn omnitrack_sim::record::sink::FrameSink),
             progress: Some(&mut report),
             cancel: Some(&output::CANCEL),
             supply_cache: None,
@@ -104,7 +104,7 @@ pub fn run_and_write(s: &Scenario, inputs: &Inputs, out: &Path, force: bool, mca
         None => None,
     };
     let ran =
-        run_into_with(s, staging.path(), &progress, writer.as_mut().map(|w| &mut w.0 as &mut dyn omnitrack_sim::run::sink::FrameSink));
+        run_into_with(s, staging.path(), &progress, writer.as_mut().map(|w| &mut w.0 as &mut dyn omnitrack_sim::record::sink::FrameSink));
     let result = match ran {
         Ok(r) => r,
         Err(e) => {

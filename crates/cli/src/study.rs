@@ -13,7 +13,7 @@ use crate::plots::{self, Plot, Series, Stroke};
 pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: usize) -> Result<()> {
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let progress = crate::progress::Progress::new();
-    let (rows, gap) = omnitrack_sim::run::study::integrators(s, reference_substeps, repeat.max(1), &mut |k, n, what| {
+    let (rows, gap) = omnitrack_sim::study::integrators::integrators(s, reference_substeps, repeat.max(1), &mut |k, n, what| {
         progress.stage(&format!("[{k}/{n}] {what}"));
     })
     .with_context(|| format!("scenario `{}`", s.name))?;
@@ -83,10 +83,10 @@ pub fn integrators(s: &Scenario, out: &Path, reference_substeps: usize, repeat: 
     Ok(())
 }
 
-/// `omnitrack study robustness`: runs [`omnitrack_sim::run::robustness::robustness`] and writes
+/// `omnitrack study robustness`: runs [`omnitrack_sim::study::robustness::robustness`] and writes
 /// `robustness.csv`, `robustness.md`, the plot (PNG + SVG) and `report.html`; prints the table.
 pub fn robustness(s: &Scenario, out: &Path) -> Result<()> {
-    use omnitrack_sim::run::robustness::{Candidate, robustness};
+    use omnitrack_sim::study::robustness::{Candidate, robustness};
     fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let progress = crate::progress::Progress::new();
     let rows =

@@ -1,5 +1,5 @@
 //! The bridge's line protocol without `std` or the heap (the same protocol as
-//! `omnitrack control --stdio`, `omnitrack_sim::run::bridge`): a measurement line in, an
+//! `omnitrack control --stdio`, `omnitrack_sim::bridge`): a measurement line in, an
 //! answer line (`t u1 … uN`) out; anything else the firmware says starts with `#`.
 
 use core::fmt::Write;

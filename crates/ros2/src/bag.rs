@@ -14,7 +14,7 @@ use std::io::{self, BufWriter};
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use omnitrack_sim::run::sink::{Frame, FrameSink};
+use omnitrack_sim::record::sink::{Frame, FrameSink};
 
 use crate::msg::{self, MsgType};
 use crate::topics::{Robot, Topics};

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context as _, Result, bail};
 use omnitrack_core::nalgebra::Vector3;
 use omnitrack_core::twist::CommandOutcome;
-use omnitrack_sim::run::sink::Frame;
+use omnitrack_sim::record::sink::Frame;
 use omnitrack_sim::run::stepper::{ScenarioController, Stepper};
 use omnitrack_sim::{Scenario, TrajectorySpec};
 use ros2_client::dds::rustdds::DomainParticipantBuilder;
@@ -224,7 +224,13 @@ impl Endpoints {
     /// Takes every `/cmd_vel` that arrived (at most 1,000: a flood waits in DDS's KeepLast
     /// history) into `c` at time `t_s`, counting them in `report`; `state`: what became of the
     /// last one, for `/diagnostics`.
-    pub fn take_commands(&mut self, t_s: f64, c: &mut omnitrack_sim::run::commanded::Commanded, report: &mut Report, state: &mut String) {
+    pub fn take_commands(
+        &mut self,
+        t_s: f64,
+        c: &mut omnitrack_sim::motion::commanded::Commanded,
+        report: &mut Report,
+        state: &mut String,
+    ) {
         for _ in 0..1000 {
             let Some(got) = self.sub.take() else { break };
             report.commands += 1;

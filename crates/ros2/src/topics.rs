@@ -6,7 +6,7 @@
 //! Frames as REP 105: `odom` is the world frame the estimate lives in, `base_link` the robot;
 //! an Odometry's twist is in `base_link` (omnitrack's body twist).
 
-use omnitrack_sim::run::sink::Frame;
+use omnitrack_sim::record::sink::Frame;
 
 use crate::msg::{
     DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, KeyValue, Odometry, Pose, PoseWithCovariance, Quaternion, TfMessage, Time,

@@ -10,15 +10,20 @@
 //!   integrator and the ones that use a plant's stiffness (semi-implicit Euler, ROS2).
 //! - [`sensing`]: [`sensing::sensors`] (encoders, gyro, pose sensor) and [`sensing::feedback`]
 //!   (truth, odometry, the fused estimate).
-//! - [`run`]: what a run is: [`run::robot`], [`run::scenario`] (plant, controller, feedback,
-//!   trajectory), [`run::error`], [`run::presets`] (the shipped scenarios); the trajectories the
-//!   simulator builds: [`run::planned`], [`run::replanning`], [`run::commanded`]; the loop:
-//!   [`run::controller`] (the [`Controller`] trait every consumer takes), [`run::closed_loop`]
-//!   (the sampled and the continuous loop), [`run::runner`] (a scenario built and run),
-//!   [`run::preflight`] (the supply check), [`run::stepper`] (the plant stepped from outside);
-//!   what a run records: [`run::log`], [`run::summary`], [`run::measurements`], [`run::sink`];
-//!   the studies: [`run::study`], [`run::robustness`], [`run::experiment`]; programs outside:
-//!   [`run::bridge`] (the stdio protocol), [`run::external`] (a program as the controller).
+//! - [`spec`]: what a run is: [`spec::robot`], [`spec::scenario`] (plant, controller, feedback,
+//!   trajectory, timing), [`spec::error`], [`spec::presets`] (the shipped scenarios),
+//!   [`spec::experiment`] (the identification experiment for a robot).
+//! - [`motion`]: the trajectories the simulator builds: [`motion::planned`],
+//!   [`motion::replanning`], [`motion::commanded`].
+//! - [`run`]: the loop: [`run::controller`] (the [`Controller`] trait every consumer takes),
+//!   [`run::closed_loop`] (the sampled and the continuous loop), [`run::runner`] (a scenario
+//!   built and run), [`run::preflight`] (the supply check), [`run::stepper`] (the plant stepped
+//!   from outside).
+//! - [`record`]: what a run records: [`record::log`], [`record::summary`],
+//!   [`record::measurements`], [`record::sink`].
+//! - [`study`]: studies over many runs: [`study::integrators`], [`study::robustness`].
+//! - [`bridge`]: programs outside: the stdio protocol around the onboard loop, and
+//!   [`bridge::external`] (a program as the controller).
 //! - [`identify`]: the robot's parameters fitted from a run's measurements, and the floor's
 //!   grip from a traction test.
 //! - [`de`]: deserializing helpers the config types share (arrays of exactly N numbers).
@@ -29,7 +34,7 @@
 #![forbid(unsafe_code)]
 
 /// Calls `$f::<N>(args…)` with the const generic `N` equal to the runtime wheel count `$n`, for
-/// the supported counts 3 to 8 ([`run::robot::SUPPORTED_WHEEL_COUNTS`]), and evaluates
+/// the supported counts 3 to 8 ([`spec::robot::SUPPORTED_WHEEL_COUNTS`]), and evaluates
 /// `$fallback` with the count bound to `$other` for any other: the one place a count read from
 /// a file becomes the core's const generic.
 ///
@@ -55,27 +60,32 @@ macro_rules! with_wheel_count {
     };
 }
 
+pub mod bridge;
 pub mod de;
 pub mod identify;
 pub mod integrate;
+pub mod motion;
 pub mod ode;
 pub mod plant;
+pub mod record;
 pub mod run;
 pub mod sensing;
+pub mod spec;
+pub mod study;
 
 pub use integrate::Integrator;
 pub use ode::{OdeState, rk4_step};
 pub use plant::slipping::{SlipLaw, SlipParams, SlipPlant, SlipState};
 pub use plant::terrain::{Obstacle, Patch, Push, Terrain};
 pub use plant::{ModelPlant, Plant, WheelReport};
+pub use record::log::{Log, LogRecorder};
+pub use record::summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};
 pub use run::closed_loop::{ControlTiming, Observer, Sample, SimError, SimOutcome, simulate};
 pub use run::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
-pub use run::error::ScenarioError;
-pub use run::log::{Log, LogRecorder};
 pub use run::preflight::{Infeasible, PreflightReport, check_supply};
-pub use run::robot::RobotSpec;
 pub use run::runner::{RunOptions, RunResult, SupplyCache};
-pub use run::scenario::{ControlLaw, ControllerSpec, PlantSpec, Scenario, SegmentSpec, SupplyCheck, TrajectorySpec};
-pub use run::summary::{DisturbanceResponse, Summary, SummaryAccumulator, disturbance_response, first_obstacle_contact};
 pub use sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
 pub use sensing::sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};
+pub use spec::error::ScenarioError;
+pub use spec::robot::RobotSpec;
+pub use spec::scenario::{ControlLaw, ControllerSpec, PlantSpec, Scenario, SegmentSpec, SupplyCheck, TrajectorySpec};

@@ -329,7 +329,7 @@ impl Table {
             let _ = write!(out, "{i}");
             for v in draw.iter().chain(figs) {
                 out.push(',');
-                omnitrack_sim::run::log::push_number(&mut out, *v);
+                omnitrack_sim::record::log::push_number(&mut out, *v);
             }
             out.push(',');
             if !err.is_empty() {

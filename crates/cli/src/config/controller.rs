@@ -122,7 +122,7 @@ pub(super) fn law_from(
             let timeout_s = c.timeout_s.unwrap_or(10.0);
             check("timeout_s", timeout_s, "s", Domain::Closed { min: 1e-3, max: 3600.0 })
                 .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
-            ControlLaw::External(omnitrack_sim::run::external::ExternalSpec { command, dir: dir.to_path_buf(), timeout_s, gyro: false })
+            ControlLaw::External(omnitrack_sim::bridge::external::ExternalSpec { command, dir: dir.to_path_buf(), timeout_s, gyro: false })
         }
         ControllerKind::Ctlc => {
             if !c.segment.is_empty() {

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use omnitrack_core::RobotParams;
 use omnitrack_core::error::{Domain, check};
-use omnitrack_sim::run::robot::SUPPORTED_WHEEL_COUNTS;
+use omnitrack_sim::spec::robot::SUPPORTED_WHEEL_COUNTS;
 use omnitrack_sim::{RobotSpec, SlipParams};
 use serde::Deserialize;
 

@@ -47,7 +47,7 @@ struct ScenarioFile {
 }
 
 /// `omnitrack control --stdio`'s settings: the runtime type, read straight from `[bridge]`.
-pub use omnitrack_sim::run::bridge::BridgeSettings as BridgeFile;
+pub use omnitrack_sim::bridge::BridgeSettings as BridgeFile;
 
 /// A scenario file read for the bridge: the scenario and its `[bridge]` settings.
 pub fn load_bridge(path: &Path) -> Result<(Scenario, BridgeFile), ConfigError> {

@@ -1,12 +1,12 @@
 //! The `[trajectory]` table of a scenario file: a circle, a line, a point-to-point move or a
-//! path, the last two planned within the robot's limits ([`omnitrack_sim::run::planned`]).
+//! path, the last two planned within the robot's limits ([`omnitrack_sim::motion::planned`]).
 
 use omnitrack_core::error::{Domain, check};
 use omnitrack_core::nalgebra::Vector3;
 use omnitrack_core::plan::Heading;
 use omnitrack_core::plan::point_to_point::State;
 use omnitrack_core::{Circle, HeadingMode, StraightLine};
-use omnitrack_sim::run::planned::{self, PathShape, PathTiming, PlanLimits};
+use omnitrack_sim::motion::planned::{self, PathShape, PathTiming, PlanLimits};
 use omnitrack_sim::{RobotSpec, TrajectorySpec};
 use serde::Deserialize;
 
@@ -256,7 +256,7 @@ pub(super) fn trajectory_from(
             limits.validate().map_err(|e| range_err(f, "trajectory", e, 1.0, e.unit))?;
             let schedule = tw.command.iter().map(|c| (c.at_s, Vector3::from(c.twist))).collect();
             TrajectorySpec::Commanded(Box::new(
-                omnitrack_sim::run::commanded::Commanded::new(initial_pose, limits, schedule).map_err(|e| invalid(f, e.to_string()))?,
+                omnitrack_sim::motion::commanded::Commanded::new(initial_pose, limits, schedule).map_err(|e| invalid(f, e.to_string()))?,
             ))
         }
         TrajectoryFile::Circle { radius_m, angular_rate_rad_s, center_m, heading, heading_rad } => {

@@ -47,7 +47,7 @@ fn a_fused_scenario_without_estimator_table_gets_the_documented_tuning() {
 
 #[test]
 fn shipped_fig5_and_fig7_files_are_the_presets_the_benchmarks_run() {
-    use omnitrack_sim::run::presets as sc;
+    use omnitrack_sim::spec::presets as sc;
     for (file, preset) in [
         ("fig5.toml", sc::fig5()),
         ("fig7.toml", sc::fig7(ModelVariant::Consistent)),

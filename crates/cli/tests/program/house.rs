@@ -166,9 +166,9 @@ fn the_circle_finder_finds_a_circle() {
     assert_eq!(circle(&edges), Some(vec!["a".into(), "b".into(), "c".into(), "a".into()]));
     edges.get_mut("c").unwrap().clear();
     assert_eq!(circle(&edges), None);
-    // and the resolver reads a real file's imports: run/runner.rs uses run/scenario.rs
+    // and the resolver reads a real file's imports: run/runner.rs uses spec/scenario.rs
     let sim = graph(&repo().join("crates/sim/src"));
-    assert!(sim["run::runner"].contains("run::scenario"), "{:?}", sim["run::runner"]);
+    assert!(sim["run::runner"].contains("spec::scenario"), "{:?}", sim["run::runner"]);
     assert!(sim["plant"].contains("ode"), "{:?}", sim["plant"]);
 }
 

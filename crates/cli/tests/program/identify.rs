@@ -379,7 +379,7 @@ fn the_traction_test_finds_the_floors_grip_on_the_slipping_plant() {
     // rolling robot's matrices (what the controller's model is) — leaving them out is what
     // keeps it unbiased
     let text = std::fs::read_to_string(run.join("measurements.csv")).unwrap();
-    let log = omnitrack_sim::run::measurements::MeasurementLog::parse(&text, "measurements.csv").unwrap();
+    let log = omnitrack_sim::record::measurements::MeasurementLog::parse(&text, "measurements.csv").unwrap();
     let paper = omnitrack_cli::config::load_robot(&repo().join("configs/robots/paper.toml")).unwrap();
     let (e_true, h_true) = true_matrices(&repo().join("configs/robots/paper.toml"));
     let fit = |threshold: f64| {
@@ -463,7 +463,7 @@ fn on_a_low_grip_floor_the_creep_is_fitted_and_the_slipping_windows_left_out() {
     assert!(left_out > 20, "{}", id["windows"]);
     // the same log fitted three ways: with the slipping windows kept, and as a rigid robot
     // (no creep), both are biased; the rigid fit by more than the 3 % asked
-    let log = omnitrack_sim::run::measurements::MeasurementLog::parse(
+    let log = omnitrack_sim::record::measurements::MeasurementLog::parse(
         &std::fs::read_to_string(run.join("measurements.csv")).unwrap(),
         "measurements.csv",
     )

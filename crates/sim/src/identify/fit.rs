@@ -28,9 +28,9 @@ use omnitrack_core::SlipLaw;
 
 use super::series::{Geometry, Series, end_diffs, trapezoid, v3};
 use super::{IdentifyError, IdentifyOptions};
-use crate::run::error::ScenarioError;
-use crate::run::measurements::MeasurementLog;
-use crate::run::robot::RobotSpec;
+use crate::record::measurements::MeasurementLog;
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
 
 /// What the structured fit gives.
 pub(super) struct Fit {

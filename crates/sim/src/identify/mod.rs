@@ -1,5 +1,5 @@
 //! Identification of a robot's model from what its sensors measured and the voltages it was
-//! given ([`crate::run::measurements`]).
+//! given ([`crate::record::measurements`]).
 //!
 //! The model is `V̇ = −A V − K (−ω V_y, ω V_x) + B U` in the body frame, with `A = G⁻¹E`,
 //! `B = G⁻¹H'` and `K = m G⁻¹[:, 0..2]` (eq. (17) solved for `V̇`). From voltages and motion
@@ -17,9 +17,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
-use crate::run::error::ScenarioError;
-use crate::run::measurements::MeasurementLog;
-use crate::run::robot::RobotSpec;
+use crate::record::measurements::MeasurementLog;
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
 
 mod fit;
 mod series;

@@ -6,7 +6,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 use omnitrack_core::LoadSplit;
 
 use super::{IdentifyError, IdentifyOptions};
-use crate::run::measurements::MeasurementLog;
+use crate::record::measurements::MeasurementLog;
 
 /// Differences of local means (half width `h` samples) between sample `a` and `b` of a
 /// per-sample signal `x` (`d` values per sample) and of its running integral, whose

@@ -2,8 +2,8 @@
 //! traction test and the fit, each refining the other until the floor's μ settles.
 
 use super::{Identified, IdentifyError, IdentifyOptions, Physical, PhysicalError, Traction, identify, physical, traction};
-use crate::run::measurements::MeasurementLog;
-use crate::run::robot::RobotSpec;
+use crate::record::measurements::MeasurementLog;
+use crate::spec::robot::RobotSpec;
 
 /// What [`identify_robot`] found.
 #[derive(Debug, Clone, PartialEq)]

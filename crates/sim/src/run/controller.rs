@@ -1,7 +1,7 @@
 //! What drives the plant: a control law (the paper's CTLC, the slip-aware controller) or a
 //! voltage schedule for experiments on the robot itself. The loop, the supply check and the
 //! bridge see only the [`Controller`] trait; a new controller is one file that implements it
-//! plus its line in [`crate::run::scenario::ControllerSpec::build`].
+//! plus its line in [`crate::spec::scenario::ControllerSpec::build`].
 
 use nalgebra::SVector;
 use omnitrack_core::ctlc::tracking_error;
@@ -39,7 +39,7 @@ pub trait Controller<const N: usize> {
     }
 
     /// How many times it made its plan afresh, for a controller that replans
-    /// ([`crate::run::replanning`]); `None` for the others.
+    /// ([`crate::motion::replanning`]); `None` for the others.
     fn replans(&self) -> Option<usize> {
         None
     }

@@ -6,17 +6,17 @@ use std::time::Instant;
 use crate::plant::ModelPlant;
 use crate::plant::Plant;
 use crate::plant::slipping::SlipPlant;
+use crate::record::log::{Log, LogRecorder};
+use crate::record::measurements::MeasurementRecorder;
+use crate::record::summary::{GoalWatch, Summary, SummaryAccumulator};
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulate_with};
 use crate::run::controller::Controller;
-use crate::run::error::ScenarioError;
-use crate::run::log::{Log, LogRecorder};
-use crate::run::measurements::MeasurementRecorder;
 use crate::run::preflight::{Infeasible, PreflightReport, check_supply};
-use crate::run::robot::RobotSpec;
-use crate::run::scenario::{ControllerSpec, PlantSpec, Scenario, SupplyCheck, TrajectorySpec};
 use crate::run::stability::{check_step, model_time_constant_s};
-use crate::run::summary::{GoalWatch, Summary, SummaryAccumulator};
 use crate::sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
+use crate::spec::scenario::{ControllerSpec, PlantSpec, Scenario, SupplyCheck, TrajectorySpec};
 use omnitrack_core::{Estimate, Trajectory};
 
 /// How to run.
@@ -30,12 +30,12 @@ pub struct RunOptions<'a> {
     /// Every sample, as a CSV row with the log's columns, written here while the run goes:
     /// memory stays bounded however long the run.
     pub stream_csv: Option<&'a mut dyn std::io::Write>,
-    /// What the sensors produced, as `measurements.csv` rows ([`crate::run::measurements`]),
+    /// What the sensors produced, as `measurements.csv` rows ([`crate::record::measurements`]),
     /// written here while the run goes; only for a scenario with sensors (`[feedback]`).
     pub measurements_csv: Option<&'a mut dyn std::io::Write>,
-    /// Every sample as a [`crate::run::sink::Frame`], given here while the run goes (the ROS 2
+    /// Every sample as a [`crate::record::sink::Frame`], given here while the run goes (the ROS 2
     /// bag); an error it returns stops the run.
-    pub frames: Option<&'a mut dyn crate::run::sink::FrameSink>,
+    pub frames: Option<&'a mut dyn crate::record::sink::FrameSink>,
     /// Called now and then with the fraction of simulated time done, [0, 1].
     pub progress: Option<&'a mut dyn FnMut(f64)>,
     /// Set (e.g. by a Ctrl-C handler) to stop the run at the next sample.
@@ -62,7 +62,7 @@ pub struct RunResult {
     /// How many times a controller that replans made its plan afresh (`None`: it does not).
     pub replans: Option<usize>,
     /// How the robot met a moving goal, for a move to one.
-    pub intercept: Option<crate::run::summary::Intercept>,
+    pub intercept: Option<crate::record::summary::Intercept>,
 }
 
 /// The supply checks of a batch's runs, kept: runs that differ only in what the check does not
@@ -213,14 +213,14 @@ pub(crate) fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioEr
         }
     };
     let mut controller = s.controller.build::<N>(&s.robot)?;
-    if let crate::run::scenario::TrajectorySpec::Planned(p) = &s.trajectory
+    if let crate::spec::scenario::TrajectorySpec::Planned(p) = &s.trajectory
         && p.online.as_ref().is_some_and(|o| o.moving.is_none_or(|m| m.replan))
     {
         let robot = s.controller.own_robot().unwrap_or(&s.robot);
         let inner = controller;
-        controller = Box::new(crate::run::replanning::Replanning::new(inner, robot, p)?.expect("online settings checked above"));
+        controller = Box::new(crate::motion::replanning::Replanning::new(inner, robot, p)?.expect("online settings checked above"));
     }
-    if matches!(s.trajectory, crate::run::scenario::TrajectorySpec::Commanded(_)) && matches!(s.timing, ControlTiming::Continuous { .. }) {
+    if matches!(s.trajectory, crate::spec::scenario::TrajectorySpec::Commanded(_)) && matches!(s.timing, ControlTiming::Continuous { .. }) {
         return Err(ScenarioError::Sim(SimError::BadTiming {
             field: "controller.timing",
             value: 0.0,
@@ -368,7 +368,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
     };
     // a moving goal's figures: the true state against where the goal really is
     let watch = match &s.trajectory {
-        crate::run::scenario::TrajectorySpec::Planned(p) => p.online.as_ref().and_then(|o| o.moving).map(|m| GoalWatch::new(m.goal)),
+        crate::spec::scenario::TrajectorySpec::Planned(p) => p.online.as_ref().and_then(|o| o.moving).map(|m| GoalWatch::new(m.goal)),
         _ => None,
     };
     let (summary, log, intercept) = with_plant!(&plant, |p| {
@@ -382,7 +382,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
                 Some(w) if estimates => Some(MeasurementRecorder::<N>::new(w).map_err(|e| ScenarioError::LogWrite(e.to_string()))?),
                 _ => None,
             };
-            let frames = options.frames.take().map(crate::run::sink::SinkObserver::new);
+            let frames = options.frames.take().map(crate::record::sink::SinkObserver::new);
             let mut obs = (SummaryAccumulator::new(), rec, ((progress, guard, measured), (frames, watch)));
             let ran = simulate_with(p, c, &mut feedback, &s.trajectory, x0, s.duration_s, s.timing, &mut obs);
             let (summary, rec, ((_, guard, measured), (frames, watch))) = obs;

@@ -2,8 +2,8 @@
 //! fastest mode, with the closed-form spectral radius it needs.
 
 use crate::run::closed_loop::ControlTiming;
-use crate::run::error::ScenarioError;
-use crate::run::scenario::Scenario;
+use crate::spec::error::ScenarioError;
+use crate::spec::scenario::Scenario;
 
 /// Refuses fixed explicit steps that are unstable on the plant's fastest mode. RK4 is stable
 /// for h|λ| ≤ 2.785 on the negative real axis, explicit Euler for h|λ| ≤ 2. `rk4_tau_s`: the

@@ -17,14 +17,14 @@ use nalgebra::{SVector, Vector3};
 use omnitrack_core::{Command, Estimate, Reference, Trajectory};
 
 use crate::plant::Plant;
+use crate::record::summary::{Summary, SummaryAccumulator};
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, hold_period, unphysical};
 use crate::run::controller::Controller;
-use crate::run::error::ScenarioError;
 use crate::run::runner::{AnyFeedback, AnyPlant, SpeedGuard, build, build_feedback};
-use crate::run::scenario::{Scenario, TrajectorySpec};
-use crate::run::summary::{Summary, SummaryAccumulator};
 use crate::sensing::feedback::Feedback;
 use crate::sensing::feedback::FeedbackInfo;
+use crate::spec::error::ScenarioError;
+use crate::spec::scenario::{Scenario, TrajectorySpec};
 
 /// Why a step was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -2,7 +2,7 @@
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::{EkfConfig, ModelVariant, Odometry};
-use omnitrack_sim::run::presets::{fig5, fig7};
+use omnitrack_sim::spec::presets::{fig5, fig7};
 use omnitrack_sim::{
     ControlLaw, ControllerSpec, FeedbackSpec, GyroConfig, Patch, PlantSpec, PoseSensorConfig, RunOptions, Scenario, SegmentSpec,
     SensorConfig, Terrain, TrajectorySpec,

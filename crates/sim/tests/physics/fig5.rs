@@ -1,7 +1,7 @@
 //! Fig. 5 of the paper at 1 kHz with the 24 V limit: it tracks the circle, and its figures
 //! stay what they were when this test was written (a golden summary).
 
-use omnitrack_sim::run::presets::fig5;
+use omnitrack_sim::spec::presets::fig5;
 use omnitrack_sim::{RunOptions, Scenario};
 
 fn run(s: &Scenario) -> omnitrack_sim::RunResult {

@@ -2,8 +2,8 @@
 //! numbers (encoder, gyro and camera noise, dropouts, outliers), the estimator and the loop.
 //! If this fails after a change that was meant to keep results, the change altered them.
 
-use omnitrack_sim::run::presets::fig5;
 use omnitrack_sim::sensing::feedback::{example_ekf, example_sensors};
+use omnitrack_sim::spec::presets::fig5;
 use omnitrack_sim::{FeedbackSpec, RunOptions};
 
 /// FNV-1a over the bits of every logged number, row by row.

@@ -6,7 +6,7 @@
 //! mass 19.381445835858763 kg) and none panics.
 
 use omnitrack_core::ModelVariant;
-use omnitrack_sim::run::presets::{fig5, fig5_slip_aware, fig7_slip_aware_fused};
+use omnitrack_sim::spec::presets::{fig5, fig5_slip_aware, fig7_slip_aware_fused};
 use omnitrack_sim::{Rng, Scenario};
 
 /// A value in `lo..hi` decades, log-uniform; zero one time in twenty when `zero`.
@@ -100,7 +100,7 @@ fn every_planner_ends_and_every_plan_it_returns_is_inside_its_limits_for_drawn_r
     use omnitrack_core::nalgebra::Vector3;
     use omnitrack_core::plan::path::Heading;
     use omnitrack_core::plan::point_to_point::State;
-    use omnitrack_sim::run::planned::{self, PathShape, PathTiming, PlanLimits};
+    use omnitrack_sim::motion::planned::{self, PathShape, PathTiming, PlanLimits};
     const ROBOTS: usize = 200;
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
@@ -159,7 +159,7 @@ fn every_planner_ends_and_every_plan_it_returns_is_inside_its_limits_for_drawn_r
 fn a_plan_that_never_ended_ends() {
     use omnitrack_core::nalgebra::Vector3;
     use omnitrack_core::plan::point_to_point::State;
-    use omnitrack_sim::run::planned::{self, PlanLimits};
+    use omnitrack_sim::motion::planned::{self, PlanLimits};
     let mut r = fig7_slip_aware_fused().robot;
     let p = &mut r.params;
     (p.mass, p.inertia_z, p.wheel_radius, p.gear_ratio) =

@@ -8,8 +8,8 @@ use omnitrack_core::{
     VoltageLimit, WheelLayout,
 };
 use omnitrack_sim::run::controller::SlipAwareLoop;
-use omnitrack_sim::run::presets::{fig5, fig5_slip_aware, fig7_slip_aware, fig7_slip_aware_fused, slip_aware_law};
-use omnitrack_sim::run::scenario::{self};
+use omnitrack_sim::spec::presets::{fig5, fig5_slip_aware, fig7_slip_aware, fig7_slip_aware_fused, slip_aware_law};
+use omnitrack_sim::spec::scenario::{self};
 use omnitrack_sim::{
     ControlLaw, ControlTiming, Controller, FeedbackSpec, Integrator, ModelPlant, Plant, PlantSpec, RunOptions, Scenario, SlipParams,
     SlipPlant, Terrain, disturbance_response, first_obstacle_contact, simulate,
@@ -283,7 +283,7 @@ fn fig7_fused_keeps_heading_and_final_error_and_beats_the_ctlc_sideways() {
     assert!(lat <= 5.5e-3, "peak lateral {lat}");
     // the paper's CTLC with the same sensors, for contrast
     let (ctlc_lat, ctlc_head, _, _) = fig7_response(&{
-        let mut s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+        let mut s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
         s.feedback = omnitrack_sim::sensing::feedback::example_fused(1);
         s
     });
@@ -394,7 +394,7 @@ fn slip_compensated_odometry_reads_the_floor_where_plain_odometry_reads_the_rims
     // odometry drifts; with the traction law inverted from the applied voltages it does not
     // (the motor model is the plant's here)
     let run = |compensate_slip: bool| {
-        let mut s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+        let mut s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
         s.feedback = FeedbackSpec::Odometry {
             sensors: omnitrack_sim::sensing::feedback::example_sensors(1),
             slip_threshold_m_s: 0.05,

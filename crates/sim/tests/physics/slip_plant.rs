@@ -302,7 +302,7 @@ fn wheel_slip_time_constant_is_the_hand_formula() {
 fn coasting_over_the_highest_allowed_edge_creates_no_energy() {
     use omnitrack_sim::plant::terrain::MAX_OBSTACLE_HEIGHT_PER_RADIUS;
     use omnitrack_sim::{ControlLaw, PlantSpec, RunOptions};
-    let base = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+    let base = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
     let r = base.robot.params.wheel_radius;
     for (h, v0) in [(MAX_OBSTACLE_HEIGHT_PER_RADIUS * r, 2.0), (MAX_OBSTACLE_HEIGHT_PER_RADIUS * r, 1.0), (0.3 * r, 2.0)] {
         let mut s = base.clone();
@@ -396,7 +396,7 @@ fn the_slipping_plants_default_integrator_stays_within_a_tenth_of_a_millimetre_o
     // obstacle; the diagonal-W method at 4 fixed substeps per period, the fixed-step method
     // that comes closest, is 0.6 mm off (docs/INTEGRATORS.md)
     use omnitrack_sim::{ControlTiming, Integrator, RunOptions};
-    let s = omnitrack_sim::run::presets::fig7(ModelVariant::Consistent);
+    let s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
     assert_eq!(
         s.timing,
         ControlTiming::Sampled { period_s: 1e-3, substeps: 1, integrator: Integrator::RosenbrockW2Adaptive { rtol: 3e-3 } }

@@ -3,8 +3,8 @@
 
 use omnitrack_core::ModelVariant;
 use omnitrack_core::nalgebra::Vector3;
-use omnitrack_sim::run::presets::{fig5, fig7};
 use omnitrack_sim::run::stepper::{ScenarioController, StepError, Stepper};
+use omnitrack_sim::spec::presets::{fig5, fig7};
 use omnitrack_sim::{RunOptions, Scenario};
 
 /// The loop run from outside: the controller shown what the feedback shows, the plant stepped.

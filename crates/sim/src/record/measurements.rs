@@ -11,8 +11,8 @@
 
 use std::io::{self, Write};
 
+use crate::record::log::CsvRows;
 use crate::run::closed_loop::{Observer, Sample};
-use crate::run::log::CsvRows;
 
 /// The column names for `n` wheels.
 pub fn columns(n: usize) -> Vec<String> {

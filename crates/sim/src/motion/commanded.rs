@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use omnitrack_core::twist::{TwistFollow, TwistLimits};
 use omnitrack_core::{Estimate, Reference, Trajectory};
 
-use crate::run::error::ScenarioError;
+use crate::spec::error::ScenarioError;
 
 /// A commanded-twist reference with its schedule; see the [module](self).
 #[derive(Debug, Clone, PartialEq)]

@@ -1,5 +1,5 @@
 //! A controller that is another program: the plant side of the bridge's line protocol
-//! ([`crate::run::bridge`]). Each period the simulated robot's sensors are written to the
+//! ([`crate::bridge`]). Each period the simulated robot's sensors are written to the
 //! program's stdin as one measurement line (`t w1..wN gyro pose_t x y theta`, every number in
 //! its shortest exact form), and the program's answer (`t u1..uN`; `#` lines skipped) is the
 //! voltages held over the period. So the simulated robot (any plant, its sensors, obstacles,

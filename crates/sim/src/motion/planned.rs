@@ -9,8 +9,8 @@ use omnitrack_core::plan::{Ends, Interceptor, MovingGoal, Sighting, Timed, body_
 use omnitrack_core::{Drive, FeasibleSet, ModelVariant, MotionLimits, PointToPoint, Reference, Trajectory};
 
 use crate::plant::slipping::SlipParams;
-use crate::run::error::ScenarioError;
-use crate::run::robot::RobotSpec;
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
 
 /// Grid points of a path's time-scaling.
 pub const PATH_GRID: usize = 256;
@@ -79,7 +79,7 @@ pub struct Planned {
     /// What it was planned within.
     pub limits: PlanLimits,
     /// Replanning in the loop (point-to-point moves only): the controller follows a plan made
-    /// afresh from the estimate whenever the robot is off it ([`crate::run::replanning`]).
+    /// afresh from the estimate whenever the robot is off it ([`crate::motion::replanning`]).
     pub online: Option<Online>,
 }
 

@@ -31,6 +31,8 @@
 //! estimator and controller from that line. A plant slower than real time is never out of
 //! step.
 
+pub mod external;
+
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::onboard::{Event, Input, Limits, Onboard, Wheels as OnboardWheels};
 use omnitrack_core::{Estimator, Trajectory};
@@ -244,7 +246,7 @@ pub const MAX_GYRO_RAD_S: f64 = 100.0;
 /// The controller and estimator behind the bridge, for a robot with N wheels: the line
 /// protocol around the onboard loop ([`omnitrack_core::Onboard`]), which does the checks, the
 /// watchdog, the restarts, the estimate and the control.
-pub struct Bridge<const N: usize, Tr = crate::run::scenario::TrajectorySpec> {
+pub struct Bridge<const N: usize, Tr = crate::spec::scenario::TrajectorySpec> {
     columns: Columns,
     onboard: Onboard<f64, Seam<Box<dyn Controller<N> + Send>>, Tr, N, HISTORY>,
     /// The last period the loop controlled.

@@ -9,8 +9,8 @@
 use nalgebra::{SMatrix, SVector, Vector3};
 use omnitrack_core::ModelVariant;
 
-use crate::run::error::ScenarioError;
-use crate::run::robot::RobotSpec;
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
 
 /// One segment of a schedule: from `at_s` the voltages go to `u_v` over `ramp_s`.
 #[derive(Debug, Clone, PartialEq)]

@@ -9,10 +9,10 @@ use omnitrack_core::plan::online::world_state;
 use omnitrack_core::plan::{Interceptor, Replanner, Sighting};
 use omnitrack_core::{Command, Estimate, Reference};
 
+use crate::motion::planned::{self, Moving, Planned};
 use crate::run::controller::Controller;
-use crate::run::error::ScenarioError;
-use crate::run::planned::{self, Moving, Planned};
-use crate::run::robot::RobotSpec;
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
 
 /// `inner` driven along a replanned move.
 pub struct Replanning<const N: usize> {

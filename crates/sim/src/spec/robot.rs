@@ -4,7 +4,7 @@
 use omnitrack_core::{DynamicModel, ModelVariant, RobotParams, WheelLayout};
 
 use crate::plant::slipping::SlipParams;
-use crate::run::error::ScenarioError;
+use crate::spec::error::ScenarioError;
 
 /// The wheel counts a scenario may have.
 pub const SUPPORTED_WHEEL_COUNTS: core::ops::RangeInclusive<usize> = 3..=8;

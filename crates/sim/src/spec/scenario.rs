@@ -1,8 +1,8 @@
 //! A scenario: a robot, a controller with its own model, a plant, a trajectory, a start and a
 //! duration; what a run is asked to do and what it gives back. Building and running one is
 //! [`crate::run::runner`]'s (where the number of wheels, a runtime value in a config file,
-//! becomes the const generic `N` of the core); the robot is [`crate::run::robot`]'s, the
-//! errors [`crate::run::error`]'s, the shipped scenarios [`crate::run::presets`]'.
+//! becomes the const generic `N` of the core); the robot is [`crate::spec::robot`]'s, the
+//! errors [`crate::spec::error`]'s, the shipped scenarios [`crate::spec::presets`]'.
 //!
 //! Scenarios are plain data here; reading them from files is the front end's business.
 
@@ -17,9 +17,9 @@ use crate::plant::slipping::SlipParams;
 use crate::plant::terrain::Terrain;
 use crate::run::closed_loop::ControlTiming;
 use crate::run::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
-use crate::run::error::ScenarioError;
-use crate::run::robot::RobotSpec;
 use crate::sensing::feedback::{FeedbackSpec, Sensed};
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
 
 /// A desired motion a scenario can name.
 #[derive(Debug, Clone, PartialEq)]
@@ -28,11 +28,11 @@ pub enum TrajectorySpec {
     Circle(Circle<f64>),
     /// A straight line with a smooth ramp-up.
     Line(StraightLine<f64>),
-    /// A move or a path planned within the robot's limits ([`crate::run::planned`]).
-    Planned(crate::run::planned::Planned),
+    /// A move or a path planned within the robot's limits ([`crate::motion::planned`]).
+    Planned(crate::motion::planned::Planned),
     /// Commanded twists: a schedule, or commands from outside (`omnitrack ros2`)
-    /// ([`crate::run::commanded`]).
-    Commanded(Box<crate::run::commanded::Commanded>),
+    /// ([`crate::motion::commanded`]).
+    Commanded(Box<crate::motion::commanded::Commanded>),
 }
 
 impl Trajectory<f64> for TrajectorySpec {
@@ -59,7 +59,7 @@ impl TrajectorySpec {
     /// `limit_v` with 15 % kept for feedback, as the `[trajectory]` table that plans it and the time
     /// it takes; `None` for other trajectories or when even that cannot be planned.
     pub fn time_scaled_proposal(&self, robot: &RobotSpec, duration_s: f64, limit_v: f64) -> Option<String> {
-        use crate::run::planned::{PathShape, PathTiming, PlanLimits, path};
+        use crate::motion::planned::{PathShape, PathTiming, PlanLimits, path};
         use omnitrack_core::HeadingMode;
         use omnitrack_core::plan::Heading;
         if !limit_v.is_finite() {
@@ -122,8 +122,8 @@ pub enum ControlLaw {
         /// The controller's own robot, if it differs from the plant's.
         robot: Option<Box<RobotSpec>>,
     },
-    /// Another program speaking the bridge's line protocol ([`crate::run::external`]).
-    External(crate::run::external::ExternalSpec),
+    /// Another program speaking the bridge's line protocol ([`crate::bridge::external`]).
+    External(crate::bridge::external::ExternalSpec),
     /// Voltages as a function of time: steps and ramps, for experiments on the robot itself.
     OpenLoop {
         /// The schedule (one voltage per wheel in each segment).
@@ -191,7 +191,7 @@ impl ControllerSpec {
                 })?,
             )),
             ControlLaw::External(e) => {
-                Box::new(crate::run::external::External::<N>::start(e, self.limit.max_abs_v(), e.gyro).map_err(ScenarioError::External)?)
+                Box::new(crate::bridge::external::External::<N>::start(e, self.limit.max_abs_v(), e.gyro).map_err(ScenarioError::External)?)
             }
             ControlLaw::OpenLoop { segments } => {
                 let mut segs = Vec::with_capacity(segments.len());

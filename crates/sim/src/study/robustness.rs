@@ -5,11 +5,11 @@
 
 use omnitrack_core::{CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains};
 
-use crate::run::error::ScenarioError;
-use crate::run::robot::RobotSpec;
 use crate::run::runner::RunOptions;
-use crate::run::scenario::{ControlLaw, PlantSpec, Scenario, SupplyCheck};
 use crate::sensing::feedback::FeedbackSpec;
+use crate::spec::error::ScenarioError;
+use crate::spec::robot::RobotSpec;
+use crate::spec::scenario::{ControlLaw, PlantSpec, Scenario, SupplyCheck};
 
 /// One way the plant's robot differs from the controller's model.
 #[derive(Debug, Clone, Copy, PartialEq)]

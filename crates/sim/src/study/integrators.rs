@@ -3,9 +3,9 @@
 
 use crate::integrate::Integrator;
 use crate::run::closed_loop::ControlTiming;
-use crate::run::error::ScenarioError;
 use crate::run::runner::RunOptions;
-use crate::run::scenario::Scenario;
+use crate::spec::error::ScenarioError;
+use crate::spec::scenario::Scenario;
 
 /// One candidate's figures.
 #[derive(Debug, Clone, PartialEq)]
