@@ -1,8 +1,9 @@
 //! A scenario: a robot, a controller with its own model, a plant, a trajectory, a start and a
-//! duration; what a run is asked to do and what it gives back. Building and running one is
-//! [`crate::run::runner`]'s (where the number of wheels, a runtime value in a config file,
-//! becomes the const generic `N` of the core); the robot is [`crate::spec::robot`]'s, the
-//! errors [`crate::spec::error`]'s, the shipped scenarios [`crate::spec::presets`]'.
+//! duration: what a run is asked to do. Building and running one, and what a run gives back
+//! (`RunResult`), are [`crate::run::runner`]'s (where the number of wheels, a runtime value in
+//! a config file, becomes the const generic `N` of the core); the robot is
+//! [`crate::spec::robot`]'s, the errors [`crate::spec::error`]'s, the shipped scenarios
+//! [`crate::spec::presets`]'.
 //!
 //! Scenarios are plain data here; reading them from files is the front end's business.
 
