@@ -4,6 +4,7 @@
 
 use divan::{Bencher, black_box};
 use nalgebra::{SVector, Vector3, Vector6};
+use omnitrack_bench::fixtures::{fig7_plant, slip_aware};
 use omnitrack_core::{
     Circle, Ctlc, CtlcGains, DynamicModel, Estimate, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout,
 };
@@ -36,34 +37,11 @@ fn controller_update<T: omnitrack_core::Real>(b: Bencher) {
     b.bench_local(|| black_box(c.update(black_box(&est), black_box(&r))));
 }
 
-fn slip_aware<T: omnitrack_core::Real>() -> omnitrack_core::SlipAware<T, 4> {
-    let lay = WheelLayout::symmetric(T::lit(0.2125), T::lit(core::f64::consts::FRAC_PI_4)).unwrap();
-    let traction = omnitrack_core::TractionModel {
-        floor_mu: T::lit(1.5),
-        cog_height_m: T::lit(0.12),
-        gravity_m_s2: T::lit(9.81),
-        roller_grip_ratio: T::one(),
-        slip_threshold_m_s: T::lit(0.05),
-        slip_speed_m_s: T::lit(0.05),
-        slip_law: omnitrack_core::SlipLaw::Tanh,
-        estimate_mu: false,
-    };
-    omnitrack_core::SlipAware::new(
-        &RobotParams::paper(),
-        &lay,
-        ModelVariant::Consistent,
-        omnitrack_core::SlipAwareGains::default_gains(),
-        VoltageLimit::new(T::lit(24.0), omnitrack_core::SaturationPolicy::Scale).unwrap(),
-        Some(traction),
-    )
-    .unwrap()
-}
-
 /// The slip-aware controller's update beside the CTLC's (`controller_update`), in the same
 /// run: observer, damping estimate, slip shares, PD, traction-aware allocation, limit.
 #[divan::bench(types = [f64, f32], sample_count = 200, sample_size = 5000)]
 fn controller_update_slip_aware<T: omnitrack_core::Real>(b: Bencher) {
-    let mut c = slip_aware::<T>();
+    let mut c = slip_aware::<T>(false);
     let traj = Circle::<T>::paper(HeadingMode::Fixed(T::zero()));
     let r = traj.sample(T::lit(1.3));
     let est = Estimate {
@@ -203,15 +181,6 @@ fn fig7_batch_run(b: Bencher) {
     batch_run(b, "fig7.toml");
 }
 
-/// The Fig. 7 slipping plant at cruise, with voltages near the cruise's.
-fn fig7_plant() -> (omnitrack_sim::SlipPlant<4>, omnitrack_sim::SlipState<4>, SVector<f64, 4>) {
-    let s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
-    let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
-    let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
-    let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
-    (p, x, SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5))
-}
-
 #[divan::bench(sample_count = 200, sample_size = 2000)]
 fn slipping_plant_evaluate(b: Bencher) {
     // one evaluation of the slipping plant (4 wheels, an obstacle in the world, flat here)
@@ -284,7 +253,7 @@ fn control_step_fused(b: Bencher) {
 fn control_step_fused_slip_aware(b: Bencher) {
     // the same step with the slip-aware controller (estimation + control + allocation)
     let (mut f, _) = fused_feedback();
-    let mut c = slip_aware::<f64>();
+    let mut c = slip_aware::<f64>(false);
     let r = Circle::<f64>::paper(HeadingMode::Fixed(0.0)).sample(1.0);
     for k in 0..200 {
         let m = measurement(k, false);

@@ -12,40 +12,15 @@
 //! (the Fig. 7 run, 4 s), `fig7-slip-aware`, `fig5` (one run each).
 
 use nalgebra::{SVector, Vector3};
-use omnitrack_core::{Circle, Estimate, HeadingMode, ModelVariant, RobotParams, Trajectory, VoltageLimit, WheelLayout};
+use omnitrack_bench::fixtures::{fig7_plant, slip_aware};
+use omnitrack_core::{Circle, Estimate, HeadingMode, ModelVariant, Trajectory};
 use omnitrack_sim::Plant;
 use std::hint::black_box;
-
-fn slip_aware() -> omnitrack_core::SlipAware<f64, 4> {
-    let lay = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-    let traction = omnitrack_core::TractionModel {
-        floor_mu: 1.5,
-        cog_height_m: 0.12,
-        gravity_m_s2: 9.81,
-        roller_grip_ratio: 1.0,
-        slip_threshold_m_s: 0.05,
-        slip_speed_m_s: 0.05,
-        slip_law: omnitrack_core::SlipLaw::Tanh,
-        estimate_mu: true,
-    };
-    omnitrack_core::SlipAware::new(
-        &RobotParams::paper(),
-        &lay,
-        ModelVariant::Consistent,
-        omnitrack_core::SlipAwareGains::default_gains(),
-        VoltageLimit::new(24.0, omnitrack_core::SaturationPolicy::Scale).unwrap(),
-        Some(traction),
-    )
-    .unwrap()
-}
 
 fn main() {
     let what = std::env::args().nth(1).unwrap_or_default();
     let s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
-    let omnitrack_sim::PlantSpec::Slipping { slip, terrain } = &s.plant else { unreachable!() };
-    let p = omnitrack_sim::SlipPlant::<4>::new(s.robot.params, s.robot.layout::<4>().unwrap(), *slip, terrain.clone()).unwrap();
-    let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
-    let u = SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5);
+    let (p, x, u) = fig7_plant();
     match what.as_str() {
         "derivatives" => {
             for _ in 0..100_000 {
@@ -58,7 +33,7 @@ fn main() {
             }
         }
         "update" => {
-            let mut c = slip_aware();
+            let mut c = slip_aware::<f64>(true);
             let r = Circle::<f64>::paper(HeadingMode::Fixed(0.0)).sample(1.3);
             let est = Estimate { pose_world: Vector3::new(0.45, -0.2, 0.01), twist_body: Vector3::new(0.2, 0.33, -0.02) };
             let w = SVector::<f64, 4>::new(-3.5, -3.6, 3.5, 3.6);
