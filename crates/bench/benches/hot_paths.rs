@@ -211,7 +211,7 @@ fn fig7_closed_loop_10s_slipping(b: Bencher, integrator: &str) {
 }
 
 fn fused_feedback() -> (omnitrack_sim::Sensed<4>, omnitrack_core::Ctlc<f64, 4>) {
-    let spec = omnitrack_sim::sensing::feedback::example_fused(1);
+    let spec = omnitrack_sim::sensing::spec::example_fused(1);
     let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let sensed = omnitrack_sim::Sensed::<4>::new(&spec, layout, 0.08, 14.0, Vector3::new(0.0, -0.5, 0.0)).unwrap();
     (sensed, ctlc::<f64>())

@@ -84,8 +84,12 @@ pub use run::closed_loop::{ControlTiming, Observer, Sample, SimError, SimOutcome
 pub use run::controller::{Controller, OpenLoop, SlipAwareLoop, VoltageSegment};
 pub use run::preflight::{Infeasible, PreflightReport, check_supply};
 pub use run::runner::{RunOptions, RunResult, SupplyCache};
-pub use sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+pub use sensing::feedback::{Feedback, FeedbackInfo, Sensed, Truth};
 pub use sensing::sensors::{EncoderConfig, GyroConfig, Measurements, PoseSensorConfig, Rng, SensorConfig, SensorSuite};
+pub use sensing::spec::FeedbackSpec;
+pub use spec::controller::{ControlLaw, ControllerSpec, SegmentSpec};
 pub use spec::error::ScenarioError;
+pub use spec::plant::PlantSpec;
 pub use spec::robot::RobotSpec;
-pub use spec::scenario::{ControlLaw, ControllerSpec, PlantSpec, Scenario, SegmentSpec, SupplyCheck, TrajectorySpec};
+pub use spec::scenario::{Scenario, SupplyCheck};
+pub use spec::trajectory::TrajectorySpec;

@@ -4,17 +4,15 @@
 //! allowed range. Unknown keys are errors: a misspelt key never silently falls back to a
 //! default.
 //!
-//! Where a file's table has the shape of a runtime type (`[contact]` is
-//! `omnitrack_sim::SlipParams`, `[feedback.encoder]` is `EncoderConfig`, `[[obstacle]]` is
-//! `Obstacle`, `model = "consistent"` is `ModelVariant`, …) it is read straight into it and
-//! checked by that type's own `validate`. What stays here is loading: paths, `file:line:col`,
-//! the file's keys in messages, alternative unit keys (`k3_v_per_rpm`), and the tables whose
-//! keys choose between specs (`kind = "slip-aware"`).
+//! A scenario's tables are the simulator's: `[feedback]` is `FeedbackSpec`, `[controller]`
+//! `spec::controller::ControllerTable`, `[plant]` `spec::plant::PlantTable`, `[trajectory]`
+//! `spec::trajectory::TrajectoryTable`, `[contact]` `SlipParams`, `[[obstacle]]` `Obstacle`,
+//! each with the rules about it; the simulator's refusals (`SpecError`) are said here with
+//! the file's name. What stays here is loading: paths, `file:line:col`, the file's keys in
+//! messages, alternative unit keys (`k3_v_per_rpm`), and the robot file.
 //!
 //! - [`robot`]: robot files, and [`robot::ROBOT_KEYS`], the table of their keys
-//! - [`scenario`]: scenario files (trajectory, plant, timing, terrain, `[bridge]`)
-//! - [`controller`]: the `[controller]` table
-//! - [`feedback`]: the `[feedback]` table
+//! - [`scenario`]: scenario files (the robot files they name, terrain, `[bridge]`)
 //! - [`overrides`]: dotted keys set from outside (`--vary`, Python), checked as the files are
 
 use std::path::PathBuf;
@@ -23,12 +21,9 @@ use omnitrack_core::ParamError;
 use omnitrack_core::error::Domain;
 use serde::de::DeserializeOwned;
 
-pub mod controller;
-pub mod feedback;
 pub mod overrides;
 pub mod robot;
 pub mod scenario;
-mod trajectory;
 
 pub use robot::load_robot;
 pub use scenario::{BridgeFile, load_bridge, load_scenario, load_scenario_with_inputs, scenario_from_str};
@@ -97,8 +92,23 @@ pub(crate) fn parse<T: DeserializeOwned>(text: &str, file: &str) -> Result<T, Co
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let key = if path == "." || path.is_empty() { String::new() } else { format!("{path}: ") };
-        to_err(e.into_inner(), key)
+        let mut err = to_err(e.into_inner(), key);
+        if let ConfigError::Parse { message, .. } = &mut err
+            && message.starts_with("unknown field")
+            && let Some(kind) = kind_at(text, &path)
+        {
+            message.push_str(&format!(" (with kind = \"{kind}\")"));
+        }
+        err
     })
+}
+
+/// The `kind` of the table at dotted `path` in `text`, if it has one: the keys a table may
+/// have depend on it, so a message about an unknown key says which kind it was read as.
+fn kind_at(text: &str, path: &str) -> Option<String> {
+    let root = toml::Value::Table(text.parse().ok()?);
+    let table = path.split('.').filter(|s| !s.is_empty()).try_fold(&root, |v, seg| v.get(seg))?;
+    table.get("kind")?.as_str().map(str::to_string)
 }
 
 /// A core range error `e` said in the file's terms: its `key` and its unit (`factor` SI per
@@ -117,6 +127,14 @@ pub(crate) fn range_err_key(file: &str, key: String, e: ParamError, factor: f64,
 pub(crate) fn range_err(file: &str, prefix: &str, e: ParamError, factor: f64, unit: &str) -> ConfigError {
     let key = if prefix.is_empty() { e.field.to_string() } else { format!("{prefix}.{}", e.field) };
     range_err_key(file, key, e, factor, unit)
+}
+
+/// A simulator spec's refusal said in the file's terms.
+pub(crate) fn spec_err(file: &str, e: omnitrack_sim::spec::error::SpecError) -> ConfigError {
+    match e {
+        omnitrack_sim::spec::error::SpecError::Range { key, error, unit } => range_err_key(file, key, error, 1.0, unit),
+        omnitrack_sim::spec::error::SpecError::Invalid(m) => invalid(file, m),
+    }
 }
 
 pub(crate) fn invalid(file: &str, message: impl Into<String>) -> ConfigError {

@@ -1,22 +1,19 @@
-//! Scenario files: `configs/scenarios/*.toml`. The `[controller]` and `[feedback]` tables are
-//! read by their own modules.
+//! Scenario files: `configs/scenarios/*.toml`. `[controller]` is the simulator's
+//! `ControllerTable` and `[feedback]` its `FeedbackSpec`, each with its rules.
 
 use std::path::Path;
 
-use omnitrack_core::ModelVariant;
 use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
 use omnitrack_core::nalgebra::Vector3;
-use omnitrack_sim::{
-    ControlTiming, ControllerSpec, FeedbackSpec, Integrator, Obstacle, Patch, PlantSpec, Push, RobotSpec, Scenario, SupplyCheck, Terrain,
-};
+use omnitrack_sim::{ControllerSpec, FeedbackSpec, Obstacle, Patch, Push, Scenario, SupplyCheck, Terrain};
 use serde::Deserialize;
 
-use super::controller::{self, TimingName};
-use super::feedback;
 use super::robot::robot_from_str;
-use super::trajectory::{TrajectoryFile, trajectory_from};
-use super::{ConfigError, Folder, Source, invalid, parse, range_err, range_err_key, read_text};
+use super::{ConfigError, Folder, Source, invalid, parse, range_err, range_err_key, read_text, spec_err};
+use omnitrack_sim::spec::controller::{ControllerTable, law_with_feedback};
+use omnitrack_sim::spec::plant::PlantTable;
+use omnitrack_sim::spec::trajectory::TrajectoryTable;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -29,13 +26,13 @@ struct ScenarioFile {
     duration_s: f64,
     #[serde(default)]
     initial: InitialFile,
-    trajectory: TrajectoryFile,
-    controller: controller::ControllerFile,
-    plant: PlantFile,
+    trajectory: TrajectoryTable,
+    controller: ControllerTable,
+    plant: PlantTable,
     #[serde(default)]
     preflight: PreflightFile,
     #[serde(default)]
-    feedback: Option<feedback::FeedbackFile>,
+    feedback: Option<FeedbackSpec>,
     #[serde(default)]
     bridge: Option<BridgeFile>,
     #[serde(default)]
@@ -81,43 +78,6 @@ struct InitialFile {
     pose: [f64; 3],
     #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
     twist_body: [f64; 3],
-}
-
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
-#[serde(rename_all = "kebab-case")]
-enum PlantKind {
-    #[default]
-    Model,
-    Slipping,
-}
-
-fn one() -> usize {
-    1
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlantFile {
-    #[serde(default)]
-    kind: PlantKind,
-    #[serde(default)]
-    model: Option<ModelVariant>,
-    #[serde(default = "one")]
-    substeps: usize,
-    #[serde(default)]
-    integrator: Option<IntegratorName>,
-    #[serde(default)]
-    rtol: Option<f64>,
-}
-
-#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
-#[serde(rename_all = "kebab-case")]
-enum IntegratorName {
-    Rk4,
-    SemiImplicitEuler,
-    RosenbrockW2,
-    RosenbrockW2Adaptive,
-    DormandPrince,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -173,39 +133,19 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
     }
     let initial_pose = Vector3::from(sf.initial.pose);
     let c = &sf.controller;
-    check("period_s", c.period_s, "s", Domain::Closed { min: 1e-7, max: sf.duration_s })
-        .map_err(|e| range_err(f, "controller", e, 1.0, "s"))?;
-    let limit = controller::limit_from(c, f)?;
+    c.check_period(sf.duration_s).map_err(|e| spec_err(f, e))?;
+    let limit = c.limit().map_err(|e| spec_err(f, e))?;
     // a planned move is planned with what the controller knows of the robot
     let planner = controller_robot.as_ref().unwrap_or(&robot);
     let initial_twist = Vector3::from(sf.initial.twist_body);
-    let trajectory = trajectory_from(&sf.trajectory, (initial_pose, initial_twist), f, planner, limit.max_abs_v())?;
-    let timing = timing_from(&sf, f)?;
-    let steps = sf.duration_s / c.period_s;
-    if steps > 1e8 {
-        return Err(invalid(f, format!("duration_s / controller.period_s = {steps:.3e} samples: at most 1e8")));
-    }
-    let mut law = controller::law_from(c, f, &robot, controller_robot, &source.dir())?;
+    let trajectory = sf.trajectory.spec((initial_pose, initial_twist), planner, limit.max_abs_v()).map_err(|e| spec_err(f, e))?;
+    let timing = sf.plant.timing(c).map_err(|e| spec_err(f, e))?;
+    let law = c.law(&robot, controller_robot, &source.dir()).map_err(|e| spec_err(f, e))?;
     let terrain = terrain_from(&sf, f, robot.params.wheel_radius)?;
-    let plant = plant_from(&sf, f, &robot, terrain)?;
-    let feedback = feedback::feedback_from(sf.feedback.as_ref(), f)?;
-    if let omnitrack_sim::ControlLaw::External(e) = &mut law {
-        match &feedback {
-            FeedbackSpec::Truth => {
-                return Err(invalid(
-                    f,
-                    "controller: an external controller estimates from the sensors: set feedback.kind = \"odometry\" or \"fused\"",
-                ));
-            }
-            FeedbackSpec::Odometry { sensors, .. } | FeedbackSpec::Fused { sensors, .. } => e.gyro = sensors.gyro.is_some(),
-        }
-        if matches!(timing, ControlTiming::Continuous { .. }) {
-            return Err(invalid(f, "controller: an external controller runs sampled, once per period_s"));
-        }
-    }
-    if feedback != FeedbackSpec::Truth && matches!(timing, ControlTiming::Continuous { .. }) {
-        return Err(invalid(f, "feedback: a continuous controller needs kind = \"truth\" (sensors sample at the control period)"));
-    }
+    let plant = sf.plant.plant(&robot, &sf.robot, terrain).map_err(|e| spec_err(f, e))?;
+    let feedback = sf.feedback.unwrap_or(FeedbackSpec::Truth);
+    feedback.validate().map_err(|e| range_err(f, "feedback", e, 1.0, e.unit))?;
+    let law = law_with_feedback(law, &feedback, &timing).map_err(|e| spec_err(f, e))?;
     let scenario = Scenario {
         feedback,
         name: sf
@@ -224,80 +164,6 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         supply_check: sf.preflight.supply,
     };
     Ok(scenario)
-}
-
-/// When the controller runs and how the plant is integrated between its samples.
-fn timing_from(sf: &ScenarioFile, f: &str) -> Result<ControlTiming, ConfigError> {
-    let c = &sf.controller;
-    if !(1..=10_000).contains(&sf.plant.substeps) {
-        return Err(invalid(f, format!("plant.substeps = {}: must be an integer in [1, 10000]", sf.plant.substeps)));
-    }
-    // defaults chosen on evidence (docs/INTEGRATORS.md): RK4 for the smooth model plant, the
-    // adaptive Rosenbrock-W (its W coupling the wheels' slip to the body) at rtol 3e-3 for the
-    // stiff, event-laden slipping plant
-    let default_integrator = match sf.plant.kind {
-        PlantKind::Model => IntegratorName::Rk4,
-        PlantKind::Slipping => IntegratorName::RosenbrockW2Adaptive,
-    };
-    let integrator = match (sf.plant.integrator.unwrap_or(default_integrator), sf.plant.rtol) {
-        (IntegratorName::Rk4, None) => Integrator::Rk4,
-        (IntegratorName::SemiImplicitEuler, None) => Integrator::SemiImplicitEuler,
-        (IntegratorName::RosenbrockW2, None) => Integrator::RosenbrockW2,
-        (IntegratorName::DormandPrince, rtol) => {
-            let rtol = rtol.unwrap_or(1e-3);
-            check("rtol", rtol, "", Domain::Closed { min: 1e-13, max: 0.1 }).map_err(|e| range_err(f, "plant", e, 1.0, ""))?;
-            Integrator::DormandPrince45 { rtol }
-        }
-        (IntegratorName::RosenbrockW2Adaptive, rtol) => {
-            let rtol = rtol.unwrap_or(3e-3);
-            check("rtol", rtol, "", Domain::Closed { min: 1e-13, max: 0.1 }).map_err(|e| range_err(f, "plant", e, 1.0, ""))?;
-            Integrator::RosenbrockW2Adaptive { rtol }
-        }
-        (_, Some(_)) => return Err(invalid(f, "plant.rtol goes with integrator = \"dormand-prince\" or \"rosenbrock-w2-adaptive\"")),
-    };
-    Ok(match c.timing {
-        TimingName::Sampled => ControlTiming::Sampled { period_s: c.period_s, substeps: sf.plant.substeps, integrator },
-        TimingName::Continuous => {
-            if sf.plant.integrator.is_some_and(|i| i != IntegratorName::Rk4) {
-                return Err(invalid(
-                    f,
-                    "plant.integrator: a continuous controller is integrated with RK4 (its stages are where the controller runs)",
-                ));
-            }
-            if sf.plant.substeps != 1 {
-                return Err(invalid(
-                    f,
-                    "plant.substeps: a continuous controller runs at every integrator step; give controller.period_s as the step and leave substeps at 1",
-                ));
-            }
-            ControlTiming::Continuous { step_s: c.period_s }
-        }
-    })
-}
-
-/// The `[plant]` table; the slipping plant takes its floor from the robot's `[contact]`.
-fn plant_from(sf: &ScenarioFile, f: &str, robot: &RobotSpec, terrain: Terrain) -> Result<PlantSpec, ConfigError> {
-    Ok(match sf.plant.kind {
-        PlantKind::Model => {
-            let variant = sf.plant.model.ok_or_else(|| invalid(f, "plant: missing field `model` (kind = \"model\")"))?;
-            if terrain != Terrain::default() {
-                return Err(invalid(f, "obstacles, patches and pushes need the slipping plant: set plant.kind = \"slipping\""));
-            }
-            PlantSpec::Model { variant }
-        }
-        PlantKind::Slipping => {
-            if sf.plant.model.is_some() {
-                return Err(invalid(
-                    f,
-                    "plant.model: the slipping plant is not a model variant; remove `model` (its floor and contact come from the robot's [contact] table)",
-                ));
-            }
-            let slip = robot
-                .contact
-                .ok_or_else(|| invalid(f, format!("plant.kind = \"slipping\" needs a [contact] table in the robot file {}", sf.robot)))?;
-            PlantSpec::Slipping { slip, terrain }
-        }
-    })
 }
 
 /// The scenario's obstacles, patches and pushes, each checked, errors naming its index.

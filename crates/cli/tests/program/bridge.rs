@@ -76,7 +76,7 @@ fn drive_the_circle(scenario: &str, friction: f64) -> (f64, f64) {
     robot.params.roller_friction *= friction;
     let plant = ModelPlant::new(robot.model::<4>(ModelVariant::Consistent).unwrap());
     // the shipped scenario's sensors, with no outliers (the test checks the path, not the gate)
-    let mut cfg = omnitrack_sim::sensing::feedback::example_sensors(11);
+    let mut cfg = omnitrack_sim::sensing::spec::example_sensors(11);
     cfg.pose = cfg.pose.map(|p| omnitrack_sim::PoseSensorConfig { outlier_probability: 0.0, ..p });
     let mut sensors = SensorSuite::<4>::new(cfg, 14.0).unwrap();
     writeln!(stdin, "# t c1 c2 c3 c4 gyro pose_t x y theta").unwrap();

@@ -42,7 +42,33 @@ fn a_fused_scenario_without_estimator_table_gets_the_documented_tuning() {
     let cut = &text[..text.find("[feedback.estimator]").unwrap()];
     let s = scenario_from_str(cut, "fig5_fused.toml", &Folder(dir)).unwrap();
     let FeedbackSpec::Fused { ekf, .. } = s.feedback else { panic!("fused") };
-    assert_eq!(ekf, omnitrack_sim::sensing::feedback::example_ekf());
+    assert_eq!(ekf, omnitrack_sim::sensing::spec::example_ekf());
+}
+
+#[test]
+fn feedback_specs_are_written_as_the_files_have_them_and_read_back_the_same() {
+    // the simulator's FeedbackSpec is the [feedback] table: what serde writes is a table a
+    // scenario file may hold, and it reads back to the same spec, for every kind
+    let mut odometry = shipped("sysid.toml").feedback;
+    if let FeedbackSpec::Odometry { sensors, compensate_slip, .. } = &mut odometry {
+        sensors.gyro = Some(omnitrack_sim::GyroConfig { noise_rad_s: 0.01, bias_rad_s: -0.002 });
+        *compensate_slip = true;
+    } else {
+        panic!("sysid.toml has odometry feedback");
+    }
+    for spec in [FeedbackSpec::Truth, odometry, shipped("fig5_fused.toml").feedback, shipped("fig7_slip_aware_fused.toml").feedback] {
+        spec.validate().unwrap();
+        let text = toml::to_string(&spec).unwrap();
+        assert!(text.starts_with("kind = "), "{text}");
+        let back: FeedbackSpec = toml::from_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(back, spec, "{text}");
+    }
+    // a fused spec the file cannot hold (no pose sensor) is refused, naming the sensor
+    let FeedbackSpec::Fused { ekf, .. } = shipped("fig5_fused.toml").feedback else { panic!("fused") };
+    let sensors = omnitrack_sim::SensorConfig { pose: None, ..omnitrack_sim::sensing::spec::example_sensors(1) };
+    let no_pose = FeedbackSpec::Fused { sensors, slip_threshold_m_s: 0.05, ekf, compensate_slip: false, estimate_odometry_scale: false };
+    assert_eq!(no_pose.validate().unwrap_err().field, "pose.rate_hz");
+    assert!(toml::from_str::<FeedbackSpec>(&toml::to_string(&no_pose).unwrap()).unwrap().validate().is_err());
 }
 
 #[test]
@@ -75,7 +101,7 @@ fn shipped_fig5_and_fig7_files_are_the_presets_the_benchmarks_run() {
         assert_eq!(s, preset, "{file} and its preset in omnitrack-sim have drifted apart");
     }
     // the fused scenario's sensors and tuning are the presets tests and benchmarks use
-    assert_eq!(shipped("fig5_fused.toml").feedback, omnitrack_sim::sensing::feedback::example_fused(1));
+    assert_eq!(shipped("fig5_fused.toml").feedback, omnitrack_sim::sensing::spec::example_fused(1));
 }
 
 fn err(text: &str) -> String {

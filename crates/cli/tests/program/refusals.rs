@@ -158,7 +158,20 @@ fn bad_feedback_configs_are_clear_errors() {
         "feedback.pose.dropout = 1.5: must be a finite number in [0, 1]",
     );
     bad_scenario_file("fig5_fused.toml", "no-pose", "[feedback.pose]", "[feedback.camera]", "unknown field `camera`");
-    bad_scenario_file("fig5_fused.toml", "odometry-pose", "kind = \"fused\"", "kind = \"odometry\"", "need kind = \"fused\"");
+    bad_scenario_file(
+        "fig5_fused.toml",
+        "odometry-pose",
+        "kind = \"fused\"",
+        "kind = \"odometry\"",
+        "unknown field `estimator`, expected one of `seed`, `slip_threshold_m_s`, `compensate_slip`, `encoder`, `gyro` (with kind = \"odometry\")",
+    );
+    bad_scenario_file(
+        "fig5_fused.toml",
+        "truth-sensors",
+        "kind = \"fused\"",
+        "kind = \"truth\"",
+        "feedback: unknown field `encoder`, there are no fields (with kind = \"truth\")",
+    );
     bad_scenario_file(
         "fig5_fused.toml",
         "cpr",

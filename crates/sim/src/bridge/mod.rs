@@ -246,7 +246,7 @@ pub const MAX_GYRO_RAD_S: f64 = 100.0;
 /// The controller and estimator behind the bridge, for a robot with N wheels: the line
 /// protocol around the onboard loop ([`omnitrack_core::Onboard`]), which does the checks, the
 /// watchdog, the restarts, the estimate and the control.
-pub struct Bridge<const N: usize, Tr = crate::spec::scenario::TrajectorySpec> {
+pub struct Bridge<const N: usize, Tr = crate::spec::trajectory::TrajectorySpec> {
     columns: Columns,
     onboard: Onboard<f64, Seam<Box<dyn Controller<N> + Send>>, Tr, N, HISTORY>,
     /// The last period the loop controlled.

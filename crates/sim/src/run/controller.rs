@@ -1,7 +1,7 @@
 //! What drives the plant: a control law (the paper's CTLC, the slip-aware controller) or a
 //! voltage schedule for experiments on the robot itself. The loop, the supply check and the
 //! bridge see only the [`Controller`] trait; a new controller is one file that implements it
-//! plus its line in [`crate::spec::scenario::ControllerSpec::build`].
+//! plus its line in [`crate::spec::controller::ControllerSpec::build`].
 
 use nalgebra::SVector;
 use omnitrack_core::ctlc::tracking_error;

@@ -45,7 +45,7 @@ pub struct Infeasible {
     /// The controller model's variant name.
     pub variant: &'static str,
     /// The fastest feasible time-scaling of the same path, as a `[trajectory]` table, when
-    /// there is one ([`crate::spec::scenario::TrajectorySpec::time_scaled_proposal`]).
+    /// there is one ([`crate::spec::trajectory::TrajectorySpec::time_scaled_proposal`]).
     pub proposal: Option<String>,
 }
 

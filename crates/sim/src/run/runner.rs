@@ -13,10 +13,14 @@ use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulat
 use crate::run::controller::Controller;
 use crate::run::preflight::{Infeasible, PreflightReport, check_supply};
 use crate::run::stability::{check_step, model_time_constant_s};
-use crate::sensing::feedback::{Feedback, FeedbackInfo, FeedbackSpec, Sensed, Truth};
+use crate::sensing::feedback::{Feedback, FeedbackInfo, Sensed, Truth};
+use crate::sensing::spec::FeedbackSpec;
+use crate::spec::controller::ControllerSpec;
 use crate::spec::error::ScenarioError;
+use crate::spec::plant::PlantSpec;
 use crate::spec::robot::RobotSpec;
-use crate::spec::scenario::{ControllerSpec, PlantSpec, Scenario, SupplyCheck, TrajectorySpec};
+use crate::spec::scenario::{Scenario, SupplyCheck};
+use crate::spec::trajectory::TrajectorySpec;
 use omnitrack_core::{Estimate, Trajectory};
 
 /// How to run.
@@ -213,14 +217,14 @@ pub(crate) fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioEr
         }
     };
     let mut controller = s.controller.build::<N>(&s.robot)?;
-    if let crate::spec::scenario::TrajectorySpec::Planned(p) = &s.trajectory
+    if let TrajectorySpec::Planned(p) = &s.trajectory
         && p.online.as_ref().is_some_and(|o| o.moving.is_none_or(|m| m.replan))
     {
         let robot = s.controller.own_robot().unwrap_or(&s.robot);
         let inner = controller;
         controller = Box::new(crate::motion::replanning::Replanning::new(inner, robot, p)?.expect("online settings checked above"));
     }
-    if matches!(s.trajectory, crate::spec::scenario::TrajectorySpec::Commanded(_)) && matches!(s.timing, ControlTiming::Continuous { .. }) {
+    if matches!(s.trajectory, TrajectorySpec::Commanded(_)) && matches!(s.timing, ControlTiming::Continuous { .. }) {
         return Err(ScenarioError::Sim(SimError::BadTiming {
             field: "controller.timing",
             value: 0.0,
@@ -368,7 +372,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
     };
     // a moving goal's figures: the true state against where the goal really is
     let watch = match &s.trajectory {
-        crate::spec::scenario::TrajectorySpec::Planned(p) => p.online.as_ref().and_then(|o| o.moving).map(|m| GoalWatch::new(m.goal)),
+        TrajectorySpec::Planned(p) => p.online.as_ref().and_then(|o| o.moving).map(|m| GoalWatch::new(m.goal)),
         _ => None,
     };
     let (summary, log, intercept) = with_plant!(&plant, |p| {

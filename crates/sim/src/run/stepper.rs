@@ -24,7 +24,8 @@ use crate::run::runner::{AnyFeedback, AnyPlant, SpeedGuard, build, build_feedbac
 use crate::sensing::feedback::Feedback;
 use crate::sensing::feedback::FeedbackInfo;
 use crate::spec::error::ScenarioError;
-use crate::spec::scenario::{Scenario, TrajectorySpec};
+use crate::spec::scenario::Scenario;
+use crate::spec::trajectory::TrajectorySpec;
 
 /// Why a step was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

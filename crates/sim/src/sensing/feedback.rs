@@ -2,89 +2,14 @@
 
 use nalgebra::{Matrix3, SVector, Vector3};
 use omnitrack_core::onboard::EstimatorStatus;
-use omnitrack_core::{EkfConfig, Estimate, Estimator, ParamError, SlipCompensation, WheelLayout};
+use omnitrack_core::{Estimate, Estimator, ParamError, SlipCompensation, WheelLayout};
 
 use crate::plant::Plant;
-use crate::sensing::sensors::{Measurements, SensorConfig, SensorSuite};
-
-/// The sensors of `configs/scenarios/fig5_fused.toml`: 512-line quadrature encoders, a gyro
-/// (2 mrad/s noise, 0.5 mrad/s bias) and an omni-vision pose sensor (30 Hz, 5 mm / 5 mrad,
-/// 50 ms latency, 5 % dropouts, 1 % outliers of 0.5 m).
-pub fn example_sensors(seed: u64) -> SensorConfig {
-    use crate::sensing::sensors::{EncoderConfig, GyroConfig, PoseSensorConfig};
-    SensorConfig {
-        encoder: EncoderConfig { counts_per_motor_rev: 512.0, quadrature: true },
-        gyro: Some(GyroConfig { noise_rad_s: 0.002, bias_rad_s: 0.0005 }),
-        pose: Some(PoseSensorConfig {
-            rate_hz: 30.0,
-            noise_m: 0.005,
-            noise_rad: 0.005,
-            latency_s: 0.05,
-            dropout: 0.05,
-            outlier_probability: 0.01,
-            outlier_m: 0.5,
-        }),
-        seed,
-    }
-}
-
-/// The estimator tuning of `configs/scenarios/fig5_fused.toml` (docs/ESTIMATION.md).
-pub fn example_ekf() -> EkfConfig<f64> {
-    EkfConfig {
-        twist_sigma: Vector3::new(0.01, 0.01, 0.003),
-        twist_sigma_per_speed: Vector3::new(0.15, 0.15, 0.15),
-        max_consecutive_rejections: 10,
-        slip_inflation: 100.0,
-        pose_sigma: Vector3::new(0.005, 0.005, 0.005),
-        gate_chi2: 16.27,
-        compensate_latency: true,
-    }
-}
-
-/// Fused feedback with [`example_sensors`] and [`example_ekf`], slip flagged at 0.05 m/s.
-pub fn example_fused(seed: u64) -> FeedbackSpec {
-    FeedbackSpec::Fused {
-        sensors: example_sensors(seed),
-        slip_threshold_m_s: 0.05,
-        ekf: example_ekf(),
-        compensate_slip: false,
-        estimate_odometry_scale: false,
-    }
-}
+use crate::sensing::sensors::{Measurements, SensorSuite};
+use crate::sensing::spec::FeedbackSpec;
 
 /// How many 1 ms steps of history the fused estimator keeps for latency compensation.
 pub const HISTORY: usize = 512;
-
-/// Which feedback a scenario uses.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FeedbackSpec {
-    /// The plant's true state.
-    Truth,
-    /// Encoders → odometry twist, integrated to a pose.
-    Odometry {
-        /// Sensors.
-        sensors: SensorConfig,
-        /// Slip flag threshold on the odometry residual, m/s.
-        slip_threshold_m_s: f64,
-        /// Take the traction slip predicted from the applied voltages out of the wheel speeds
-        /// ([`omnitrack_core::SlipCompensation`]; needs the robot's `[contact]` table).
-        compensate_slip: bool,
-    },
-    /// Odometry, gyro and delayed pose measurements fused by [`omnitrack_core::PoseEkf`].
-    Fused {
-        /// Sensors.
-        sensors: SensorConfig,
-        /// Slip flag threshold on the odometry residual, m/s.
-        slip_threshold_m_s: f64,
-        /// The filter's tuning.
-        ekf: EkfConfig<f64>,
-        /// As for [`FeedbackSpec::Odometry`].
-        compensate_slip: bool,
-        /// Estimate the odometry's translational scale from the pose sensor's corrections
-        /// (wheels that run ahead of the floor by the traction slip read too fast).
-        estimate_odometry_scale: bool,
-    },
-}
 
 /// What a feedback adds to a sample beyond the estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

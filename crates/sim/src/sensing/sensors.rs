@@ -52,7 +52,7 @@ impl Rng {
 }
 
 /// Incremental wheel encoders on the motor shafts.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EncoderConfig {
     /// Lines per motor revolution, [1, 1e7].
@@ -76,7 +76,7 @@ fn yes() -> bool {
 }
 
 /// A rate gyro about the vertical axis.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GyroConfig {
     /// White noise per sample, rad/s, [0, 10].
@@ -87,7 +87,7 @@ pub struct GyroConfig {
 }
 
 /// An absolute pose sensor (omni-vision). Options absent from a file are 0.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PoseSensorConfig {
     /// Measurements per second, (0, 1000].
@@ -256,7 +256,7 @@ mod tests {
 
     fn cfg() -> SensorConfig {
         // the shipped fused scenario's sensors, at 50 Hz with no losses, for exact counting
-        let mut c = crate::sensing::feedback::example_sensors(7);
+        let mut c = crate::sensing::spec::example_sensors(7);
         c.pose = c.pose.map(|p| PoseSensorConfig { rate_hz: 50.0, latency_s: 0.04, dropout: 0.0, outlier_probability: 0.0, ..p });
         c
     }

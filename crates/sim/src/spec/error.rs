@@ -112,3 +112,39 @@ impl From<LayoutError> for ScenarioError {
         ScenarioError::Layout(e)
     }
 }
+
+/// A spec read from a file that cannot be used: a value out of its range, named by the key
+/// a file writes (`controller.segment[2].at_s`), or a combination of keys that does not go.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecError {
+    /// A value outside its range.
+    #[error("{key} = {}: must be {} ({unit})", omnitrack_core::error::Short(error.value), error.domain)]
+    Range {
+        /// The key, dotted.
+        key: String,
+        /// The value and its range.
+        error: ParamError,
+        /// The unit and any rule, as a message says it (`"rad/s; at most 0.5 / period_s"`).
+        unit: &'static str,
+    },
+    /// Keys that do not go together, or one missing.
+    #[error("{0}")]
+    Invalid(String),
+}
+
+impl SpecError {
+    /// `error` for the key `key`.
+    pub fn range(key: &str, error: ParamError, unit: &'static str) -> Self {
+        SpecError::Range { key: key.to_string(), error, unit }
+    }
+
+    /// `error` for the key `table.field` (`field` the error's own).
+    pub fn in_table(table: &str, error: ParamError, unit: &'static str) -> Self {
+        SpecError::Range { key: format!("{table}.{}", error.field), error, unit }
+    }
+
+    /// What is wrong, in words.
+    pub fn invalid(message: impl Into<String>) -> Self {
+        SpecError::Invalid(message.into())
+    }
+}

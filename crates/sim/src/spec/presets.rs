@@ -4,12 +4,15 @@
 use nalgebra::Vector3;
 use omnitrack_core::{Circle, CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains, StraightLine, VoltageLimit};
 
+use super::controller::{ControlLaw, ControllerSpec};
+use super::plant::PlantSpec;
 use super::robot::RobotSpec;
-use super::scenario::{ControlLaw, ControllerSpec, PlantSpec, Scenario, SupplyCheck, TrajectorySpec};
+use super::scenario::{Scenario, SupplyCheck};
+use super::trajectory::TrajectorySpec;
 use crate::plant::slipping::SlipParams;
 use crate::plant::terrain::Terrain;
 use crate::run::closed_loop::ControlTiming;
-use crate::sensing::feedback::FeedbackSpec;
+use crate::sensing::spec::FeedbackSpec;
 
 /// The paper's Fig. 5 (MODEL.md §6): circle r = 0.5 m, ω = 0.8 rad/s from (0, −0.5, 0) at
 /// rest, 10 s, CTLC at 1 kHz with a 24 V limit (clip), controller and plant `consistent`.
@@ -79,10 +82,10 @@ pub fn slip_aware_law(beta_rad_s: f64, estimate_mu: bool) -> ControlLaw {
     }
 }
 
-/// The fused feedback of the slip-aware scenarios: [`crate::sensing::feedback::example_fused`] with the
+/// The fused feedback of the slip-aware scenarios: [`crate::sensing::spec::example_fused`] with the
 /// odometry's scale estimated and the odometry trusted a little more for it.
 pub fn slip_aware_fused_feedback(seed: u64) -> FeedbackSpec {
-    let mut f = crate::sensing::feedback::example_fused(seed);
+    let mut f = crate::sensing::spec::example_fused(seed);
     if let FeedbackSpec::Fused { ekf, estimate_odometry_scale, .. } = &mut f {
         *estimate_odometry_scale = true;
         ekf.twist_sigma = Vector3::new(0.007, 0.007, 0.003);

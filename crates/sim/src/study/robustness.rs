@@ -6,10 +6,12 @@
 use omnitrack_core::{CtlcGains, FeedforwardForm, ModelVariant, SlipAwareGains};
 
 use crate::run::runner::RunOptions;
-use crate::sensing::feedback::FeedbackSpec;
+use crate::sensing::spec::FeedbackSpec;
+use crate::spec::controller::ControlLaw;
 use crate::spec::error::ScenarioError;
+use crate::spec::plant::PlantSpec;
 use crate::spec::robot::RobotSpec;
-use crate::spec::scenario::{ControlLaw, PlantSpec, Scenario, SupplyCheck};
+use crate::spec::scenario::{Scenario, SupplyCheck};
 
 /// One way the plant's robot differs from the controller's model.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -10,14 +10,14 @@ use omnitrack_sim::{
 
 /// The shipped fused scenario's sensors without gyro bias and outliers (tests add them).
 fn sensors(seed: u64) -> SensorConfig {
-    let mut s = omnitrack_sim::sensing::feedback::example_sensors(seed);
+    let mut s = omnitrack_sim::sensing::spec::example_sensors(seed);
     s.gyro = s.gyro.map(|g| GyroConfig { bias_rad_s: 0.0, ..g });
     s.pose = s.pose.map(|p| PoseSensorConfig { outlier_probability: 0.0, outlier_m: 0.0, ..p });
     s
 }
 
 fn ekf() -> EkfConfig<f64> {
-    omnitrack_sim::sensing::feedback::example_ekf()
+    omnitrack_sim::sensing::spec::example_ekf()
 }
 
 fn fused(mut s: Scenario, sensors: SensorConfig, ekf: EkfConfig<f64>) -> Scenario {

@@ -2,7 +2,7 @@
 //! numbers (encoder, gyro and camera noise, dropouts, outliers), the estimator and the loop.
 //! If this fails after a change that was meant to keep results, the change altered them.
 
-use omnitrack_sim::sensing::feedback::{example_ekf, example_sensors};
+use omnitrack_sim::sensing::spec::{example_ekf, example_sensors};
 use omnitrack_sim::spec::presets::fig5;
 use omnitrack_sim::{FeedbackSpec, RunOptions};
 

@@ -9,7 +9,6 @@ use omnitrack_core::{
 };
 use omnitrack_sim::run::controller::SlipAwareLoop;
 use omnitrack_sim::spec::presets::{fig5, fig5_slip_aware, fig7_slip_aware, fig7_slip_aware_fused, slip_aware_law};
-use omnitrack_sim::spec::scenario::{self};
 use omnitrack_sim::{
     ControlLaw, ControlTiming, Controller, FeedbackSpec, Integrator, ModelPlant, Plant, PlantSpec, RunOptions, Scenario, SlipParams,
     SlipPlant, Terrain, disturbance_response, first_obstacle_contact, simulate,
@@ -284,7 +283,7 @@ fn fig7_fused_keeps_heading_and_final_error_and_beats_the_ctlc_sideways() {
     // the paper's CTLC with the same sensors, for contrast
     let (ctlc_lat, ctlc_head, _, _) = fig7_response(&{
         let mut s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
-        s.feedback = omnitrack_sim::sensing::feedback::example_fused(1);
+        s.feedback = omnitrack_sim::sensing::spec::example_fused(1);
         s
     });
     assert!(lat < 0.6 * ctlc_lat && head < 0.1 * ctlc_head, "{lat} vs {ctlc_lat}, {head} vs {ctlc_head}");
@@ -323,7 +322,7 @@ fn the_floor_mu_estimate_converges_where_the_wheels_slip() {
     // drive law) against the traction law and friction ellipse, inverted, gives the floor's μ
     for floor in [0.3, 0.5] {
         let mut s = fig7_slip_aware();
-        s.trajectory = scenario::TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.0, 0.3).unwrap());
+        s.trajectory = omnitrack_sim::TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.0, 0.3).unwrap());
         s.duration_s = 1.5;
         if let PlantSpec::Slipping { slip, terrain } = &mut s.plant {
             slip.floor_mu = floor;
@@ -395,11 +394,8 @@ fn slip_compensated_odometry_reads_the_floor_where_plain_odometry_reads_the_rims
     // (the motor model is the plant's here)
     let run = |compensate_slip: bool| {
         let mut s = omnitrack_sim::spec::presets::fig7(ModelVariant::Consistent);
-        s.feedback = FeedbackSpec::Odometry {
-            sensors: omnitrack_sim::sensing::feedback::example_sensors(1),
-            slip_threshold_m_s: 0.05,
-            compensate_slip,
-        };
+        s.feedback =
+            FeedbackSpec::Odometry { sensors: omnitrack_sim::sensing::spec::example_sensors(1), slip_threshold_m_s: 0.05, compensate_slip };
         s.duration_s = 1.8;
         s.run(RunOptions::default()).unwrap().summary.max_estimate_error_m
     };

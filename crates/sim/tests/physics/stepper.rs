@@ -26,7 +26,7 @@ fn stepped_by_its_own_controller_the_plant_is_the_closed_loop() {
     // Fig. 5 (RK4, the model plant) and Fig. 7 (Dormand-Prince, the slipping plant, the obstacle)
     // and Fig. 5 fed the fused estimate of encoders, gyro and a 30 Hz pose sensor
     let mut fused = fig5();
-    fused.feedback = omnitrack_sim::sensing::feedback::example_fused(1);
+    fused.feedback = omnitrack_sim::sensing::spec::example_fused(1);
     for s in [fig5(), fig7(ModelVariant::Consistent), fused] {
         let run = s.run(RunOptions::default()).unwrap();
         let (summary, calls) = stepped(&s);

@@ -1,0 +1,168 @@
+//! A scenario's plant: its spec ([`PlantSpec`]) and the `[plant]` table a file writes it as
+//! (which plant stands in for the robot and how it is integrated between the controller's
+//! samples), with the defaults chosen on evidence (docs/INTEGRATORS.md) and every rule about
+//! them.
+
+use omnitrack_core::ModelVariant;
+use omnitrack_core::error::{Domain, check};
+use serde::Deserialize;
+
+use crate::integrate::Integrator;
+use crate::plant::slipping::SlipParams;
+use crate::plant::terrain::Terrain;
+use crate::run::closed_loop::ControlTiming;
+use crate::spec::controller::{ControllerTable, TimingName};
+use crate::spec::error::SpecError;
+use crate::spec::robot::RobotSpec;
+
+/// The simulated robot of a scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantSpec {
+    /// The model plant: eq. (17) integrated exactly, under a model variant.
+    Model {
+        /// The variant.
+        variant: ModelVariant,
+    },
+    /// The slipping plant (MODEL.md §7), on a floor with obstacles, patches and pushes.
+    Slipping {
+        /// Floor and contact parameters.
+        slip: SlipParams,
+        /// What is on the floor, and the pushes.
+        terrain: Terrain,
+    },
+}
+
+impl PlantSpec {
+    /// A short description for reports.
+    pub fn label(&self) -> String {
+        match self {
+            PlantSpec::Model { variant } => format!("model plant ({variant})"),
+            PlantSpec::Slipping { slip, .. } => format!("slipping plant (floor mu = {}, v_s = {} m/s)", slip.floor_mu, slip.slip_speed_m_s),
+        }
+    }
+}
+
+/// Which plant.
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantKind {
+    /// The paper's dynamic model, one variant (the default).
+    #[default]
+    Model,
+    /// The slipping plant, its floor the robot's `[contact]`.
+    Slipping,
+}
+
+/// An integrator by its name in a file.
+#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntegratorName {
+    /// Classic Runge–Kutta, fixed step.
+    Rk4,
+    /// Semi-implicit Euler, fixed step.
+    SemiImplicitEuler,
+    /// Rosenbrock-W of order 2, fixed step.
+    RosenbrockW2,
+    /// Rosenbrock-W of order 2, adaptive (`rtol`).
+    RosenbrockW2Adaptive,
+    /// Dormand–Prince 5(4), adaptive (`rtol`).
+    DormandPrince,
+}
+
+fn one() -> usize {
+    1
+}
+
+/// The `[plant]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantTable {
+    /// Which plant.
+    #[serde(default)]
+    pub kind: PlantKind,
+    /// The model plant's variant (required for it; refused for the slipping plant).
+    #[serde(default)]
+    pub model: Option<ModelVariant>,
+    /// Integrator steps per control period, [1, 10000] (default 1).
+    #[serde(default = "one")]
+    pub substeps: usize,
+    /// The integrator (default: RK4 for the model plant, the adaptive Rosenbrock-W for the
+    /// slipping plant).
+    #[serde(default)]
+    pub integrator: Option<IntegratorName>,
+    /// An adaptive integrator's relative tolerance, [1e-13, 0.1].
+    #[serde(default)]
+    pub rtol: Option<f64>,
+}
+
+impl PlantTable {
+    /// When the controller runs and how the plant is integrated between its samples.
+    pub fn timing(&self, controller: &ControllerTable) -> Result<ControlTiming, SpecError> {
+        if !(1..=10_000).contains(&self.substeps) {
+            return Err(SpecError::invalid(format!("plant.substeps = {}: must be an integer in [1, 10000]", self.substeps)));
+        }
+        // defaults chosen on evidence (docs/INTEGRATORS.md): RK4 for the smooth model plant, the
+        // adaptive Rosenbrock-W (its W coupling the wheels' slip to the body) at rtol 3e-3 for the
+        // stiff, event-laden slipping plant
+        let default_integrator = match self.kind {
+            PlantKind::Model => IntegratorName::Rk4,
+            PlantKind::Slipping => IntegratorName::RosenbrockW2Adaptive,
+        };
+        let rtol = |default: f64| {
+            let rtol = self.rtol.unwrap_or(default);
+            check("rtol", rtol, "", Domain::Closed { min: 1e-13, max: 0.1 }).map_err(|e| SpecError::in_table("plant", e, ""))?;
+            Ok(rtol)
+        };
+        let integrator = match (self.integrator.unwrap_or(default_integrator), self.rtol) {
+            (IntegratorName::Rk4, None) => Integrator::Rk4,
+            (IntegratorName::SemiImplicitEuler, None) => Integrator::SemiImplicitEuler,
+            (IntegratorName::RosenbrockW2, None) => Integrator::RosenbrockW2,
+            (IntegratorName::DormandPrince, _) => Integrator::DormandPrince45 { rtol: rtol(1e-3)? },
+            (IntegratorName::RosenbrockW2Adaptive, _) => Integrator::RosenbrockW2Adaptive { rtol: rtol(3e-3)? },
+            (_, Some(_)) => {
+                return Err(SpecError::invalid("plant.rtol goes with integrator = \"dormand-prince\" or \"rosenbrock-w2-adaptive\""));
+            }
+        };
+        Ok(match controller.timing {
+            TimingName::Sampled => ControlTiming::Sampled { period_s: controller.period_s, substeps: self.substeps, integrator },
+            TimingName::Continuous => {
+                if self.integrator.is_some_and(|i| i != IntegratorName::Rk4) {
+                    return Err(SpecError::invalid(
+                        "plant.integrator: a continuous controller is integrated with RK4 (its stages are where the controller runs)",
+                    ));
+                }
+                if self.substeps != 1 {
+                    return Err(SpecError::invalid(
+                        "plant.substeps: a continuous controller runs at every integrator step; give controller.period_s as the step and leave substeps at 1",
+                    ));
+                }
+                ControlTiming::Continuous { step_s: controller.period_s }
+            }
+        })
+    }
+
+    /// The plant for `robot` (read from the file `robot_file`) on `terrain`; the slipping
+    /// plant takes its floor from the robot's `[contact]`.
+    pub fn plant(&self, robot: &RobotSpec, robot_file: &str, terrain: Terrain) -> Result<PlantSpec, SpecError> {
+        Ok(match self.kind {
+            PlantKind::Model => {
+                let variant = self.model.ok_or_else(|| SpecError::invalid("plant: missing field `model` (kind = \"model\")"))?;
+                if terrain != Terrain::default() {
+                    return Err(SpecError::invalid("obstacles, patches and pushes need the slipping plant: set plant.kind = \"slipping\""));
+                }
+                PlantSpec::Model { variant }
+            }
+            PlantKind::Slipping => {
+                if self.model.is_some() {
+                    return Err(SpecError::invalid(
+                        "plant.model: the slipping plant is not a model variant; remove `model` (its floor and contact come from the robot's [contact] table)",
+                    ));
+                }
+                let slip = robot.contact.ok_or_else(|| {
+                    SpecError::invalid(format!("plant.kind = \"slipping\" needs a [contact] table in the robot file {robot_file}"))
+                })?;
+                PlantSpec::Slipping { slip, terrain }
+            }
+        })
+    }
+}
