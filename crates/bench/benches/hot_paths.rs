@@ -287,13 +287,8 @@ fn bridge_round_trip(b: Bencher) {
         rad_per_count: 1e-4,
         period_s: 0.0,
     };
-    let mut bridge = omnitrack_sim::bridge::Bridge::new(
-        omnitrack_sim::bridge::Columns::default_for(4),
-        f.estimator().clone(),
-        Box::new(c),
-        traj,
-        limits,
-    );
+    let mut bridge =
+        omnitrack_sim::bridge::Bridge::new(omnitrack_sim::bridge::Columns::speeds(4), f.estimator().clone(), Box::new(c), traj, limits);
     let mut k = 0usize;
     let mut line = String::new();
     b.bench_local(|| {

@@ -216,7 +216,7 @@ fn run_n<const N: usize>(
     };
     let stdout = std::io::stdout();
     let mut session = Session {
-        bridge: fresh(Columns::default_for(N))?,
+        bridge: fresh(Columns::speeds(N))?,
         ros: ros2.as_ref().map(|o| Ros2Side::open(s, o)).transpose()?,
         recorder: None,
         out: stdout.lock(),
@@ -264,7 +264,7 @@ fn run_n<const N: usize>(
                 }
                 continue;
             }
-            match Columns::from_header(line, N) {
+            match omnitrack_sim::bridge::header(line, N) {
                 Ok(c) => session.bridge = fresh(c)?,
                 Err(e) => bail!("line {}: {e}", session.lineno),
             }
@@ -285,7 +285,7 @@ fn run_n<const N: usize>(
 fn open_record<const N: usize>(record: Option<&Path>, columns: &Columns) -> Result<Option<CsvRows<std::io::BufWriter<std::fs::File>>>> {
     let Some(path) = record else { return Ok(None) };
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    let mut names = columns.names();
+    let mut names = omnitrack_sim::bridge::names(columns);
     names.extend((1..=N).map(|i| format!("u{i}")));
     Ok(Some(CsvRows::new(std::io::BufWriter::new(f), &names).with_context(|| format!("writing {}", path.display()))?))
 }

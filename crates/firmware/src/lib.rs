@@ -72,7 +72,7 @@ impl<T: Float> Firmware<T> {
     #[inline(always)]
     pub fn new(config: &Config) -> Result<Self, Invalid> {
         let onboard = T::build(config)?;
-        Ok(Self { onboard, columns: Columns::default(), data_seen: false, lines: 0, refused: 0 })
+        Ok(Self { onboard, columns: Columns::speeds(config::WHEELS), data_seen: false, lines: 0, refused: 0 })
     }
 
     /// The onboard loop.
@@ -89,7 +89,7 @@ impl<T: Float> Firmware<T> {
         }
         if line.starts_with('#') {
             if !self.data_seen {
-                match Columns::from_header(line) {
+                match protocol::header(line) {
                     Ok(c) => {
                         self.columns = c;
                         self.onboard.restart();

@@ -13,17 +13,10 @@ use crate::config::WHEELS;
 /// At most this many columns (t, N wheels, gyro, pose_t, x, y, theta).
 pub const MAX_COLUMNS: usize = 1 + WHEELS + 5;
 
-/// Which column holds what.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Columns {
-    t: usize,
-    wheels: [usize; WHEELS],
-    counts: bool,
-    gyro: Option<usize>,
-    pose: Option<[usize; 3]>,
-    pose_t: Option<usize>,
-    count: usize,
-}
+/// Which column holds what: the core's one schema of a measurement row, so the firmware
+/// reads a header as the bridge and the measurement files do.
+pub use omnitrack_core::onboard::columns::Columns;
+use omnitrack_core::onboard::columns::Expect;
 
 /// Why a line was not used.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,74 +29,15 @@ pub enum Refusal {
     Number(usize),
 }
 
-impl Default for Columns {
-    /// `t w1 … wN`.
-    fn default() -> Self {
-        Self { t: 0, wheels: core::array::from_fn(|i| i + 1), counts: false, gyro: None, pose: None, pose_t: None, count: WHEELS + 1 }
-    }
-}
-
 fn fields(line: &str) -> impl Iterator<Item = &str> {
     line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty())
 }
 
-impl Columns {
-    /// A layout from a header (`# t w1 … gyro pose_t x y theta`, any order).
-    pub fn from_header(line: &str) -> Result<Self, Refusal> {
-        let mut c = Self { t: usize::MAX, wheels: [usize::MAX; WHEELS], counts: false, gyro: None, pose: None, pose_t: None, count: 0 };
-        let mut pose = [usize::MAX; 3];
-        let (mut speeds, mut counts) = (0, 0);
-        for (i, name) in fields(line.trim_start_matches('#')).enumerate() {
-            if i >= MAX_COLUMNS {
-                return Err(Refusal::Header("too many columns"));
-            }
-            c.count = i + 1;
-            let wheel = |p: &str| name.strip_prefix(p).and_then(|k| k.parse::<usize>().ok()).filter(|k| (1..=WHEELS).contains(k));
-            let slot = match name {
-                "t" => &mut c.t,
-                "x" => &mut pose[0],
-                "y" => &mut pose[1],
-                "theta" => &mut pose[2],
-                "gyro" => c.gyro.insert(usize::MAX),
-                "pose_t" => c.pose_t.insert(usize::MAX),
-                _ => match (wheel("w"), wheel("c")) {
-                    (Some(k), _) => {
-                        speeds += 1;
-                        &mut c.wheels[k - 1]
-                    }
-                    (_, Some(k)) => {
-                        counts += 1;
-                        &mut c.wheels[k - 1]
-                    }
-                    _ => return Err(Refusal::Header("unknown column")),
-                },
-            };
-            if speeds * counts != 0 {
-                return Err(Refusal::Header("need w1..wN (rad/s) or c1..cN (counts), not both"));
-            }
-            if *slot != usize::MAX {
-                return Err(Refusal::Header("a column given twice"));
-            }
-            *slot = i;
-        }
-        if c.t == usize::MAX {
-            return Err(Refusal::Header("no `t` column"));
-        }
-        if c.wheels.contains(&usize::MAX) || speeds * counts != 0 {
-            return Err(Refusal::Header("need w1..wN (rad/s) or c1..cN (counts), not both"));
-        }
-        c.counts = counts > 0;
-        match pose.iter().filter(|&&p| p != usize::MAX).count() {
-            0 => {}
-            3 => c.pose = Some(pose),
-            _ => return Err(Refusal::Header("a pose needs all of x, y, theta")),
-        }
-        Ok(c)
-    }
-
-    fn is_pose(&self, i: usize) -> bool {
-        self.pose.is_some_and(|p| p.contains(&i)) || self.pose_t == Some(i)
-    }
+/// The layout a header gives (`# t w1 … gyro pose_t x y theta`, any order); a layout without
+/// a header is `Columns::speeds(WHEELS)`, `t w1 … wN`.
+pub fn header(line: &str) -> Result<Columns, Refusal> {
+    Columns::from_names(fields(line.trim_start_matches('#')), Expect { wheels: Some(WHEELS), voltages: false })
+        .map_err(|e| Refusal::Header(e.why()))
 }
 
 /// One line read.
@@ -144,12 +78,12 @@ pub fn parse<'a, T: Real>(c: &Columns, line: &'a str) -> Result<Line<'a, T>, Ref
     // counts are integers: read exactly, not through the float
     let wheels = if c.counts {
         let mut k = [0i64; WHEELS];
-        for (j, &col) in c.wheels.iter().enumerate() {
+        for (j, &col) in c.wheels().iter().enumerate() {
             k[j] = text[col].parse::<i64>().map_err(|_| Refusal::Number(col + 1))?;
         }
         Wheels::Counts(k)
     } else {
-        Wheels::Speeds(SVector::from_fn(|j, _| v[c.wheels[j]]))
+        Wheels::Speeds(SVector::from_fn(|j, _| v[c.wheels()[j]]))
     };
     let t = v[c.t];
     let pose = c.pose.and_then(|[x, y, th]| {
@@ -314,12 +248,12 @@ mod tests {
 
     #[test]
     fn headers_name_the_columns_in_any_order_and_bad_ones_are_refused() {
-        let c = Columns::from_header("# theta x y pose_t gyro w4 w3 w2 w1 t").unwrap();
+        let c = header("# theta x y pose_t gyro w4 w3 w2 w1 t").unwrap();
         let l = parse::<f32>(&c, "0 1 2 0.5 0.25 4 3 2 1 0.75").unwrap();
         assert_eq!((l.t_text, l.t_s, l.gyro_rad_s), ("0.75", 0.75, Some(0.25)));
         assert_eq!(l.wheels, Wheels::Speeds(SVector::from([1.0, 2.0, 3.0, 4.0])));
         assert_eq!(l.pose, Some((0.5, Vector3::new(1.0, 2.0, 0.0))));
-        let c = Columns::from_header("# t c1 c2 c3 c4").unwrap();
+        let c = header("# t c1 c2 c3 c4").unwrap();
         assert_eq!(parse::<f32>(&c, "1 10 -20 30 -40").unwrap().wheels, Wheels::Counts([10, -20, 30, -40]));
         for (h, why) in [
             ("# t w1 w2 w3", "need w1..wN (rad/s) or c1..cN (counts), not both"),
@@ -329,9 +263,9 @@ mod tests {
             ("# t w1 w2 w3 w4 x y", "a pose needs all of x, y, theta"),
             ("# t w1 w2 w3 w4 speed", "unknown column"),
         ] {
-            assert_eq!(Columns::from_header(h), Err(Refusal::Header(why)), "{h}");
+            assert_eq!(header(h), Err(Refusal::Header(why)), "{h}");
         }
-        let c = Columns::default();
+        let c = Columns::speeds(WHEELS);
         assert_eq!(parse::<f32>(&c, "0 1 2"), Err(Refusal::Count(3, 5)));
         assert_eq!(parse::<f32>(&c, "0 1 2 x 4"), Err(Refusal::Number(4)));
     }

@@ -284,7 +284,8 @@ fn bad_logs_are_clear_errors() {
     let row = |t: f64, w: f64| format!("{t},{w},{w},{w},{w},nan,nan,nan,nan,nan,1,1,1,1");
     let cases: Vec<(&str, String, &str)> = vec![
         ("no-u", "t,w1,w2,w3,w4\n0,0,0,0,0\n".into(), "no `u1` column"),
-        ("no-t", "time,w1\n0,0\n".into(), "no `t` column"),
+        ("no-t", "w1,w2,w3,w4,u1,u2,u3,u4\n0,0,0,0,0,0,0,0\n".into(), "no `t` column"),
+        ("time", "time,w1\n0,0\n".into(), "unknown column `time`"),
         ("counts", "t,c1,c2,c3,c4,u1,u2,u3,u4\n0,0,0,0,0,0,0,0,0\n".into(), "encoder counts (c1..cN) need the counts per wheel revolution"),
         ("back", format!("{head}\n{}\n{}\n", row(0.0, 0.0), row(0.0, 0.0)), "row 2: t = 0 s is not after the previous row's 0 s"),
         ("cut", format!("{head}\n{}\n0.001,1,2\n", row(0.0, 0.0)), "row 2: 3 values where the header has 14 (a truncated file?)"),

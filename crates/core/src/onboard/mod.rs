@@ -20,6 +20,7 @@
 //!
 //! No allocation, no panics; `T` is `f32` on a microcontroller and `f64` in the simulator.
 
+pub mod columns;
 mod estimator;
 
 use nalgebra::{SVector, Vector3};

@@ -41,24 +41,10 @@ use crate::run::closed_loop::Seam;
 use crate::run::controller::Controller;
 use crate::sensing::feedback::{FeedbackInfo, HISTORY};
 
-/// Where the wheel information comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Wheels {
-    Speeds,
-    Counts,
-}
-
-/// The column layout of the input lines.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Columns {
-    t: usize,
-    wheels: Vec<usize>,
-    kind: Wheels,
-    gyro: Option<usize>,
-    pose: Option<[usize; 3]>,
-    pose_t: Option<usize>,
-    count: usize,
-}
+/// The column layout of the input lines: the core's one schema of a measurement row
+/// (`t w1..wN` without a header, `Columns::speeds(N)`), read from a header by [`header`].
+pub use omnitrack_core::onboard::columns::Columns;
+use omnitrack_core::onboard::columns::{Expect, HeaderError};
 
 /// Why a line was not used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -131,80 +117,31 @@ pub enum LineError {
     },
 }
 
-impl Columns {
-    /// The default layout: `t w1..wN`.
-    pub fn default_for(n: usize) -> Self {
-        Self { t: 0, wheels: (1..=n).collect(), kind: Wheels::Speeds, gyro: None, pose: None, pose_t: None, count: n + 1 }
-    }
+/// The fields of a line: separated by spaces or commas.
+fn fields(line: &str) -> impl Iterator<Item = &str> {
+    line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty())
+}
 
-    /// A layout from a header line (`# t w1 … wN …`).
-    pub fn from_header(line: &str, n: usize) -> Result<Self, LineError> {
-        let names: Vec<&str> =
-            line.trim_start_matches('#').split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
-        let known = |s: &str| {
-            s == "t"
-                || s == "gyro"
-                || s == "x"
-                || s == "y"
-                || s == "theta"
-                || s == "pose_t"
-                || (1..=n).any(|i| s == format!("w{i}") || s == format!("c{i}"))
-        };
-        if let Some(bad) = names.iter().find(|s| !known(s)) {
-            return Err(LineError::Header(format!("unknown column `{bad}`")));
-        }
-        if let Some((i, dup)) = names.iter().enumerate().find(|(i, s)| names[..*i].contains(s)) {
-            return Err(LineError::Header(format!("column `{dup}` given twice (the second at column {})", i + 1)));
-        }
-        let find = |name: &str| names.iter().position(|n| *n == name);
-        let t = find("t").ok_or_else(|| LineError::Header("no `t` column".into()))?;
-        let ws: Option<Vec<usize>> = (1..=n).map(|i| find(&format!("w{i}"))).collect();
-        let cs: Option<Vec<usize>> = (1..=n).map(|i| find(&format!("c{i}"))).collect();
-        let (wheels, kind) = match (ws, cs) {
-            (Some(w), None) => (w, Wheels::Speeds),
-            (None, Some(c)) => (c, Wheels::Counts),
-            (Some(_), Some(_)) => return Err(LineError::Header("give wheel speeds `w1..` or encoder counts `c1..`, not both".into())),
-            (None, None) => return Err(LineError::Header(format!("need `w1`..`w{n}` (rad/s) or `c1`..`c{n}` (counts)"))),
-        };
-        let pose = match (find("x"), find("y"), find("theta")) {
-            (Some(x), Some(y), Some(th)) => Some([x, y, th]),
-            (None, None, None) => None,
-            _ => return Err(LineError::Header("a pose needs all of `x`, `y`, `theta`".into())),
-        };
-        Ok(Self { t, wheels, kind, gyro: find("gyro"), pose, pose_t: find("pose_t"), count: names.len() })
-    }
+/// A layout from a header line (`# t w1 … wN …`, any order) for a robot with `n` wheels.
+pub fn header(line: &str, n: usize) -> Result<Columns, LineError> {
+    let names: Vec<&str> = fields(line.trim_start_matches('#')).collect();
+    Columns::from_names(names.iter().copied(), Expect { wheels: Some(n), voltages: false }).map_err(|e| {
+        LineError::Header(match e {
+            HeaderError::Unknown(i) => format!("unknown column `{}`", names[i]),
+            HeaderError::Twice(i) => format!("column `{}` given twice (the second at column {})", names[i], i + 1),
+            HeaderError::Wheels => format!("need `w1`..`w{n}` (rad/s) or `c1`..`c{n}` (counts), not both"),
+            other => other.why().to_string(),
+        })
+    })
+}
 
-    /// Every column's name, in order (the recording's header).
-    pub fn names(&self) -> Vec<String> {
-        (0..self.count).map(|i| self.name(i)).collect()
-    }
+/// Every column's name, in order (a recording's header).
+pub fn names(c: &Columns) -> Vec<String> {
+    (0..c.count).map(|i| name(c, i)).collect()
+}
 
-    fn name(&self, i: usize) -> String {
-        if i == self.t {
-            return "t".into();
-        }
-        if let Some(k) = self.wheels.iter().position(|&w| w == i) {
-            return format!("{}{}", if self.kind == Wheels::Speeds { "w" } else { "c" }, k + 1);
-        }
-        if Some(i) == self.gyro {
-            return "gyro".into();
-        }
-        if Some(i) == self.pose_t {
-            return "pose_t".into();
-        }
-        if let Some(p) = self.pose {
-            for (k, n) in ["x", "y", "theta"].iter().enumerate() {
-                if p[k] == i {
-                    return (*n).into();
-                }
-            }
-        }
-        format!("#{}", i + 1)
-    }
-
-    fn is_pose(&self, i: usize) -> bool {
-        self.pose.is_some_and(|p| p.contains(&i)) || Some(i) == self.pose_t
-    }
+fn name(c: &Columns, i: usize) -> String {
+    c.column(i).map_or_else(|| format!("#{}", i + 1), |col| col.to_string())
 }
 
 /// Wheel speeds beyond this are refused as corrupted by default, rad/s (80 m/s at an 8 cm wheel).
@@ -308,7 +245,7 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
 
     /// A line's values by column, without the time check (the recording's row).
     pub fn parse_values(&self, line: &str) -> Result<(f64, Vec<f64>), LineError> {
-        let fields: Vec<&str> = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
+        let fields: Vec<&str> = fields(line).collect();
         if fields.len() != self.columns.count {
             return Err(LineError::Count { got: fields.len(), want: self.columns.count });
         }
@@ -318,7 +255,7 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
 
     /// Reads one line; the measurements or why not. Does not change the bridge.
     pub fn parse(&self, line: &str) -> Result<(f64, Vec<f64>), LineError> {
-        let fields: Vec<&str> = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).collect();
+        let fields: Vec<&str> = fields(line).collect();
         if fields.len() != self.columns.count {
             return Err(LineError::Count { got: fields.len(), want: self.columns.count });
         }
@@ -328,10 +265,14 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
             let x = if pose && (*f == "-" || f.eq_ignore_ascii_case("nan")) {
                 f64::NAN
             } else {
-                f.parse::<f64>().map_err(|_| LineError::NotANumber { column: i + 1, name: self.columns.name(i), text: (*f).to_string() })?
+                f.parse::<f64>().map_err(|_| LineError::NotANumber {
+                    column: i + 1,
+                    name: name(&self.columns, i),
+                    text: (*f).to_string(),
+                })?
             };
             if !(x.is_finite() || pose && x.is_nan()) {
-                return Err(LineError::NotFinite { column: i + 1, name: self.columns.name(i), value: x });
+                return Err(LineError::NotFinite { column: i + 1, name: name(&self.columns, i), value: x });
             }
             v.push(x);
         }
@@ -342,9 +283,10 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
     pub fn line(&mut self, line: &str) -> Result<Answer<N>, LineError> {
         let (t, v) = self.parse(line)?;
         let c = &self.columns;
-        let wheels = match c.kind {
-            Wheels::Speeds => OnboardWheels::Speeds(SVector::from_fn(|i, _| v[c.wheels[i]])),
-            Wheels::Counts => OnboardWheels::Counts(core::array::from_fn(|i| v[c.wheels[i]] as i64)),
+        let wheels = if c.counts {
+            OnboardWheels::Counts(core::array::from_fn(|i| v[c.wheels()[i]] as i64))
+        } else {
+            OnboardWheels::Speeds(SVector::from_fn(|i, _| v[c.wheels()[i]]))
         };
         let mut pose = None;
         if let Some([ix, iy, ith]) = c.pose {
@@ -393,7 +335,7 @@ pub fn format_answer<const N: usize>(t: &str, u: &SVector<f64, N>) -> String {
 /// The time field of a measurement line as written (the first field, or the `t` column of
 /// `columns`), if it is a finite number; else `nan`.
 pub fn time_field<'a>(columns: &Columns, line: &'a str) -> &'a str {
-    let t = line.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).nth(columns.t);
+    let t = fields(line).nth(columns.t);
     match t {
         Some(f) if f.parse::<f64>().is_ok_and(f64::is_finite) => f,
         _ => "nan",
