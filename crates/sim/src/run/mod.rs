@@ -6,5 +6,5 @@ pub mod closed_loop;
 pub mod controller;
 pub mod preflight;
 pub mod runner;
-mod stability;
+pub(crate) mod stability;
 pub mod stepper;

@@ -3,21 +3,18 @@
 
 use std::time::Instant;
 
-use crate::plant::ModelPlant;
 use crate::plant::Plant;
-use crate::plant::slipping::SlipPlant;
 use crate::record::log::{Log, LogRecorder};
 use crate::record::measurements::MeasurementRecorder;
 use crate::record::summary::{GoalWatch, Summary, SummaryAccumulator};
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, simulate_with};
 use crate::run::controller::Controller;
 use crate::run::preflight::{Infeasible, PreflightReport, check_supply};
-use crate::run::stability::{check_step, model_time_constant_s};
 use crate::sensing::feedback::{Feedback, FeedbackInfo, Sensed, Truth};
 use crate::sensing::spec::FeedbackSpec;
 use crate::spec::controller::ControllerSpec;
 use crate::spec::error::ScenarioError;
-use crate::spec::plant::PlantSpec;
+use crate::spec::plant::{AnyPlant, PlantSpec, with_plant};
 use crate::spec::robot::RobotSpec;
 use crate::spec::scenario::{Scenario, SupplyCheck};
 use crate::spec::trajectory::TrajectorySpec;
@@ -135,11 +132,6 @@ impl SupplyCache {
     }
 }
 
-pub(crate) enum AnyPlant<const N: usize> {
-    Model(Box<ModelPlant<N>>),
-    Slip(Box<SlipPlant<N>>),
-}
-
 pub(crate) enum AnyFeedback<const N: usize> {
     Truth,
     Sensed(Box<Sensed<N>>),
@@ -203,19 +195,7 @@ pub(crate) fn build_feedback<const N: usize>(s: &Scenario) -> Result<AnyFeedback
 pub(crate) type Parts<const N: usize> = (AnyPlant<N>, Box<dyn Controller<N> + Send>);
 
 pub(crate) fn build<const N: usize>(s: &Scenario) -> Result<Parts<N>, ScenarioError> {
-    let plant = match &s.plant {
-        PlantSpec::Model { variant } => {
-            let model = s.robot.model::<N>(*variant)?;
-            let tau = model_time_constant_s(&model);
-            check_step(s, tau, tau)?;
-            AnyPlant::Model(Box::new(ModelPlant::new(model)))
-        }
-        PlantSpec::Slipping { slip, terrain } => {
-            let plant = SlipPlant::new(s.robot.params, s.robot.layout::<N>()?, *slip, terrain.clone())?;
-            check_step(s, plant.wheel_slip_time_constant_s(), plant.body_slip_time_constant_s())?;
-            AnyPlant::Slip(Box::new(plant))
-        }
-    };
+    let plant = s.plant.build::<N>(&s.robot, &s.timing)?;
     let mut controller = s.controller.build::<N>(&s.robot)?;
     if let TrajectorySpec::Planned(p) = &s.trajectory
         && p.online.as_ref().is_some_and(|o| o.moving.is_none_or(|m| m.replan))
@@ -309,22 +289,6 @@ impl<const N: usize> Observer<N> for SpeedGuard {
     }
 }
 
-/// Runs `$body` with the concrete plant of a scenario bound to `$p`.
-macro_rules! with_plant {
-    ($plant:expr, |$p:ident| $body:expr) => {
-        match $plant {
-            AnyPlant::Model($p) => {
-                let $p = &**$p;
-                $body
-            }
-            AnyPlant::Slip($p) => {
-                let $p = &**$p;
-                $body
-            }
-        }
-    };
-}
-
 fn initial<const N: usize, P: Plant<N>>(plant: &P, s: &Scenario) -> P::State {
     plant.initial_state(s.initial_pose_world, s.initial_twist_body)
 }
@@ -359,7 +323,7 @@ pub(super) fn run_n<const N: usize>(s: &Scenario, mut options: RunOptions<'_>) -
     };
     let limit = controller.voltage_limit_v();
     let progress = Progress { report: &mut options.progress, cancel: options.cancel, every: 1000, count: 0, duration_s: s.duration_s };
-    let wheels = matches!(plant, AnyPlant::Slip(_));
+    let wheels = plant.reports_wheels();
     let mut feedback = build_feedback::<N>(s)?;
     let estimates = !feedback.is_truth();
     let c = &mut *controller;

@@ -3,7 +3,6 @@
 
 use crate::run::closed_loop::ControlTiming;
 use crate::spec::error::ScenarioError;
-use crate::spec::scenario::Scenario;
 
 /// Refuses fixed explicit steps that are unstable on the plant's fastest mode. RK4 is stable
 /// for h|λ| ≤ 2.785 on the negative real axis, explicit Euler for h|λ| ≤ 2. `rk4_tau_s`: the
@@ -11,8 +10,8 @@ use crate::spec::scenario::Scenario;
 /// `euler_tau_s`: the fastest one semi-implicit Euler takes explicitly (the slipping plant's
 /// body against the traction, the model plant's G⁻¹E). Rosenbrock and the adaptive
 /// integrators need no check.
-pub(crate) fn check_step(s: &Scenario, rk4_tau_s: f64, euler_tau_s: f64) -> Result<(), ScenarioError> {
-    let ControlTiming::Sampled { period_s, substeps, integrator } = s.timing else { return Ok(()) };
+pub(crate) fn check_step(timing: &ControlTiming, rk4_tau_s: f64, euler_tau_s: f64) -> Result<(), ScenarioError> {
+    let ControlTiming::Sampled { period_s, substeps, integrator } = *timing else { return Ok(()) };
     let (name, limit, tau_s) = match integrator {
         crate::Integrator::Rk4 => ("rk4", 2.785, rk4_tau_s),
         crate::Integrator::SemiImplicitEuler => ("semi-implicit-euler", 2.0, euler_tau_s),

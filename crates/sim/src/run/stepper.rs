@@ -20,10 +20,11 @@ use crate::plant::Plant;
 use crate::record::summary::{Summary, SummaryAccumulator};
 use crate::run::closed_loop::{ControlTiming, Observer, Sample, SimError, hold_period, unphysical};
 use crate::run::controller::Controller;
-use crate::run::runner::{AnyFeedback, AnyPlant, SpeedGuard, build, build_feedback};
+use crate::run::runner::{AnyFeedback, SpeedGuard, build, build_feedback};
 use crate::sensing::feedback::Feedback;
 use crate::sensing::feedback::FeedbackInfo;
 use crate::spec::error::ScenarioError;
+use crate::spec::plant::with_plant;
 use crate::spec::scenario::Scenario;
 use crate::spec::trajectory::TrajectorySpec;
 
@@ -331,10 +332,7 @@ fn stepper_n<const N: usize>(s: &Scenario) -> Result<Stepper, StepError> {
         }
         let timing = (integrator, substeps, period_s);
         let feedback = build_feedback::<N>(s)?;
-        let inner = match plant {
-            AnyPlant::Model(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard, feedback),
-            AnyPlant::Slip(p) => boxed::<N, _>(*p, s, timing, steps, limit_v, guard, feedback),
-        };
+        let inner = with_plant!(plant, |p| boxed::<N, _>(p, s, timing, steps, limit_v, guard, feedback));
         Ok(Stepper { inner, wheels: N, period_s, voltage_limit_v: limit_v, initial })
     }
 }

@@ -1,18 +1,21 @@
-//! A scenario's plant: its spec ([`PlantSpec`]) and the `[plant]` table a file writes it as
+//! A scenario's plant: its spec ([`PlantSpec`]), the `[plant]` table a file writes it as
 //! (which plant stands in for the robot and how it is integrated between the controller's
-//! samples), with the defaults chosen on evidence (docs/INTEGRATORS.md) and every rule about
-//! them.
+//! samples, with the defaults chosen on evidence, docs/INTEGRATORS.md, and every rule about
+//! them), and the plant built from it for `N` wheels with its type erased (`AnyPlant`,
+//! `with_plant!`): with a plant's own file in `plant/`, the one place a new plant is named.
 
 use omnitrack_core::ModelVariant;
 use omnitrack_core::error::{Domain, check};
 use serde::Deserialize;
 
 use crate::integrate::Integrator;
-use crate::plant::slipping::SlipParams;
+use crate::plant::ModelPlant;
+use crate::plant::slipping::{SlipParams, SlipPlant};
 use crate::plant::terrain::Terrain;
 use crate::run::closed_loop::ControlTiming;
+use crate::run::stability::{check_step, model_time_constant_s};
 use crate::spec::controller::{ControllerTable, TimingName};
-use crate::spec::error::SpecError;
+use crate::spec::error::{ScenarioError, SpecError};
 use crate::spec::robot::RobotSpec;
 
 /// The simulated robot of a scenario.
@@ -41,6 +44,73 @@ impl PlantSpec {
         }
     }
 }
+
+impl PlantSpec {
+    /// The plant for `robot` with `N` wheels, its type erased to an [`AnyPlant`]; refused
+    /// when `timing`'s fixed step is unstable on it.
+    pub(crate) fn build<const N: usize>(&self, robot: &RobotSpec, timing: &ControlTiming) -> Result<AnyPlant<N>, ScenarioError> {
+        Ok(match self {
+            PlantSpec::Model { variant } => {
+                let model = robot.model::<N>(*variant)?;
+                let tau = model_time_constant_s(&model);
+                check_step(timing, tau, tau)?;
+                AnyPlant::Model(Box::new(ModelPlant::new(model)))
+            }
+            PlantSpec::Slipping { slip, terrain } => {
+                let plant = SlipPlant::new(robot.params, robot.layout::<N>()?, *slip, terrain.clone())?;
+                check_step(timing, plant.wheel_slip_time_constant_s(), plant.body_slip_time_constant_s())?;
+                AnyPlant::Slip(Box::new(plant))
+            }
+        })
+    }
+}
+
+/// A scenario's plant for `N` wheels, one of the plants: built by [`PlantSpec::build`], run
+/// through [`with_plant!`], so the loop is compiled for each plant's own type. With the
+/// plant's own file, this module is where a new plant is named.
+pub(crate) enum AnyPlant<const N: usize> {
+    /// The model plant.
+    Model(Box<ModelPlant<N>>),
+    /// The slipping plant.
+    Slip(Box<SlipPlant<N>>),
+}
+
+impl<const N: usize> AnyPlant<N> {
+    /// Whether it reports each wheel's slip, loads and current (the log's wheel columns).
+    pub(crate) fn reports_wheels(&self) -> bool {
+        matches!(self, AnyPlant::Slip(_))
+    }
+}
+
+/// `$body` with the concrete plant of an [`AnyPlant`] bound to `$p`: `with_plant!(&plant, |p| …)`
+/// lends it (`&P`), `with_plant!(plant, |p| …)` gives it (`P`).
+macro_rules! with_plant {
+    (&$plant:expr, |$p:ident| $body:expr) => {
+        match &$plant {
+            $crate::spec::plant::AnyPlant::Model($p) => {
+                let $p = &**$p;
+                $body
+            }
+            $crate::spec::plant::AnyPlant::Slip($p) => {
+                let $p = &**$p;
+                $body
+            }
+        }
+    };
+    ($plant:expr, |$p:ident| $body:expr) => {
+        match $plant {
+            $crate::spec::plant::AnyPlant::Model($p) => {
+                let $p = *$p;
+                $body
+            }
+            $crate::spec::plant::AnyPlant::Slip($p) => {
+                let $p = *$p;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_plant;
 
 /// Which plant.
 #[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
