@@ -5,6 +5,7 @@
 use divan::{Bencher, black_box};
 use nalgebra::Vector3;
 use omnitrack_bench::tigers;
+use omnitrack_core::Contact;
 use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
 use omnitrack_core::plan::point_to_point::State;
 use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, PointToPoint, Timed};
@@ -63,8 +64,7 @@ fn set() -> FeasibleSet<f64, 4> {
     let p = RobotParams::paper();
     let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-    let limits =
-        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+    let limits = MotionLimits { voltage_limit_v: 24.0, contact: Contact::paper_floor(), margin: 0.15 };
     FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
 }
 

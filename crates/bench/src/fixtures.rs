@@ -8,16 +8,8 @@ use omnitrack_core::{ModelVariant, RobotParams, VoltageLimit, WheelLayout};
 /// without its online μ estimate.
 pub fn slip_aware<T: omnitrack_core::Real>(estimate_mu: bool) -> omnitrack_core::SlipAware<T, 4> {
     let lay = WheelLayout::symmetric(T::lit(0.2125), T::lit(core::f64::consts::FRAC_PI_4)).unwrap();
-    let traction = omnitrack_core::TractionModel {
-        floor_mu: T::lit(1.5),
-        cog_height_m: T::lit(0.12),
-        gravity_m_s2: T::lit(9.81),
-        roller_grip_ratio: T::one(),
-        slip_threshold_m_s: T::lit(0.05),
-        slip_speed_m_s: T::lit(0.05),
-        slip_law: omnitrack_core::SlipLaw::Tanh,
-        estimate_mu,
-    };
+    let traction =
+        omnitrack_core::TractionModel { contact: omnitrack_core::Contact::paper_floor(), slip_threshold_m_s: T::lit(0.05), estimate_mu };
     omnitrack_core::SlipAware::new(
         &RobotParams::paper(),
         &lay,

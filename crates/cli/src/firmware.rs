@@ -99,17 +99,21 @@ fn law_source(s: &Scenario) -> Result<String> {
         ControlLaw::SlipAware { variant, gains, traction, .. } => {
             let traction = match traction {
                 None => "None".to_string(),
-                Some(t) => format!(
-                    "Some(TractionModel {{ floor_mu: {}, cog_height_m: {}, gravity_m_s2: {}, roller_grip_ratio: {}, slip_threshold_m_s: {}, slip_speed_m_s: {}, slip_law: SlipLaw::{:?}, estimate_mu: {} }})",
-                    lit(t.floor_mu),
-                    lit(t.cog_height_m),
-                    lit(t.gravity_m_s2),
-                    lit(t.roller_grip_ratio),
-                    lit(t.slip_threshold_m_s),
-                    lit(t.slip_speed_m_s),
-                    t.slip_law,
-                    t.estimate_mu
-                ),
+                Some(t) => {
+                    let c = &t.contact;
+                    format!(
+                        "Some(TractionModel {{ contact: Contact {{ floor_mu: {}, slip_law: SlipLaw::{:?}, slip_speed_m_s: {}, cog_height_m: {}, load_transfer_time_constant_s: {}, roller_grip_ratio: {}, gravity_m_s2: {} }}, slip_threshold_m_s: {}, estimate_mu: {} }})",
+                        lit(c.floor_mu),
+                        c.slip_law,
+                        lit(c.slip_speed_m_s),
+                        lit(c.cog_height_m),
+                        lit(c.load_transfer_time_constant_s),
+                        lit(c.roller_grip_ratio),
+                        lit(c.gravity_m_s2),
+                        lit(t.slip_threshold_m_s),
+                        t.estimate_mu
+                    )
+                }
             };
             format!(
                 "Law::SlipAware {{\n        variant: ModelVariant::{variant:?},\n        kp: {},\n        kv: {},\n        ki: {},\n        observer_bandwidth_rad_s: {},\n        damping_memory_s: {},\n        traction: {traction},\n    }}",
@@ -201,7 +205,7 @@ pub fn scenarios_source(scenarios: &[(Scenario, BridgeFile)], command: &str) -> 
     let _ = writeln!(o, "// every number as the scenario files give it, to the last bit");
     let _ = writeln!(o, "#![allow(clippy::approx_constant, clippy::excessive_precision)]");
     let _ = writeln!(o);
-    let _ = writeln!(o, "use omnitrack_core::{{ModelVariant, SaturationPolicy, SlipLaw, TractionModel}};");
+    let _ = writeln!(o, "use omnitrack_core::{{Contact, ModelVariant, SaturationPolicy, SlipLaw, TractionModel}};");
     let _ = writeln!(o);
     let _ = writeln!(o, "#[allow(unused_imports)]");
     let _ = writeln!(o, "use crate::config::{{Config, Ekf, Law, Path, Robot}};");

@@ -291,7 +291,7 @@ pub fn write(path: &Path, s: &Scenario, result: &RunResult) -> Result<Written> {
 /// patches and obstacles, the reference path over the whole run.
 fn world_entities(s: &Scenario, x: &[f64], y: &[f64]) -> Vec<Value> {
     let floor_mu = match &s.plant {
-        PlantSpec::Slipping { slip, .. } => Some(slip.floor_mu),
+        PlantSpec::Slipping { slip, .. } => Some(slip.contact.floor_mu),
         _ => None,
     };
     // the world: floor, patches, obstacles, the reference path over the whole run

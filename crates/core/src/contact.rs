@@ -7,6 +7,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector2, Vector3};
 
 use crate::drive::Drive;
+use crate::error::{Domain, ParamError, check};
 use crate::geometry::WheelLayout;
 use crate::params::RobotParams;
 use crate::real::Real;
@@ -47,6 +48,81 @@ impl SlipLaw {
         match self {
             SlipLaw::Tanh => y.atanh(),
             SlipLaw::Algebraic => y / (T::one() - y * y).root(),
+        }
+    }
+}
+
+/// The floor and the wheels' contact with it, one type for all that need it: the slipping
+/// plant simulates it (within `omnitrack_sim::SlipParams`), the slip-aware controller believes
+/// it ([`crate::TractionModel`]), the planner plans within it ([`crate::MotionLimits`]). Each
+/// contains it; none copies its numbers, and [`Contact::fields`] is the one table of their ranges.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact<T: Real> {
+    /// The floor's friction coefficient μ, [1e-3, 10].
+    pub floor_mu: T,
+    /// The traction law's shape.
+    pub slip_law: SlipLaw,
+    /// The traction law's slip speed v_s, m/s, [1e-6, 10]: the traction reaches tanh(1) = 76 %
+    /// of μN at this slip.
+    pub slip_speed_m_s: T,
+    /// Height of the centre of gravity above the floor, m, [0, 10]: the load transfer.
+    pub cog_height_m: T,
+    /// Lag of the load transfer behind the acceleration, s, [1e-5, 1].
+    pub load_transfer_time_constant_s: T,
+    /// Ratio of the friction ellipse's roller-direction axis to its hub-direction axis, [1e-3, 10].
+    pub roller_grip_ratio: T,
+    /// Gravity, m/s², [1e-3, 100].
+    pub gravity_m_s2: T,
+}
+
+impl<T: Real> Contact<T> {
+    /// The values of `configs/robots/paper.toml`'s `[contact]` table (the paper has none): μ 1.5,
+    /// v_s 5 cm/s (tanh), the centre of gravity 12 cm up, a 20 ms load-transfer lag, a round
+    /// ellipse, g 9.81 m/s².
+    pub fn paper_floor() -> Self {
+        Contact {
+            floor_mu: T::lit(1.5),
+            slip_law: SlipLaw::Tanh,
+            slip_speed_m_s: T::lit(0.05),
+            cog_height_m: T::lit(0.12),
+            load_transfer_time_constant_s: T::lit(0.02),
+            roller_grip_ratio: T::one(),
+            gravity_m_s2: T::lit(9.81),
+        }
+    }
+
+    /// Every number with its unit and allowed range (in `f64`).
+    pub fn fields(&self) -> [(&'static str, f64, &'static str, Domain); 6] {
+        use Domain::Closed;
+        [
+            ("floor_mu", self.floor_mu.as_f64(), "", Closed { min: 1e-3, max: 10.0 }),
+            ("slip_speed_m_s", self.slip_speed_m_s.as_f64(), "m/s", Closed { min: 1e-6, max: 10.0 }),
+            ("cog_height_m", self.cog_height_m.as_f64(), "m", Closed { min: 0.0, max: 10.0 }),
+            ("load_transfer_time_constant_s", self.load_transfer_time_constant_s.as_f64(), "s", Closed { min: 1e-5, max: 1.0 }),
+            ("roller_grip_ratio", self.roller_grip_ratio.as_f64(), "", Closed { min: 1e-3, max: 10.0 }),
+            ("gravity_m_s2", self.gravity_m_s2.as_f64(), "m/s^2", Closed { min: 1e-3, max: 100.0 }),
+        ]
+    }
+
+    /// Checks every field against its range ([`Contact::fields`]).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (field, value, unit, domain) in self.fields() {
+            check(field, value, unit, domain)?;
+        }
+        Ok(())
+    }
+
+    /// The same contact in another float type (the firmware's `f32`).
+    pub fn cast<U: Real>(&self) -> Contact<U> {
+        let c = |x: T| U::lit(x.as_f64());
+        Contact {
+            floor_mu: c(self.floor_mu),
+            slip_law: self.slip_law,
+            slip_speed_m_s: c(self.slip_speed_m_s),
+            cog_height_m: c(self.cog_height_m),
+            load_transfer_time_constant_s: c(self.load_transfer_time_constant_s),
+            roller_grip_ratio: c(self.roller_grip_ratio),
+            gravity_m_s2: c(self.gravity_m_s2),
         }
     }
 }

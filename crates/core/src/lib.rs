@@ -69,7 +69,7 @@ pub mod trajectory;
 pub mod twist;
 
 pub use allocation::{SaturationPolicy, VoltageLimit};
-pub use contact::{FrictionEllipse, LoadSplit, SlipCompensation, SlipLaw};
+pub use contact::{Contact, FrictionEllipse, LoadSplit, SlipCompensation, SlipLaw};
 pub use ctlc::{Command, Ctlc, CtlcGains, FeedforwardForm};
 pub use drive::Drive;
 pub use error::{Domain, ParamError};

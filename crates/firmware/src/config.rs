@@ -263,13 +263,8 @@ impl Config {
                     damping_memory_s: T::lit(damping_memory_s),
                 };
                 let traction = traction.map(|t| TractionModel {
-                    floor_mu: T::lit(t.floor_mu),
-                    cog_height_m: T::lit(t.cog_height_m),
-                    gravity_m_s2: T::lit(t.gravity_m_s2),
-                    roller_grip_ratio: T::lit(t.roller_grip_ratio),
+                    contact: t.contact.cast(),
                     slip_threshold_m_s: T::lit(t.slip_threshold_m_s),
-                    slip_speed_m_s: T::lit(t.slip_speed_m_s),
-                    slip_law: t.slip_law,
                     estimate_mu: t.estimate_mu,
                 });
                 AnyLaw::SlipAware(

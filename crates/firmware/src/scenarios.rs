@@ -2,7 +2,7 @@
 // every number as the scenario files give it, to the last bit
 #![allow(clippy::approx_constant, clippy::excessive_precision)]
 
-use omnitrack_core::{ModelVariant, SaturationPolicy, SlipLaw, TractionModel};
+use omnitrack_core::{Contact, ModelVariant, SaturationPolicy, SlipLaw, TractionModel};
 
 #[allow(unused_imports)]
 use crate::config::{Config, Ekf, Law, Path, Robot};
@@ -32,7 +32,7 @@ pub const FIG5_SLIP_AWARE: Config = Config {
         ki: [0.0, 0.0, 0.0],
         observer_bandwidth_rad_s: 60.0,
         damping_memory_s: 2.0,
-        traction: Some(TractionModel { floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, slip_threshold_m_s: 0.05, slip_speed_m_s: 0.05, slip_law: SlipLaw::Tanh, estimate_mu: false }),
+        traction: Some(TractionModel { contact: Contact { floor_mu: 1.5, slip_law: SlipLaw::Tanh, slip_speed_m_s: 0.05, cog_height_m: 0.12, load_transfer_time_constant_s: 0.02, roller_grip_ratio: 1.0, gravity_m_s2: 9.81 }, slip_threshold_m_s: 0.05, estimate_mu: false }),
     },
     voltage_limit_v: 24.0,
     saturation: SaturationPolicy::Clip,
@@ -80,7 +80,7 @@ pub const FIG7_SLIP_AWARE_FUSED: Config = Config {
         ki: [0.0, 0.0, 0.0],
         observer_bandwidth_rad_s: 60.0,
         damping_memory_s: 2.0,
-        traction: Some(TractionModel { floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, slip_threshold_m_s: 0.05, slip_speed_m_s: 0.05, slip_law: SlipLaw::Tanh, estimate_mu: false }),
+        traction: Some(TractionModel { contact: Contact { floor_mu: 1.5, slip_law: SlipLaw::Tanh, slip_speed_m_s: 0.05, cog_height_m: 0.12, load_transfer_time_constant_s: 0.02, roller_grip_ratio: 1.0, gravity_m_s2: 9.81 }, slip_threshold_m_s: 0.05, estimate_mu: false }),
     },
     voltage_limit_v: 36.0,
     saturation: SaturationPolicy::Scale,

@@ -173,7 +173,7 @@ pub const ROBOT_KEYS: &[RobotKey] = &[
         field: "floor_mu",
         si_per_unit: 1.0,
         unit: "",
-        meaning: "floor friction coefficient (slipping plant and slip-aware controller; the whole `[contact]` table is optional)",
+        meaning: "floor friction coefficient (slipping plant, slip-aware controller and planner; the whole `[contact]` table is optional)",
     },
     RobotKey {
         key: "contact.slip_speed_m_s",

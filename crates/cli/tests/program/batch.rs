@@ -64,7 +64,7 @@ fn bad_overrides_are_refused_with_the_key_and_its_range() {
     let e = err(&f, &[Override::number("initial.pose", 1.0)]);
     assert!(e.contains("initial.pose") || e.contains("pose"), "{e}");
     let e = err(&f, &[Override::number("contact.floor_mu", 50.0)]);
-    assert!(e.contains("contact.floor_mu = 50: must be a finite number in [0, 10]"), "{e}");
+    assert!(e.contains("contact.floor_mu = 50: must be a finite number in [0.001, 10]"), "{e}");
 }
 
 #[test]

@@ -177,12 +177,11 @@ fn the_firmwares_cost_per_period_is_within_its_budget() {
     // of the same move (docs/BENCHMARKS.md has the instruction counts)
     use omnitrack_core::plan::point_to_point::State;
     use omnitrack_core::plan::{FeasibleSet, MotionLimits, PointToPoint};
-    use omnitrack_core::{Drive, DynamicModel, ModelVariant, RobotParams, WheelLayout};
+    use omnitrack_core::{Contact, Drive, DynamicModel, ModelVariant, RobotParams, WheelLayout};
     let p = RobotParams::paper();
     let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-    let limits =
-        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+    let limits = MotionLimits { voltage_limit_v: 24.0, contact: Contact::paper_floor(), margin: 0.15 };
     let set = FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap();
     let goal = State::at_rest(omnitrack_core::nalgebra::Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2));
     let moving = State { pose: omnitrack_core::nalgebra::Vector3::zeros(), twist: omnitrack_core::nalgebra::Vector3::new(0.3, -0.4, 0.0) };

@@ -51,7 +51,7 @@ fn nan_is_a_clear_error() {
 
 #[test]
 fn bad_contact_parameters_are_clear_errors() {
-    bad_robot("contact-mu", "floor_mu = 1.5", "floor_mu = -1.5", "contact.floor_mu = -1.5: must be a finite number in [0, 10]");
+    bad_robot("contact-mu", "floor_mu = 1.5", "floor_mu = -1.5", "contact.floor_mu = -1.5: must be a finite number in [0.001, 10]");
     bad_robot("contact-vs", "slip_speed_m_s = 0.05", "slip_speed_m_s = 0.0", "contact.slip_speed_m_s = 0");
     bad_robot("contact-law", "slip_law = \"tanh\"", "slip_law = \"pacejka\"", "contact.slip_law: unknown variant `pacejka`");
 }

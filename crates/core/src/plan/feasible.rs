@@ -21,7 +21,7 @@
 
 use nalgebra::{SVector, Vector2, Vector3};
 
-use crate::contact::{FrictionEllipse, LoadSplit};
+use crate::contact::{Contact, FrictionEllipse, LoadSplit};
 use crate::drive::Drive;
 use crate::error::{Domain, ParamError, check};
 use crate::geometry::WheelLayout;
@@ -33,14 +33,8 @@ use crate::real::Real;
 pub struct MotionLimits<T: Real> {
     /// The supply's voltage limit, V, (0, 1e4].
     pub voltage_limit_v: T,
-    /// The floor's friction coefficient μ, (0, 10].
-    pub floor_mu: T,
-    /// Height of the centre of gravity, m, [0, 10].
-    pub cog_height_m: T,
-    /// Gravity, m/s², (0, 100].
-    pub gravity_m_s2: T,
-    /// Friction ellipse: roller axis over hub axis, (0, 10].
-    pub roller_grip_ratio: T,
+    /// The floor and contact planned within (μ, the load transfer, the friction ellipse).
+    pub contact: Contact<T>,
     /// Fraction of both limits kept back for feedback, [0, 0.9].
     pub margin: T,
 }
@@ -49,10 +43,7 @@ impl<T: Real> MotionLimits<T> {
     /// Every field in its range.
     pub fn validate(&self) -> Result<(), ParamError> {
         check("voltage_limit_v", self.voltage_limit_v.as_f64(), "V", Domain::Closed { min: 1e-6, max: 1e4 })?;
-        check("floor_mu", self.floor_mu.as_f64(), "", Domain::Closed { min: 1e-6, max: 10.0 })?;
-        check("cog_height_m", self.cog_height_m.as_f64(), "m", Domain::Closed { min: 0.0, max: 10.0 })?;
-        check("gravity_m_s2", self.gravity_m_s2.as_f64(), "m/s^2", Domain::Closed { min: 1e-3, max: 100.0 })?;
-        check("roller_grip_ratio", self.roller_grip_ratio.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
+        self.contact.validate()?;
         check("margin", self.margin.as_f64(), "", Domain::Closed { min: 0.0, max: 0.9 })?;
         Ok(())
     }
@@ -148,13 +139,13 @@ impl<T: Real, const N: usize> FeasibleSet<T, N> {
         // the centre of gravity's acceleration in the body frame: V̇ + ω × V
         let w = twist_body.z;
         let a_cog = Vector2::new(accel_body.x - w * twist_body.y, accel_body.y + w * twist_body.x);
-        let loads = self.loads.loads(self.model.mass(), l.gravity_m_s2, l.cog_height_m, &a_cog);
+        let loads = self.loads.loads(self.model.mass(), l.contact.gravity_m_s2, l.contact.cog_height_m, &a_cog);
         let mut traction_use = T::zero();
         for i in 0..N {
-            let grip = l.floor_mu * loads[i];
+            let grip = l.contact.floor_mu * loads[i];
             let (f, fa) = (hub[i], roller[i]);
             let used = if grip > T::zero() {
-                FrictionEllipse::new(grip, l.roller_grip_ratio).use_squared(f, fa).sqrt()
+                FrictionEllipse::new(grip, l.contact.roller_grip_ratio).use_squared(f, fa).sqrt()
             } else if f == T::zero() && fa == T::zero() {
                 T::zero()
             } else {
@@ -176,8 +167,7 @@ mod tests {
         let p = RobotParams::paper();
         let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
         let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-        let limits =
-            MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin };
+        let limits = MotionLimits { voltage_limit_v: 24.0, contact: Contact::paper_floor(), margin };
         FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
     }
 
@@ -241,7 +231,7 @@ mod tests {
         let want = mu * m * g / 4.0 / (m / (4.0 * core::f64::consts::FRAC_1_SQRT_2) + mu * m * h * x / (4.0 * x * x));
         assert!((lo - want).abs() < 1e-9, "grip-limited acceleration {lo} against {want} (μ g = {})", mu * g);
         let mut flat = set(0.0);
-        flat.limits.cog_height_m = 0.0;
+        flat.limits.contact.cog_height_m = 0.0;
         assert!(flat.check(&Vector3::zeros(), &Vector3::new(lo, 0.0, 0.0)).traction_use < 1.0 - 1e-6, "no load transfer: more grip");
     }
 }

@@ -70,10 +70,10 @@ impl<T: Real, const N: usize> FeasibleSet<T, N> {
         let fc = SVector::<T, N>::from_fn(|i, _| dr.hub_force(uc[i], j1[i], T::zero()));
         let l = &self.limits;
         let usable = (T::one() - l.margin) * (T::one() - T::lit(GRID_SLACK));
-        let rc = SVector::<T, N>::from_fn(|i, _| dr.roller_force(r1[i]) / l.roller_grip_ratio);
+        let rc = SVector::<T, N>::from_fn(|i, _| dr.roller_force(r1[i]) / l.contact.roller_grip_ratio);
         // the centre of gravity's acceleration is Rᵀ q̈: d1 per s̈, d2 per ṡ²
-        let grip = usable * l.floor_mu;
-        let loads = |a: Vector2<T>| self.loads.loads_standing(m.mass(), l.gravity_m_s2, l.cog_height_m, &a) * grip;
+        let grip = usable * l.contact.floor_mu;
+        let loads = |a: Vector2<T>| self.loads.loads_standing(m.mass(), l.contact.gravity_m_s2, l.contact.cog_height_m, &a) * grip;
         let n0 = loads(Vector2::zeros());
         let (na, nb) = (loads(d1) - n0, loads(d2) - n0);
         let zero = T::zero();

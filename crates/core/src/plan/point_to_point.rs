@@ -558,7 +558,7 @@ mod tests {
         // at once along an axis of the symmetric robot)
         let mut s = set(10.0);
         s.limits.margin = 0.0;
-        s.limits.cog_height_m = 0.0;
+        s.limits.contact.cog_height_m = 0.0;
         let m = s.model();
         // along x: G₀₀ v̇ + E₀₀ v = (H' U)ₓ with |uᵢ| ≤ U and the allocation's x column
         let (g, e) = (m.g()[(0, 0)], m.e()[(0, 0)]);

@@ -1,4 +1,5 @@
 use super::*;
+use crate::contact::Contact;
 use crate::drive::Drive;
 use crate::geometry::WheelLayout;
 use crate::model::{DynamicModel, ModelVariant};
@@ -12,8 +13,8 @@ pub(crate) fn paper_set(mu: f64, margin: f64, roller: f64) -> FeasibleSet<f64, 4
     let p = RobotParams::paper();
     let layout = WheelLayout::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-    let limits =
-        MotionLimits { voltage_limit_v: 24.0, floor_mu: mu, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: roller, margin };
+    let contact = Contact { floor_mu: mu, roller_grip_ratio: roller, ..Contact::paper_floor() };
+    let limits = MotionLimits { voltage_limit_v: 24.0, contact, margin };
     FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
 }
 

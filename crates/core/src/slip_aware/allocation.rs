@@ -74,14 +74,14 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         };
         let roller = self.h_f * v;
         let mu = self.state.mu;
-        let floor = T::lit(1e-3) * self.model.mass() * tr.gravity_m_s2;
+        let floor = T::lit(1e-3) * self.model.mass() * tr.contact.gravity_m_s2;
         // each wheel's load (with the transfer of the acceleration scaled by k) and the grip
         // its hub direction has left beside the rollers' share of the friction ellipse
         // (loads, the grip each wheel has left, that grip weighted by the wheel's share)
         let grip = |k: T| -> ([T; N], [T; N], [T; N]) {
-            let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &(a_cog * k));
+            let loads = self.split.loads(self.model.mass(), tr.contact.gravity_m_s2, tr.contact.cog_height_m, &(a_cog * k));
             let left: [T; N] = core::array::from_fn(|i| {
-                FrictionEllipse::new(mu * loads[i], tr.roller_grip_ratio).hub_room(self.drive.roller_force(roller[i])).max(floor)
+                FrictionEllipse::new(mu * loads[i], tr.contact.roller_grip_ratio).hub_room(self.drive.roller_force(roller[i])).max(floor)
             });
             let shared = core::array::from_fn(|i| (self.state.share[i] * left[i]).max(floor));
             (loads, left, shared)

@@ -74,17 +74,17 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let thr = tr.slip_threshold_m_s;
         let rims = self.j * v + slip;
         let roller = self.h_f * v;
-        let loads = self.split.loads(self.model.mass(), tr.gravity_m_s2, tr.cog_height_m, &self.state.accel_measured);
-        let least = T::lit(0.2) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
+        let loads = self.split.loads(self.model.mass(), tr.contact.gravity_m_s2, tr.contact.cog_height_m, &self.state.accel_measured);
+        let least = T::lit(0.2) * self.model.mass() * tr.contact.gravity_m_s2 / T::lit(N as f64);
         let (mut sum, mut count) = (zero, 0usize);
         if let Some(prev) = self.state.rim_speed {
             for i in 0..N {
-                let (sigma, _) = tr.slip_law.sigma_and_slope(slip[i].abs() / tr.slip_speed_m_s);
+                let (sigma, _) = tr.contact.slip_law.sigma_and_slope(slip[i].abs() / tr.contact.slip_speed_m_s);
                 if slip[i].abs() <= thr || loads[i] < least || sigma < T::lit(0.3) {
                     continue;
                 }
                 let f = self.drive.hub_force(self.state.u[i], rims[i], (rims[i] - prev[i]) / dt);
-                let mu_n = FrictionEllipse::grip_for(f, sigma, self.drive.roller_damping * roller[i], tr.roller_grip_ratio);
+                let mu_n = FrictionEllipse::grip_for(f, sigma, self.drive.roller_damping * roller[i], tr.contact.roller_grip_ratio);
                 sum += mu_n / loads[i];
                 count += 1;
             }
@@ -94,7 +94,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
             let sample = sum / T::lit(count as f64);
             mu + (dt / T::lit(0.1)).min(one) * (sample - mu)
         } else {
-            mu + (dt / T::lit(60.0)).min(one) * (tr.floor_mu - mu)
+            mu + (dt / T::lit(60.0)).min(one) * (tr.contact.floor_mu - mu)
         }
         .clamp(T::lit(0.02), T::lit(10.0));
         self.state.rim_speed = Some(rims);

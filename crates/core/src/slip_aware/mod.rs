@@ -185,7 +185,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         }
         let j = *layout.j();
         let hub_split = j * (j.transpose() * j).try_inverse().ok_or(SlipAwareError::CannotStand)?;
-        let mu = traction.map_or(T::one(), |t| t.floor_mu);
+        let mu = traction.map_or(T::one(), |t| t.contact.floor_mu);
         let state = SlipAwareState {
             started: false,
             momentum: Vector3::zeros(),
@@ -252,7 +252,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
 
     /// Forgets everything learned: the observer restarts at the next update.
     pub fn reset(&mut self) {
-        let mu = self.traction.map_or(T::one(), |t| t.floor_mu);
+        let mu = self.traction.map_or(T::one(), |t| t.contact.floor_mu);
         self.state.started = false;
         self.state.disturbance = Vector3::zeros();
         self.state.integral = Vector3::zeros();
@@ -386,7 +386,7 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let slipping_now = self.traction.is_some_and(|tr| median_slip > tr.slip_threshold_m_s);
         self.state.floor_slipping = slipping_now;
         // spinning together: the median slip past 2 v_s, where the traction law is saturated
-        let spinning = self.traction.is_some_and(|tr| median_slip > T::lit(2.0) * tr.slip_speed_m_s);
+        let spinning = self.traction.is_some_and(|tr| median_slip > T::lit(2.0) * tr.contact.slip_speed_m_s);
         self.state.spinning_for_s = if spinning { self.state.spinning_for_s + dt } else { zero };
 
         (slip, slipping_now)
@@ -436,8 +436,8 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         // most the smaller (with 10 % to spare for tipping), in the direction the law wants
         if let Some(tr) = self.traction {
             let n = a_cog.norm_squared().root();
-            let tip = if n > zero { self.split.lift_off_accel(tr.gravity_m_s2, tr.cog_height_m, &(a_cog / n)) } else { n };
-            let cap = (self.state.mu * tr.gravity_m_s2).min(T::lit(0.9) * tip);
+            let tip = if n > zero { self.split.lift_off_accel(tr.contact.gravity_m_s2, tr.contact.cog_height_m, &(a_cog / n)) } else { n };
+            let cap = (self.state.mu * tr.contact.gravity_m_s2).min(T::lit(0.9) * tip);
             if n > cap {
                 a_cog *= cap / n;
                 acc.x = a_cog.x + e5.x;
@@ -459,10 +459,10 @@ impl<T: Real, const N: usize> SlipAware<T, N> {
         let zero = T::zero();
         if let (Some(tr), true) = (self.traction, self.state.spinning_for_s > T::lit(0.05)) {
             let hub = self.j * v;
-            let s_max = T::lit(2.0) * tr.slip_speed_m_s;
+            let s_max = T::lit(2.0) * tr.contact.slip_speed_m_s;
             let c = self.drive.force_per_volt;
             let damp = self.drive.hub_total_damping();
-            let least = T::lit(0.1) * self.model.mass() * tr.gravity_m_s2 / T::lit(N as f64);
+            let least = T::lit(0.1) * self.model.mass() * tr.contact.gravity_m_s2 / T::lit(N as f64);
             for i in 0..N {
                 if slip[i].abs() <= s_max {
                     continue;

@@ -1,6 +1,6 @@
 //! The slip-aware controller's gains and what it believes of the floor.
 
-use crate::contact::SlipLaw;
+use crate::contact::Contact;
 use crate::error::{Domain, ParamError, check};
 use crate::real::Real;
 use nalgebra::Vector3;
@@ -57,20 +57,10 @@ impl<T: Real> SlipAwareGains<T> {
 /// What the controller believes about the floor and the contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TractionModel<T: Real> {
-    /// The floor's friction coefficient μ to start from, (0, 10]; estimated online after.
-    pub floor_mu: T,
-    /// Height of the centre of gravity, m, [0, 10].
-    pub cog_height_m: T,
-    /// Gravity, m/s², (0, 100].
-    pub gravity_m_s2: T,
-    /// Ratio of the friction ellipse's roller axis to its hub axis, (0, 10].
-    pub roller_grip_ratio: T,
+    /// The floor and contact it believes (its μ the start of the online estimate).
+    pub contact: Contact<T>,
     /// Rim speed minus hub speed beyond which a wheel counts as slipping, m/s, (0, 10].
     pub slip_threshold_m_s: T,
-    /// The traction law's slip speed v_s, m/s, (0, 10] (the robot's `[contact]` table).
-    pub slip_speed_m_s: T,
-    /// The traction law's shape.
-    pub slip_law: SlipLaw,
     /// Whether μ is estimated online.
     pub estimate_mu: bool,
 }
@@ -78,12 +68,8 @@ pub struct TractionModel<T: Real> {
 impl<T: Real> TractionModel<T> {
     /// Every field in its range.
     pub fn validate(&self) -> Result<(), ParamError> {
-        check("floor_mu", self.floor_mu.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
-        check("cog_height_m", self.cog_height_m.as_f64(), "m", Domain::Closed { min: 0.0, max: 10.0 })?;
-        check("gravity_m_s2", self.gravity_m_s2.as_f64(), "m/s^2", Domain::Closed { min: 1e-3, max: 100.0 })?;
-        check("roller_grip_ratio", self.roller_grip_ratio.as_f64(), "", Domain::Closed { min: 1e-3, max: 10.0 })?;
+        self.contact.validate()?;
         check("slip_threshold_m_s", self.slip_threshold_m_s.as_f64(), "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
-        check("slip_speed_m_s", self.slip_speed_m_s.as_f64(), "m/s", Domain::Closed { min: 1e-6, max: 10.0 })?;
         Ok(())
     }
 }

@@ -1,7 +1,7 @@
 use super::allocation::minimax;
 use super::*;
 use crate::allocation::SaturationPolicy;
-use crate::contact::SlipLaw;
+use crate::contact::Contact;
 use std::vec::Vec;
 
 fn layout() -> WheelLayout<f64, 4> {
@@ -9,16 +9,7 @@ fn layout() -> WheelLayout<f64, 4> {
 }
 
 fn traction() -> TractionModel<f64> {
-    TractionModel {
-        floor_mu: 1.5,
-        cog_height_m: 0.12,
-        gravity_m_s2: 9.81,
-        roller_grip_ratio: 1.0,
-        slip_threshold_m_s: 0.05,
-        slip_speed_m_s: 0.05,
-        slip_law: SlipLaw::Tanh,
-        estimate_mu: true,
-    }
+    TractionModel { contact: Contact::paper_floor(), slip_threshold_m_s: 0.05, estimate_mu: true }
 }
 
 fn controller(traction: Option<TractionModel<f64>>) -> SlipAware<f64, 4> {
@@ -95,7 +86,7 @@ fn the_allocation_gives_the_asked_force_and_balances_grip() {
 #[test]
 fn beyond_grip_the_acceleration_is_scaled_and_its_direction_kept() {
     let mut t = traction();
-    t.floor_mu = 0.2; // 1.96 m/s² of grip at most
+    t.contact.floor_mu = 0.2; // 1.96 m/s² of grip at most
     let mut c = controller(Some(t));
     let r = Reference { pose_world: Vector3::zeros(), velocity_world: Vector3::zeros(), accel_world: Vector3::new(3.0, 3.0, 0.0) };
     let est = Estimate { pose_world: Vector3::zeros(), twist_body: Vector3::zeros() };

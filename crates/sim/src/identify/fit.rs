@@ -398,11 +398,11 @@ pub(super) fn fit<const N: usize>(
     let p = &robot.params;
     let m_r = omnitrack_core::Drive::new(p).reflected_inertia * mass / p.mass;
     let st = Structure { j, h: layout.h(), hfhf: layout.h_f().transpose() * layout.h_f(), mass, m_r };
-    let gravity = robot.contact.map_or(9.81, |c| c.gravity_m_s2);
-    let law = robot.contact.map_or(SlipLaw::Tanh, |c| c.slip_law);
+    let gravity = robot.contact.map_or(9.81, |c| c.contact.gravity_m_s2);
+    let law = robot.contact.map_or(SlipLaw::Tanh, |c| c.contact.slip_law);
     let split = omnitrack_core::LoadSplit::new(&layout).ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;
     let loads = split.loads_standing(mass, gravity, 0.0, &nalgebra::Vector2::zeros());
-    let cog_height = robot.contact.map_or(0.0, |c| c.cog_height_m);
+    let cog_height = robot.contact.map_or(0.0, |c| c.contact.cog_height_m);
     let geometry = Geometry { j, pinv, radius: p.wheel_radius, split, mass, gravity, cog_height };
     let mut peak_v = Vector3::<f64>::zeros();
     let mut series = Vec::new();

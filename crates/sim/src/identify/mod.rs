@@ -378,7 +378,7 @@ fn traction_n<const N: usize>(logs: &[MeasurementLog], guess: &RobotSpec, phys: 
     p.hub_friction = phys.hub_friction;
     p.roller_friction = phys.roller_friction;
     let drive = omnitrack_core::Drive::new(&p);
-    let gravity = guess.contact.map_or(9.81, |c| c.gravity_m_s2);
+    let gravity = guess.contact.map_or(9.81, |c| c.contact.gravity_m_s2);
     let loads = omnitrack_core::LoadSplit::new(&layout)
         .map(|l| l.loads_standing(phys.mass_kg, gravity, 0.0, &nalgebra::Vector2::zeros()))
         .ok_or(IdentifyError::Robot(ScenarioError::WheelCount(N)))?;

@@ -69,7 +69,7 @@ pub fn identify_robot(guess: &RobotSpec, logs: &[MeasurementLog], mass_kg: Optio
     let identified = match id {
         Some(id) => id,
         None => {
-            assumed_mu = match (guess.contact.map(|c| c.floor_mu), test.as_ref().map(|t| t.mu)) {
+            assumed_mu = match (guess.contact.map(|c| c.contact.floor_mu), test.as_ref().map(|t| t.mu)) {
                 (Some(g), Some(bound)) => Some(g.max(bound)),
                 (Some(g), None) => Some(g),
                 _ => None,

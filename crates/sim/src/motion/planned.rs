@@ -6,9 +6,8 @@
 use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Lemniscate, Segment, Spline, SplinePath};
 use omnitrack_core::plan::point_to_point::State;
 use omnitrack_core::plan::{Ends, Interceptor, MovingGoal, Sighting, Timed, body_motion};
-use omnitrack_core::{Drive, FeasibleSet, ModelVariant, MotionLimits, PointToPoint, Reference, Trajectory};
+use omnitrack_core::{Contact, Drive, FeasibleSet, ModelVariant, MotionLimits, PointToPoint, Reference, Trajectory};
 
-use crate::plant::slipping::SlipParams;
 use crate::spec::error::ScenarioError;
 use crate::spec::robot::RobotSpec;
 
@@ -164,22 +163,19 @@ impl Trajectory<f64> for Planned {
 
 /// The feasible set's limits for `robot`: its `[contact]` grip (ample without one).
 fn motion_limits(robot: &RobotSpec, limits: PlanLimits) -> MotionLimits<f64> {
-    let c = robot.contact.unwrap_or(SlipParams { floor_mu: 10.0, cog_height_m: 0.0, ..SlipParams::default() });
+    let c = robot.contact.map_or(Contact { floor_mu: 10.0, cog_height_m: 0.0, ..Contact::paper_floor() }, |c| c.contact);
     MotionLimits {
         voltage_limit_v: limits.voltage_limit_v,
-        floor_mu: c.floor_mu.max(1e-6),
-        cog_height_m: c.cog_height_m,
-        gravity_m_s2: c.gravity_m_s2,
-        roller_grip_ratio: c.roller_grip_ratio,
+        contact: Contact { floor_mu: c.floor_mu.max(1e-6), ..c },
         margin: limits.margin,
     }
 }
 
 pub(crate) fn feasible_set<const N: usize>(robot: &RobotSpec, limits: PlanLimits) -> Result<FeasibleSet<f64, N>, ScenarioError> {
-    if let Some(c) = robot.contact.filter(|c| c.floor_mu < 1e-3) {
+    if let Some(c) = robot.contact.filter(|c| c.contact.floor_mu < 1e-3) {
         return Err(ScenarioError::Plan(format!(
             "contact.floor_mu = {}: a plan needs a floor with grip, at least 0.001 (on this floor no wheel can push; a plan would take days)",
-            c.floor_mu
+            c.contact.floor_mu
         )));
     }
     let model = robot.model::<N>(ModelVariant::Consistent)?;
@@ -368,8 +364,8 @@ pub fn audit(
                 let f = set.check(&v, &a);
                 let traction_use = (0..N)
                     .map(|i| {
-                        let grip = l.floor_mu * f.loads_n[i];
-                        let (x, y) = (f.hub_force_n[i] / grip, f.roller_force_n[i] / (l.roller_grip_ratio * grip));
+                        let grip = l.contact.floor_mu * f.loads_n[i];
+                        let (x, y) = (f.hub_force_n[i] / grip, f.roller_force_n[i] / (l.contact.roller_grip_ratio * grip));
                         (x * x + y * y).sqrt() / usable
                     })
                     .collect();
@@ -383,6 +379,7 @@ pub fn audit(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plant::slipping::SlipParams;
     use omnitrack_core::nalgebra::Vector3;
 
     /// Finding 15: a floor with μ = 0 gave a 15-day plan and exit 0.
@@ -393,14 +390,14 @@ mod tests {
         let limits = PlanLimits { voltage_limit_v: 24.0, margin: 0.15 };
         let mut robot = RobotSpec::paper();
         for mu in [0.0, 1e-4] {
-            robot.contact = Some(SlipParams { floor_mu: mu, ..SlipParams::default() });
+            robot.contact = Some(SlipParams { contact: Contact { floor_mu: mu, ..Contact::paper_floor() }, ..SlipParams::default() });
             let e = match point_to_point(&robot, start, goal, limits, None) {
                 Ok(_) => panic!("floor_mu {mu} planned"),
                 Err(e) => e.to_string(),
             };
             assert!(e.contains(&format!("contact.floor_mu = {mu}: a plan needs a floor with grip")), "{e}");
         }
-        robot.contact = Some(SlipParams { floor_mu: 0.05, ..SlipParams::default() });
+        robot.contact = Some(SlipParams { contact: Contact { floor_mu: 0.05, ..Contact::paper_floor() }, ..SlipParams::default() });
         let p = point_to_point(&robot, start, goal, limits, None).unwrap();
         assert!(p.duration_s() > 1.0 && p.duration_s() < 100.0, "{}", p.duration_s());
     }

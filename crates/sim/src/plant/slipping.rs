@@ -195,18 +195,18 @@ impl<const N: usize> SlipPlant<N> {
     /// grippiest floor (patches included) and a wheel loaded a quarter above its share of the
     /// weight. Explicit fixed steps much longer than this are unstable.
     pub fn wheel_slip_time_constant_s(&self) -> f64 {
-        let mu = self.terrain.patches.iter().map(|q| q.mu).fold(self.slip.floor_mu, f64::max);
-        let n_max = 1.25 * self.corner_mass * self.slip.gravity_m_s2;
+        let mu = self.terrain.patches.iter().map(|q| q.mu).fold(self.slip.contact.floor_mu, f64::max);
+        let n_max = 1.25 * self.corner_mass * self.slip.contact.gravity_m_s2;
         let r = self.p.wheel_radius;
-        self.wheel_inertia * self.slip.slip_speed_m_s / (r * r * mu.max(1e-9) * n_max)
+        self.wheel_inertia * self.slip.contact.slip_speed_m_s / (r * r * mu.max(1e-9) * n_max)
     }
 
     /// The body's time constant against the floor's traction, s: v_s / (μ g) with the
     /// grippiest floor. Semi-implicit Euler takes the wheels implicitly but the body explicitly,
     /// so its step must stay under twice this.
     pub fn body_slip_time_constant_s(&self) -> f64 {
-        let mu = self.terrain.patches.iter().map(|q| q.mu).fold(self.slip.floor_mu, f64::max);
-        self.slip.slip_speed_m_s / (mu.max(1e-9) * self.slip.gravity_m_s2)
+        let mu = self.terrain.patches.iter().map(|q| q.mu).fold(self.slip.contact.floor_mu, f64::max);
+        self.slip.contact.slip_speed_m_s / (mu.max(1e-9) * self.slip.contact.gravity_m_s2)
     }
 
     /// Kinetic energy, J: body `½ m |v|² + ½ I_z ω²` plus wheels `½ n² J0 Σ ω_w²`.
@@ -227,7 +227,7 @@ impl<const N: usize> SlipPlant<N> {
     /// `−m h a`; wheels that would pull are lifted off and the rest re-split (with fewer than
     /// three wheels left standing the robot is tipping, and the weight is shared equally).
     pub fn static_loads(&self, a: &Vector2<f64>) -> [f64; N] {
-        self.load_split.loads(self.p.mass, self.slip.gravity_m_s2, self.slip.cog_height_m, a)
+        self.load_split.loads(self.p.mass, self.slip.contact.gravity_m_s2, self.slip.contact.cog_height_m, a)
     }
 
     /// A wheel's damping of its own spin apart from the floor, N m per rad/s times R (so that
@@ -325,8 +325,8 @@ impl<const N: usize> SlipPlant<N> {
             vdot.x,
             vdot.y,
             vdot.z,
-            (acc_cog.x - a_lt.x) / sp.load_transfer_time_constant_s,
-            (acc_cog.y - a_lt.y) / sp.load_transfer_time_constant_s,
+            (acc_cog.x - a_lt.x) / sp.contact.load_transfer_time_constant_s,
+            (acc_cog.y - a_lt.y) / sp.contact.load_transfer_time_constant_s,
         ]);
         Evaluation {
             derivative: d,
@@ -368,11 +368,11 @@ impl<const N: usize> SlipPlant<N> {
             stiffness = -self.shaft_damping(u_v, w) / self.wheel_inertia;
         }
         if lim > 0.0 {
-            let (sigma, slope) = sp.slip_law.sigma_and_slope(s / sp.slip_speed_m_s);
+            let (sigma, slope) = sp.contact.slip_law.sigma_and_slope(s / sp.contact.slip_speed_m_s);
             let q;
-            (fd, fa, q) = FrictionEllipse::new(lim, sp.roller_grip_ratio).limit(-lim * sigma, -(n / r) * p.roller_friction * va);
+            (fd, fa, q) = FrictionEllipse::new(lim, sp.contact.roller_grip_ratio).limit(-lim * sigma, -(n / r) * p.roller_friction * va);
             if full {
-                stiffness -= r * r * lim * slope / (sp.slip_speed_m_s * self.wheel_inertia);
+                stiffness -= r * r * lim * slope / (sp.contact.slip_speed_m_s * self.wheel_inertia);
                 traction_use = q.sqrt().min(1.0);
             }
         }

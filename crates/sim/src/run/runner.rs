@@ -267,7 +267,7 @@ impl SpeedGuard {
         let h = terrain.obstacles.iter().map(|o| o.height_m).fold(0.0, f64::max);
         let pushes: f64 = terrain.pushes.iter().map(|q| q.duration_s * q.force_world_n[0].hypot(q.force_world_n[1])).sum::<f64>() / p.mass;
         let v = rim.max(v0);
-        Self { bound_m_s: 1.02 * (v * v + 2.0 * slip.gravity_m_s2 * h).sqrt() + pushes + 0.05, tripped: None }
+        Self { bound_m_s: 1.02 * (v * v + 2.0 * slip.contact.gravity_m_s2 * h).sqrt() + pushes + 0.05, tripped: None }
     }
 }
 

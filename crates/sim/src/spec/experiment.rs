@@ -115,7 +115,7 @@ fn sysid_n<const N: usize>(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu
     // their acceleration within half of μ g, and the switching is lowered so a launch asks at
     // most a quarter of it (a reversal at speed asks about twice its launch). Fewer transients:
     // on a floor that does not slip, leave it out (the fit is better without)
-    let grip = grip_mu.map(|mu| mu * robot.contact.map_or(9.81, |c| c.gravity_m_s2));
+    let grip = grip_mu.map(|mu| mu * robot.contact.map_or(9.81, |c| c.contact.gravity_m_s2));
     let distance = robot.wheel_positions_m.iter().map(|p| (p[0] * p[0] + p[1] * p[1]).sqrt()).fold(0.0, f64::max);
     let within = |u: SVector<f64, N>, share: f64| -> SVector<f64, N> {
         let Some(g) = grip else { return u };

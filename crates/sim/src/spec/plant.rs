@@ -40,7 +40,9 @@ impl PlantSpec {
     pub fn label(&self) -> String {
         match self {
             PlantSpec::Model { variant } => format!("model plant ({variant})"),
-            PlantSpec::Slipping { slip, .. } => format!("slipping plant (floor mu = {}, v_s = {} m/s)", slip.floor_mu, slip.slip_speed_m_s),
+            PlantSpec::Slipping { slip, .. } => {
+                format!("slipping plant (floor mu = {}, v_s = {} m/s)", slip.contact.floor_mu, slip.contact.slip_speed_m_s)
+            }
         }
     }
 }

@@ -78,9 +78,15 @@ impl Scenario {
         // the estimator's belief about the floor: the controller's robot, else the plant's
         let r = self.controller.own_robot().unwrap_or(&self.robot);
         let c = r.contact.ok_or(ScenarioError::NoContactForCompensation)?;
-        let comp =
-            omnitrack_core::SlipCompensation::new(&r.params, &r.layout::<N>()?, c.floor_mu, c.slip_speed_m_s, c.slip_law, c.gravity_m_s2)
-                .ok_or(ScenarioError::Slip(crate::plant::slipping::SlipPlantError::CannotStand))?;
+        let comp = omnitrack_core::SlipCompensation::new(
+            &r.params,
+            &r.layout::<N>()?,
+            c.contact.floor_mu,
+            c.contact.slip_speed_m_s,
+            c.contact.slip_law,
+            c.contact.gravity_m_s2,
+        )
+        .ok_or(ScenarioError::Slip(crate::plant::slipping::SlipPlantError::CannotStand))?;
         Ok(sensed.with_slip_compensation(comp))
     }
 }

@@ -77,12 +77,12 @@ impl Variation {
             Variation::Inertia(k) => p.inertia_z *= k,
             Variation::FloorMu(m) => {
                 if let PlantSpec::Slipping { slip, .. } = &mut s.plant {
-                    slip.floor_mu = m;
+                    slip.contact.floor_mu = m;
                 }
             }
             Variation::CogHeight(h) => {
                 if let PlantSpec::Slipping { slip, .. } = &mut s.plant {
-                    slip.cog_height_m = h;
+                    slip.contact.cog_height_m = h;
                 }
             }
             Variation::SensorNoise(k) => {

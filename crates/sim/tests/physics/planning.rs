@@ -15,14 +15,17 @@ use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverSt
 use nalgebra::{Vector2, Vector3};
 use omnitrack_core::plan::point_to_point::State;
 use omnitrack_core::plan::{FeasibleSet, MotionLimits, PointToPoint};
-use omnitrack_core::{Drive, DynamicModel, ModelVariant, RobotParams, Trajectory, WheelLayout};
+use omnitrack_core::{Contact, Drive, DynamicModel, ModelVariant, RobotParams, Trajectory, WheelLayout};
 
 fn set(margin: f64) -> FeasibleSet<f64, 4> {
     let p = RobotParams::paper();
     let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
     let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-    let limits =
-        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.0, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 0.8, margin };
+    let limits = MotionLimits {
+        voltage_limit_v: 24.0,
+        contact: Contact { floor_mu: 1.0, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 0.8, ..Contact::paper_floor() },
+        margin,
+    };
     FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
 }
 
@@ -52,7 +55,7 @@ fn affine(s: &FeasibleSet<f64, 4>) -> Affine {
 fn feasible_in(s: &FeasibleSet<f64, 4>, aff: &Affine, p0: Vector2<f64>, v0: Vector2<f64>, p1: Vector2<f64>, t_s: f64, m: usize) -> bool {
     let h = t_s / m as f64;
     let l = s.limits();
-    let (usable_v, grip) = ((1.0 - l.margin) * l.voltage_limit_v, (1.0 - l.margin) * l.floor_mu);
+    let (usable_v, grip) = ((1.0 - l.margin) * l.voltage_limit_v, (1.0 - l.margin) * l.contact.floor_mu);
     // variables: p_k (2), v_k (2) for k = 0..=m, then a_k (2) for k < m
     let n = 4 * (m + 1) + 2 * m;
     let (pi, vi, ai) = (|k: usize, d: usize| 4 * k + d, |k: usize, d: usize| 4 * k + 2 + d, |k: usize, d: usize| 4 * (m + 1) + 2 * k + d);
@@ -103,7 +106,7 @@ fn feasible_in(s: &FeasibleSet<f64, 4>, aff: &Affine, p0: Vector2<f64>, v0: Vect
     for k in 0..m {
         for j in [k, k + 1] {
             for i in 0..4 {
-                for (q, scale) in [(3, grip), (1, 1.0), (2, 1.0 / l.roller_grip_ratio)] {
+                for (q, scale) in [(3, grip), (1, 1.0), (2, 1.0 / l.contact.roller_grip_ratio)] {
                     for (c, v) in terms(i, q, j, k) {
                         trip.push((row, c, -scale * v));
                     }

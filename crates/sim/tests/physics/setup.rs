@@ -41,9 +41,9 @@ fn robots(seed: u64, count: usize, base: &Scenario) -> impl Iterator<Item = Scen
             *v = draw(&mut rng, -30.0, 30.0, true);
         }
         if let Some(c) = s.robot.contact.as_mut() {
-            c.floor_mu = draw(&mut rng, -3.0, 1.0, true);
-            c.slip_speed_m_s = draw(&mut rng, -6.0, 1.0, false);
-            c.cog_height_m = draw(&mut rng, -6.0, 1.0, true);
+            c.contact.floor_mu = draw(&mut rng, -3.0, 1.0, true);
+            c.contact.slip_speed_m_s = draw(&mut rng, -6.0, 1.0, false);
+            c.contact.cog_height_m = draw(&mut rng, -6.0, 1.0, true);
         }
         s
     })
@@ -167,7 +167,7 @@ fn a_plan_that_never_ended_ends() {
     (p.armature_resistance, p.torque_constant, p.back_emf_constant) = (1.989528794951754e-26, 3.8907999715939666e21, 0.07721798650878169);
     (p.rotor_inertia, p.hub_friction, p.roller_friction) = (71053198253728.08, 9.012150167398694e16, 6.692480175855542e29);
     let c = r.contact.as_mut().unwrap();
-    (c.floor_mu, c.slip_speed_m_s, c.cog_height_m) = (2.7998514925406965, 7.0940332948873746, 1.512030065765233);
+    (c.contact.floor_mu, c.contact.slip_speed_m_s, c.contact.cog_height_m) = (2.7998514925406965, 7.0940332948873746, 1.512030065765233);
     let limits = PlanLimits { voltage_limit_v: 4.235586956196178, margin: 0.027398983837940614 };
     let far = 0.23919879799630478;
     let (tx, rx) = std::sync::mpsc::channel();

@@ -325,7 +325,7 @@ fn the_floor_mu_estimate_converges_where_the_wheels_slip() {
         s.trajectory = omnitrack_sim::TrajectorySpec::Line(StraightLine::new(Vector3::zeros(), 0.0, 1.0, 0.3).unwrap());
         s.duration_s = 1.5;
         if let PlantSpec::Slipping { slip, terrain } = &mut s.plant {
-            slip.floor_mu = floor;
+            slip.contact.floor_mu = floor;
             *terrain = Terrain::default();
         }
         if let ControlLaw::SlipAware { traction: Some(t), .. } = &mut s.controller.law {

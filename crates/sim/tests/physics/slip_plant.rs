@@ -3,7 +3,7 @@
 use core::ops::{Add, Mul};
 
 use nalgebra::{SVector, Vector2, Vector3};
-use omnitrack_core::{DynamicModel, ModelVariant, RobotParams, WheelLayout};
+use omnitrack_core::{Contact, DynamicModel, ModelVariant, RobotParams, WheelLayout};
 use omnitrack_sim::ode::{OdeState, rk4_step};
 use omnitrack_sim::plant::slipping::{SlipParams, SlipPlant, SlipState};
 use omnitrack_sim::{ModelPlant, Obstacle, Plant, Terrain};
@@ -56,7 +56,10 @@ fn unbounded_grip_converges_to_the_consistent_model() {
     }
     let mut errs = Vec::new();
     for v_s in [0.2, 0.05, 0.0125] {
-        let p = plant(SlipParams { floor_mu: 10.0, slip_speed_m_s: v_s, cog_height_m: 0.0, ..SlipParams::default() });
+        let p = plant(SlipParams {
+            contact: Contact { floor_mu: 10.0, slip_speed_m_s: v_s, cog_height_m: 0.0, ..Contact::paper_floor() },
+            ..SlipParams::default()
+        });
         // step well inside the wheel-slip time constant I_w v_s / (R² μ N)
         let tau = 1.386e-3 * v_s / (0.08 * 0.08 * 10.0 * 49.05);
         let h = (tau / 3.0).min(1e-4);
@@ -124,7 +127,7 @@ fn launch(t: f64) -> SVector<f64, 4> {
 
 #[test]
 fn energy_in_equals_kinetic_energy_plus_every_loss_under_hard_slip() {
-    let slip = SlipParams { floor_mu: 0.3, ..SlipParams::default() };
+    let slip = SlipParams { contact: Contact { floor_mu: 0.3, ..Contact::paper_floor() }, ..SlipParams::default() };
     let (imb, e) = energy_imbalance(slip, launch);
     eprintln!(
         "energy: in {:.3} J, joule {:.3}, damping {:.3}, roller {:.3}, slip {:.3}, conversion {:.4}; imbalance {imb:e}",
@@ -137,7 +140,12 @@ fn energy_in_equals_kinetic_energy_plus_every_loss_under_hard_slip() {
 
 #[test]
 fn energy_balance_holds_with_armature_inductance_and_a_current_limit() {
-    let slip = SlipParams { floor_mu: 0.3, armature_inductance_h: 2e-4, current_limit_a: 10.0, ..SlipParams::default() };
+    let slip = SlipParams {
+        contact: Contact { floor_mu: 0.3, ..Contact::paper_floor() },
+        armature_inductance_h: 2e-4,
+        current_limit_a: 10.0,
+        ..SlipParams::default()
+    };
     let (imb, e) = energy_imbalance(slip, launch);
     assert!(e[4] > 0.02 * e[0] && e[4] > 10.0, "slip dissipation {} of {} J", e[4], e[0]);
     assert!(imb < 1e-6, "relative imbalance {imb:e}");
@@ -149,7 +157,7 @@ fn a_24_v_launch_accelerates_no_faster_than_traction_allows_and_the_wheels_spin(
     // x; the loads sum to m g whatever the load transfer; roller friction only brakes. So
     // m a_x ≤ Σ μ N_i cos 45° = μ m g cos 45°, i.e. a_x ≤ 0.7071 μ g.
     let mu = 0.3;
-    let p = plant(SlipParams { floor_mu: mu, ..SlipParams::default() });
+    let p = plant(SlipParams { contact: Contact { floor_mu: mu, ..Contact::paper_floor() }, ..SlipParams::default() });
     let bound = mu * 9.81 * std::f64::consts::FRAC_1_SQRT_2;
     let (mut peak, mut spin) = (0.0_f64, 0.0_f64);
     let mut last_v = 0.0;
@@ -179,7 +187,7 @@ fn a_24_v_launch_accelerates_no_faster_than_traction_allows_and_the_wheels_spin(
 #[test]
 fn loads_carry_the_weight_balance_the_moment_and_lift_off_when_they_must() {
     let h = 0.1;
-    let p = plant(SlipParams { cog_height_m: h, ..SlipParams::default() });
+    let p = plant(SlipParams { contact: Contact { cog_height_m: h, ..Contact::paper_floor() }, ..SlipParams::default() });
     let (m, g, l) = (20.0, 9.81, 0.2125);
     let pos = layout().positions().map(|r| Vector2::new(r.x, r.y));
     for a in [Vector2::new(2.0, 0.0), Vector2::new(-1.0, 3.0), Vector2::new(0.0, 0.0)] {
@@ -226,12 +234,12 @@ fn rolling_at_constant_speed_without_roller_drag_has_no_slip() {
 fn with_roller_drag_the_steady_slip_is_what_the_traction_law_needs() {
     // pure rotation: rollers are radial, so they see no motion; a pure x run makes them drag,
     // and the hub traction that balances the drag needs slip s = −v_s atanh(f / μN)
-    let p = plant(SlipParams { floor_mu: 1.0, cog_height_m: 0.0, ..SlipParams::default() });
+    let p = plant(SlipParams { contact: Contact { floor_mu: 1.0, cog_height_m: 0.0, ..Contact::paper_floor() }, ..SlipParams::default() });
     let v = Vector3::new(0.4, 0.0, 0.0);
     let u = steady_voltages(v) * 1.2;
     let x = run(&p, p.state(Vector3::zeros(), v), |_| u, 4.0, 1e-4, |_, _| {});
     let ev = p.evaluate(4.0, &x, &u);
-    let vs = p.slip_params().slip_speed_m_s;
+    let vs = p.slip_params().contact.slip_speed_m_s;
     let mu_n = 1.0 * 20.0 * 9.81 / 4.0;
     for i in 0..4 {
         let want = -vs * (ev.hub_force_n[i] / mu_n).atanh();
@@ -251,8 +259,13 @@ fn climbing_an_edge_costs_the_energy_of_lifting_its_wheels_share() {
     let (v, h) = (0.4, 0.01);
     let terrain = Terrain { obstacles: vec![Obstacle { center_m: [0.9, 0.0], size_m: [1.0, 1.0], height_m: h }], ..Default::default() };
     let params = RobotParams { armature_resistance: 1e9, hub_friction: 0.0, roller_friction: 0.0, ..RobotParams::paper() };
-    let p = SlipPlant::new(params, layout(), SlipParams { cog_height_m: 0.0, edge_smoothing_m: 2e-4, ..SlipParams::default() }, terrain)
-        .unwrap();
+    let p = SlipPlant::new(
+        params,
+        layout(),
+        SlipParams { contact: Contact { cog_height_m: 0.0, ..Contact::paper_floor() }, edge_smoothing_m: 2e-4, ..SlipParams::default() },
+        terrain,
+    )
+    .unwrap();
     let x0 = p.state(Vector3::zeros(), Vector3::new(v, 0.0, 0.0));
     let (mut slip_loss, mut t_prev) = (0.0, 0.0);
     let dt = 1e-5;
@@ -346,7 +359,7 @@ fn coasting_over_the_highest_allowed_edge_creates_no_energy() {
 #[test]
 fn the_w_solve_inverts_i_minus_gamma_h_j_with_the_plants_own_jacobian_in_twist_and_spins() {
     // a state that drives straight with the wheels creeping under traction, on a flat floor
-    let p = plant(SlipParams { floor_mu: 0.8, ..SlipParams::default() });
+    let p = plant(SlipParams { contact: Contact { floor_mu: 0.8, ..Contact::paper_floor() }, ..SlipParams::default() });
     let mut x = p.state(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.6, -0.2, 0.0));
     x.wheel_speed += SVector::<f64, 4>::new(0.004, -0.01, 0.02, 0.007) / 0.08;
     let u = SVector::<f64, 4>::new(6.0, -4.0, 9.0, 2.0);

@@ -18,7 +18,7 @@ use core::fmt::Write as _;
 use cortex_m_rt::entry;
 use omnitrack_core::nalgebra::{SVector, Vector3};
 use omnitrack_core::onboard::{Input, Wheels};
-use omnitrack_core::{Ctlc, CtlcGains, DynamicModel, Estimate, ModelVariant, Real, Trajectory, VoltageLimit, WheelLayout};
+use omnitrack_core::{Contact, Ctlc, CtlcGains, DynamicModel, Estimate, ModelVariant, Real, Trajectory, VoltageLimit, WheelLayout};
 use omnitrack_firmware::config::{AnyLaw, AnyPath, Config, WHEELS};
 use omnitrack_firmware::scenarios;
 
@@ -148,8 +148,7 @@ fn plans(ticks: &board::Ticks, c: &Config) -> [(&'static str, u64, f32); 4] {
     let params = c.params::<f32>();
     let layout = layout::<f32>(c).unwrap_or_else(|| board::exit(false));
     let model = DynamicModel::new(&params, &layout, ModelVariant::Consistent).unwrap_or_else(|_| board::exit(false));
-    let limits =
-        MotionLimits { voltage_limit_v: 24.0, floor_mu: 1.5, cog_height_m: 0.12, gravity_m_s2: 9.81, roller_grip_ratio: 1.0, margin: 0.15 };
+    let limits = MotionLimits { voltage_limit_v: 24.0, contact: Contact::paper_floor(), margin: 0.15 };
     let set = FeasibleSet::new(model, Drive::new(&params), layout, limits).unwrap_or_else(|_| board::exit(false));
     let goal = State::at_rest(Vector3::new(1.2, 0.9, core::f32::consts::FRAC_PI_2));
     let moving = State { pose: Vector3::zeros(), twist: Vector3::new(0.3, -0.4, 0.0) };

@@ -21,12 +21,12 @@ impl<const N: usize> SlipPlant<N> {
         let mut edge_static = loads;
         let features = self.terrain.has_floor_features();
         let mut ride = [RideHeight::FLAT; N];
-        let mut mu = [sp.floor_mu; N];
+        let mut mu = [sp.contact.floor_mu; N];
         if features {
             for i in 0..N {
                 let ri = self.layout.positions()[i];
                 let pw = Vector2::new(b[0], b[1]) + rot(ri);
-                mu[i] = self.terrain.mu_at(&pw, sp.floor_mu);
+                mu[i] = self.terrain.mu_at(&pw, sp.contact.floor_mu);
                 if !self.terrain.obstacles.is_empty() {
                     ride[i] = self.terrain.ride_height(&pw, r, sp.edge_smoothing_m);
                     if ride[i].grad != Vector2::zeros() || ride[i].hess != Matrix2::zeros() {
