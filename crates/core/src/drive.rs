@@ -64,9 +64,105 @@ impl<T: Real> Drive<T> {
     }
 }
 
+/// One wheel's motor seen from its terminals: the armature's resistance, its back-EMF per
+/// wheel spin, its inductance and the driver's current limit. The slipping plant's motor law;
+/// with no inductance and no current limit its torque is [`Drive`]'s quasi-static law (tested).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Armature<T: Real> {
+    /// R_a, Ω.
+    pub resistance_ohm: T,
+    /// Back-EMF per wheel spin, `k3 n`, V/(rad/s).
+    pub emf_per_wheel_rad_s: T,
+    /// L_a, H; 0: the current is quasi-static (eq. 9).
+    pub inductance_h: T,
+    /// The driver's current limit, A (infinite for none).
+    pub current_limit_a: T,
+}
+
+/// What the armature does at one instant ([`Armature::state`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmatureState<T: Real> {
+    /// The current, A.
+    pub current_a: T,
+    /// Its rate, A/s (0 when quasi-static).
+    pub current_rate: T,
+    /// The voltage across the motor, V (`R_a i + k3 n ω + L_a di/dt`).
+    pub terminal_v: T,
+}
+
+impl<T: Real> Armature<T> {
+    /// The armature of a robot with `params`, of inductance `inductance_h`, behind a driver
+    /// limited to `current_limit_a`.
+    pub fn new(params: &RobotParams<T>, inductance_h: T, current_limit_a: T) -> Self {
+        Self {
+            resistance_ohm: params.armature_resistance,
+            emf_per_wheel_rad_s: params.back_emf_constant * params.gear_ratio,
+            inductance_h,
+            current_limit_a,
+        }
+    }
+
+    /// The current, its rate and the terminal voltage under `u_v` volts at wheel spin
+    /// `wheel_rad_s`: with inductance, `L di/dt = u − R_a i − k3 n ω` from the current
+    /// `current_a` (a state), held at the limit once there; without, `i = (u − k3 n ω)/R_a`
+    /// clamped to the limit.
+    #[inline]
+    pub fn state(&self, u_v: T, wheel_rad_s: T, current_a: T) -> ArmatureState<T> {
+        let emf = self.emf_per_wheel_rad_s * wheel_rad_s;
+        if self.inductance_h > T::zero() {
+            let mut rate = (u_v - self.resistance_ohm * current_a - emf) / self.inductance_h;
+            if current_a.abs() >= self.current_limit_a && rate * current_a > T::zero() {
+                rate = T::zero();
+            }
+            ArmatureState { current_a, current_rate: rate, terminal_v: self.resistance_ohm * current_a + emf + self.inductance_h * rate }
+        } else {
+            let cur = ((u_v - emf) / self.resistance_ohm).clamp(-self.current_limit_a, self.current_limit_a);
+            ArmatureState { current_a: cur, current_rate: T::zero(), terminal_v: self.resistance_ohm * cur + emf }
+        }
+    }
+
+    /// Whether the current follows the voltage with no lag and below the limit, so that the
+    /// back-EMF damps the wheel's spin (quasi-static, not at the limit).
+    #[inline]
+    pub fn emf_damps(&self, u_v: T, wheel_rad_s: T) -> bool {
+        let emf = self.emf_per_wheel_rad_s * wheel_rad_s;
+        self.inductance_h == T::zero() && ((u_v - emf) / self.resistance_ohm).abs() <= self.current_limit_a
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_armature_without_inductance_or_limit_is_the_quasi_static_drive() {
+        // the torque n k2 i of a wheel rolling without slip at hub speed v = R ω, referred to
+        // the contact point (÷ R), is the drive's force per volt and back-EMF damping
+        let p = RobotParams::<f64>::paper();
+        let (a, d) = (Armature::new(&p, 0.0, f64::INFINITY), Drive::new(&p));
+        for (u, v) in [(12.0, 0.0), (24.0, 0.7), (-6.0, 1.3), (3.0, -0.4)] {
+            let w = v / p.wheel_radius;
+            let s = a.state(u, w, 0.0);
+            let force = p.gear_ratio * p.torque_constant * s.current_a / p.wheel_radius;
+            let want = d.force_per_volt * u - d.back_emf_damping * v;
+            assert!((force - want).abs() < 1e-12 * want.abs().max(1.0), "{u} V, {v} m/s: {force} vs {want}");
+            assert_eq!(s.current_rate, 0.0);
+            assert!((s.terminal_v - u).abs() < 1e-12, "all the supply is across the motor");
+            assert!(a.emf_damps(u, w));
+        }
+        // at the limit the current is held, and the back-EMF no longer damps
+        let limited = Armature::new(&p, 0.0, 1.0);
+        assert_eq!(limited.state(24.0, 0.0, 0.0).current_a, 1.0);
+        assert!(!limited.emf_damps(24.0, 0.0));
+        // with inductance the current is a state: its rate from the voltage balance, held at the limit
+        let l = Armature::new(&p, 2e-4, 10.0);
+        let s = l.state(24.0, 0.0, 2.0);
+        assert_eq!(s.current_a, 2.0);
+        assert!((s.current_rate - (24.0 - p.armature_resistance * 2.0) / 2e-4).abs() < 1e-6);
+        assert!((s.terminal_v - 24.0).abs() < 1e-9);
+        assert_eq!(l.state(24.0, 0.0, 10.0).current_rate, 0.0);
+        assert!(!l.emf_damps(24.0, 0.0));
+    }
 
     #[test]
     fn paper_drive_constants() {

@@ -71,7 +71,7 @@ pub mod twist;
 pub use allocation::{SaturationPolicy, VoltageLimit};
 pub use contact::{Contact, FrictionEllipse, LoadSplit, SlipCompensation, SlipLaw};
 pub use ctlc::{Command, Ctlc, CtlcGains, FeedforwardForm};
-pub use drive::Drive;
+pub use drive::{Armature, ArmatureState, Drive};
 pub use error::{Domain, ParamError};
 pub use estimator::{EkfConfig, PoseEkf, UpdateOutcome};
 pub use frames::{body_to_world, point_velocity, rotate, rotate_planar, world_to_body, wrap_angle};

@@ -21,7 +21,7 @@ use nalgebra::{Matrix3, SVector, Vector2, Vector3};
 pub use omnitrack_core::contact::SlipLaw;
 use omnitrack_core::error::{Domain, check};
 use omnitrack_core::frames::{point_velocity, rotate_planar};
-use omnitrack_core::{Drive, FrictionEllipse, LoadSplit, ParamError, RobotParams, WheelLayout};
+use omnitrack_core::{Armature, ArmatureState, Drive, FrictionEllipse, LoadSplit, ParamError, RobotParams, WheelLayout};
 
 use crate::ode::OdeState;
 pub use crate::plant::contact::SlipParams;
@@ -132,6 +132,7 @@ pub struct SlipPlant<const N: usize> {
     wheel_inertia: f64,
     corner_mass: f64,
     drive: Drive<f64>,
+    armature: Armature<f64>,
 }
 
 /// Why a slipping plant could not be built.
@@ -160,6 +161,7 @@ impl<const N: usize> SlipPlant<N> {
             wheel_inertia: n * n * params.rotor_inertia,
             corner_mass: params.mass / N as f64,
             drive: Drive::new(&params),
+            armature: Armature::new(&params, slip.armature_inductance_h, slip.current_limit_a),
             p: params,
             slip,
             layout,
@@ -235,11 +237,9 @@ impl<const N: usize> SlipPlant<N> {
     /// back-EMF damping (the drive's, referred back by R²) unless the current is a state
     /// (inductance) or held at the driver's limit.
     fn shaft_damping(&self, u_v: f64, wheel_speed: f64) -> f64 {
-        let (p, sp) = (&self.p, &self.slip);
+        let p = &self.p;
         let (r, n) = (p.wheel_radius, p.gear_ratio);
-        let emf = p.back_emf_constant * n * wheel_speed;
-        let limited = sp.armature_inductance_h == 0.0 && ((u_v - emf) / p.armature_resistance).abs() > sp.current_limit_a;
-        let motor = if sp.armature_inductance_h > 0.0 || limited { 0.0 } else { self.drive.back_emf_damping * r * r };
+        let motor = if self.armature.emf_damps(u_v, wheel_speed) { self.drive.back_emf_damping * r * r } else { 0.0 };
         n * p.hub_friction * r + motor
     }
 
@@ -348,18 +348,7 @@ impl<const N: usize> SlipPlant<N> {
         let p = &self.p;
         let sp = &self.slip;
         let (r, n) = (p.wheel_radius, p.gear_ratio);
-        let emf = p.back_emf_constant * n * w;
-        let (cur, didt, um) = if sp.armature_inductance_h > 0.0 {
-            let cur = current;
-            let mut didt = (u_v - p.armature_resistance * cur - emf) / sp.armature_inductance_h;
-            if cur.abs() >= sp.current_limit_a && didt * cur > 0.0 {
-                didt = 0.0;
-            }
-            (cur, didt, p.armature_resistance * cur + emf + sp.armature_inductance_h * didt)
-        } else {
-            let cur = ((u_v - emf) / p.armature_resistance).clamp(-sp.current_limit_a, sp.current_limit_a);
-            (cur, 0.0, p.armature_resistance * cur + emf)
-        };
+        let ArmatureState { current_a: cur, current_rate: didt, terminal_v: um } = self.armature.state(u_v, w, current);
         let s = vd - r * w;
         let lim = grip;
         let (mut fd, mut fa) = (0.0, 0.0);
