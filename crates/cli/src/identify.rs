@@ -6,9 +6,9 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use omnitrack_core::ModelVariant;
-use omnitrack_sim::RobotSpec;
 use omnitrack_sim::record::measurements::MeasurementLog;
 use omnitrack_sim::spec::experiment;
+use omnitrack_sim::{RobotSpec, SensorConfig};
 use serde_json::json;
 
 use crate::config;
@@ -54,10 +54,20 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Opt
         writeln!(t, "[[controller.segment]]\nat_s = {}\nu_v = [{}]\nramp_s = {}\n", s.at_s, u.join(", "), s.ramp_s)?;
     }
     writeln!(t, "[plant]\n{plant}\n")?;
-    writeln!(t, "[feedback]              # the sensors whose measurements are identified from")?;
-    writeln!(t, "kind = \"odometry\"\nseed = {seed}\nslip_threshold_m_s = 0.05\n")?;
-    writeln!(t, "[feedback.encoder]\ncounts_per_motor_rev = 512\nquadrature = true\n")?;
-    writeln!(t, "[feedback.gyro]\nnoise_rad_s = 0.002\nbias_rad_s = 0.0005")?;
+    // the sensors whose measurements are identified from: the simulator's spec, written by serde
+    // as a scenario file holds it
+    let sensors = omnitrack_sim::sensing::spec::example_sensors(seed);
+    let feedback = omnitrack_sim::FeedbackSpec::Odometry {
+        sensors: SensorConfig { pose: None, ..sensors },
+        slip_threshold_m_s: 0.05,
+        compensate_slip: false,
+    };
+    #[derive(serde::Serialize)]
+    struct Table {
+        feedback: omnitrack_sim::FeedbackSpec,
+    }
+    writeln!(t, "# the sensors whose measurements are identified from")?;
+    t.push_str(&toml::to_string(&Table { feedback }).context("writing the [feedback] table")?);
     Ok(t)
 }
 
