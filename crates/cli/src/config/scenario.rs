@@ -3,16 +3,15 @@
 
 use std::path::Path;
 
-use omnitrack_core::ParamError;
 use omnitrack_core::error::{Domain, check};
-use omnitrack_core::nalgebra::Vector3;
-use omnitrack_sim::{ControllerSpec, FeedbackSpec, Obstacle, Patch, Push, Scenario, SupplyCheck, Terrain};
+use omnitrack_sim::{ControllerSpec, FeedbackSpec, Obstacle, Patch, Scenario, SupplyCheck};
 use serde::Deserialize;
 
 use super::robot::robot_from_str;
-use super::{ConfigError, Folder, Source, invalid, parse, range_err, range_err_key, read_text, spec_err};
+use super::{ConfigError, Folder, Source, parse, range_err, read_text, spec_err};
 use omnitrack_sim::spec::controller::{ControllerTable, law_with_feedback};
-use omnitrack_sim::spec::plant::PlantTable;
+use omnitrack_sim::spec::plant::{PlantTable, PushTable, terrain_from};
+use omnitrack_sim::spec::scenario::InitialTable;
 use omnitrack_sim::spec::trajectory::TrajectoryTable;
 
 #[derive(Debug, Deserialize)]
@@ -25,7 +24,7 @@ struct ScenarioFile {
     robot: String,
     duration_s: f64,
     #[serde(default)]
-    initial: InitialFile,
+    initial: InitialTable,
     trajectory: TrajectoryTable,
     controller: ControllerTable,
     plant: PlantTable,
@@ -40,7 +39,7 @@ struct ScenarioFile {
     #[serde(default)]
     patch: Vec<Patch>,
     #[serde(default)]
-    push: Vec<PushFile>,
+    push: Vec<PushTable>,
 }
 
 /// `omnitrack control --stdio`'s settings: the runtime type, read straight from `[bridge]`.
@@ -55,29 +54,6 @@ pub fn load_bridge(path: &Path) -> Result<(Scenario, BridgeFile), ConfigError> {
     let b = sf.bridge.unwrap_or_default();
     b.validate().map_err(|e| range_err(&name, "bridge", e, 1.0, e.unit))?;
     Ok((s, b))
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PushFile {
-    start_s: f64,
-    #[serde(default)]
-    duration_s: Option<f64>,
-    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
-    force_world_n: Option<[f64; 2]>,
-    #[serde(default, deserialize_with = "omnitrack_sim::de::option_array")]
-    impulse_world_n_s: Option<[f64; 2]>,
-    #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
-    point_body_m: [f64; 2],
-}
-
-#[derive(Debug, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct InitialFile {
-    #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
-    pose: [f64; 3],
-    #[serde(default, deserialize_with = "omnitrack_sim::de::array")]
-    twist_body: [f64; 3],
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -124,24 +100,16 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         None => None,
     };
     check("duration_s", sf.duration_s, "s", Domain::Positive).map_err(|e| range_err(f, "", e, 1.0, "s"))?;
-    // a robot somewhere on Earth's floor plan, moving as robots do: 100 km, 100 m/s, 1000 rad/s
-    const POSE: [(&str, &str, f64); 3] = [("pose[0]", "m", 1e5), ("pose[1]", "m", 1e5), ("pose[2]", "rad", 1e4)];
-    const TWIST: [(&str, &str, f64); 3] =
-        [("twist_body[0]", "m/s", 100.0), ("twist_body[1]", "m/s", 100.0), ("twist_body[2]", "rad/s", 1e3)];
-    for (v, (k, unit, max)) in sf.initial.pose.iter().zip(POSE).chain(sf.initial.twist_body.iter().zip(TWIST)) {
-        check(k, *v, unit, Domain::Closed { min: -max, max }).map_err(|e| range_err(f, "initial", e, 1.0, unit))?;
-    }
-    let initial_pose = Vector3::from(sf.initial.pose);
+    let (initial_pose, initial_twist) = sf.initial.start().map_err(|e| spec_err(f, e))?;
     let c = &sf.controller;
     c.check_period(sf.duration_s).map_err(|e| spec_err(f, e))?;
     let limit = c.limit().map_err(|e| spec_err(f, e))?;
     // a planned move is planned with what the controller knows of the robot
     let planner = controller_robot.as_ref().unwrap_or(&robot);
-    let initial_twist = Vector3::from(sf.initial.twist_body);
     let trajectory = sf.trajectory.spec((initial_pose, initial_twist), planner, limit.max_abs_v()).map_err(|e| spec_err(f, e))?;
     let timing = sf.plant.timing(c).map_err(|e| spec_err(f, e))?;
     let law = c.law(&robot, controller_robot, &source.dir()).map_err(|e| spec_err(f, e))?;
-    let terrain = terrain_from(&sf, f, robot.params.wheel_radius)?;
+    let terrain = terrain_from(&sf.obstacle, &sf.patch, &sf.push, robot.params.wheel_radius).map_err(|e| spec_err(f, e))?;
     let plant = sf.plant.plant(&robot, &sf.robot, terrain).map_err(|e| spec_err(f, e))?;
     let feedback = sf.feedback.unwrap_or(FeedbackSpec::Truth);
     feedback.validate().map_err(|e| range_err(f, "feedback", e, 1.0, e.unit))?;
@@ -158,47 +126,10 @@ pub fn scenario_from_str(text: &str, file: &str, source: &dyn Source) -> Result<
         controller: ControllerSpec { law, limit },
         trajectory,
         initial_pose_world: initial_pose,
-        initial_twist_body: Vector3::from(sf.initial.twist_body),
+        initial_twist_body: initial_twist,
         duration_s: sf.duration_s,
         timing,
         supply_check: sf.preflight.supply,
     };
     Ok(scenario)
-}
-
-/// The scenario's obstacles, patches and pushes, each checked, errors naming its index.
-fn terrain_from(sf: &ScenarioFile, f: &str, wheel_radius_m: f64) -> Result<Terrain, ConfigError> {
-    let mut t = Terrain::default();
-    let indexed = |kind: &str, i: usize, e: ParamError| {
-        let field = e.field.split('.').nth(1).unwrap_or(e.field).to_string();
-        let unit = e.unit;
-        range_err_key(f, format!("{kind}[{i}].{field}"), e, 1.0, unit)
-    };
-    for (i, &ob) in sf.obstacle.iter().enumerate() {
-        Terrain { obstacles: vec![ob], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("obstacle", i, e))?;
-        t.obstacles.push(ob);
-    }
-    for (i, &pa) in sf.patch.iter().enumerate() {
-        Terrain { patches: vec![pa], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("patch", i, e))?;
-        t.patches.push(pa);
-    }
-    for (i, p) in sf.push.iter().enumerate() {
-        let duration = p.duration_s.unwrap_or(0.005);
-        let force = match (p.force_world_n, p.impulse_world_n_s) {
-            (Some(fw), None) => fw,
-            (None, Some(j)) => [j[0] / duration, j[1] / duration],
-            _ => {
-                return Err(invalid(
-                    f,
-                    format!(
-                        "push[{i}]: give either force_world_n (N, over duration_s) or impulse_world_n_s (N*s, spread over duration_s, default 5 ms)"
-                    ),
-                ));
-            }
-        };
-        let pu = Push { start_s: p.start_s, duration_s: duration, force_world_n: force, point_body_m: p.point_body_m };
-        Terrain { pushes: vec![pu], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("push", i, e))?;
-        t.pushes.push(pu);
-    }
-    Ok(t)
 }

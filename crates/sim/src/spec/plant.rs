@@ -4,14 +4,14 @@
 //! them), and the plant built from it for `N` wheels with its type erased (`AnyPlant`,
 //! `with_plant!`): with a plant's own file in `plant/`, the one place a new plant is named.
 
-use omnitrack_core::ModelVariant;
 use omnitrack_core::error::{Domain, check};
+use omnitrack_core::{ModelVariant, ParamError};
 use serde::Deserialize;
 
 use crate::integrate::Integrator;
 use crate::plant::ModelPlant;
 use crate::plant::slipping::{SlipParams, SlipPlant};
-use crate::plant::terrain::Terrain;
+use crate::plant::terrain::{Obstacle, Patch, Push, Terrain};
 use crate::run::closed_loop::ControlTiming;
 use crate::run::stability::{check_step, model_time_constant_s};
 use crate::spec::controller::{ControllerTable, TimingName};
@@ -237,4 +237,54 @@ impl PlantTable {
             }
         })
     }
+}
+
+/// A `[[push]]` entry as a file writes it: a force over `duration_s`, or an impulse spread
+/// over it (default 5 ms).
+#[derive(Debug, Clone, Copy, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushTable {
+    start_s: f64,
+    #[serde(default)]
+    duration_s: Option<f64>,
+    #[serde(default, deserialize_with = "crate::de::option_array")]
+    force_world_n: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "crate::de::option_array")]
+    impulse_world_n_s: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "crate::de::array")]
+    point_body_m: [f64; 2],
+}
+
+/// A scenario's `[[obstacle]]`, `[[patch]]` and `[[push]]` entries, each checked, an error
+/// naming its index (`obstacle[2].height_m`).
+pub fn terrain_from(obstacles: &[Obstacle], patches: &[Patch], pushes: &[PushTable], wheel_radius_m: f64) -> Result<Terrain, SpecError> {
+    let indexed = |kind: &str, i: usize, e: ParamError| {
+        let field = e.field.split('.').nth(1).unwrap_or(e.field);
+        SpecError::range(&format!("{kind}[{i}].{field}"), e, e.unit)
+    };
+    let mut t = Terrain::default();
+    for (i, &ob) in obstacles.iter().enumerate() {
+        Terrain { obstacles: vec![ob], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("obstacle", i, e))?;
+        t.obstacles.push(ob);
+    }
+    for (i, &pa) in patches.iter().enumerate() {
+        Terrain { patches: vec![pa], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("patch", i, e))?;
+        t.patches.push(pa);
+    }
+    for (i, p) in pushes.iter().enumerate() {
+        let duration = p.duration_s.unwrap_or(0.005);
+        let force = match (p.force_world_n, p.impulse_world_n_s) {
+            (Some(fw), None) => fw,
+            (None, Some(j)) => [j[0] / duration, j[1] / duration],
+            _ => {
+                return Err(SpecError::invalid(format!(
+                    "push[{i}]: give either force_world_n (N, over duration_s) or impulse_world_n_s (N*s, spread over duration_s, default 5 ms)"
+                )));
+            }
+        };
+        let pu = Push { start_s: p.start_s, duration_s: duration, force_world_n: force, point_body_m: p.point_body_m };
+        Terrain { pushes: vec![pu], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("push", i, e))?;
+        t.pushes.push(pu);
+    }
+    Ok(t)
 }

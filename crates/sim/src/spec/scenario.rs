@@ -13,7 +13,7 @@ use crate::run::closed_loop::ControlTiming;
 use crate::sensing::feedback::Sensed;
 use crate::sensing::spec::FeedbackSpec;
 use crate::spec::controller::ControllerSpec;
-use crate::spec::error::ScenarioError;
+use crate::spec::error::{ScenarioError, SpecError};
 use crate::spec::plant::PlantSpec;
 use crate::spec::robot::RobotSpec;
 use crate::spec::trajectory::TrajectorySpec;
@@ -88,5 +88,31 @@ impl Scenario {
         )
         .ok_or(ScenarioError::Slip(crate::plant::slipping::SlipPlantError::CannotStand))?;
         Ok(sensed.with_slip_compensation(comp))
+    }
+}
+
+/// A scenario's `[initial]` table: where the robot starts (world pose x, y m, θ rad) and how
+/// it moves (body twist V_x, V_y m/s, ω rad/s), at rest at the origin by default.
+#[derive(Debug, Clone, Copy, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialTable {
+    #[serde(default, deserialize_with = "crate::de::array")]
+    pose: [f64; 3],
+    #[serde(default, deserialize_with = "crate::de::array")]
+    twist_body: [f64; 3],
+}
+
+impl InitialTable {
+    /// The start (pose, body twist), refused off a floor plan on Earth or faster than robots
+    /// move: 100 km, 100 m/s, 1000 rad/s.
+    pub fn start(&self) -> Result<(Vector3<f64>, Vector3<f64>), SpecError> {
+        use omnitrack_core::error::{Domain, check};
+        const POSE: [(&str, &str, f64); 3] = [("pose[0]", "m", 1e5), ("pose[1]", "m", 1e5), ("pose[2]", "rad", 1e4)];
+        const TWIST: [(&str, &str, f64); 3] =
+            [("twist_body[0]", "m/s", 100.0), ("twist_body[1]", "m/s", 100.0), ("twist_body[2]", "rad/s", 1e3)];
+        for (v, (k, unit, max)) in self.pose.iter().zip(POSE).chain(self.twist_body.iter().zip(TWIST)) {
+            check(k, *v, unit, Domain::Closed { min: -max, max }).map_err(|e| SpecError::in_table("initial", e, unit))?;
+        }
+        Ok((Vector3::from(self.pose), Vector3::from(self.twist_body)))
     }
 }
