@@ -168,3 +168,26 @@ fn every_robot_key_is_read_and_range_checked_through_the_table() {
         assert!((got - good * k.si_per_unit).abs() <= 1e-12 * got.abs(), "{}: read {got}, want {}", k.key, good * k.si_per_unit);
     }
 }
+
+/// The shipped configs/scenarios/sysid.toml is what `omnitrack experiment sysid` writes for the
+/// paper's robot (its robot path pointing at the shipped file), so it does not drift from the
+/// command.
+#[test]
+fn the_shipped_sysid_scenario_is_what_the_experiment_command_writes() {
+    let dir = super::runs::tmp("sysid-shipped");
+    let o = super::bin()
+        .args(["experiment", "sysid"])
+        .arg(super::repo().join("configs/robots/paper.toml"))
+        .arg("--out")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", super::runs::text(&o).1);
+    let written =
+        std::fs::read_to_string(dir.join("sysid.toml")).unwrap().replace("robot = \"robot.toml\"", "robot = \"../robots/paper.toml\"");
+    let shipped = std::fs::read_to_string(super::repo().join("configs/scenarios/sysid.toml")).unwrap();
+    assert!(
+        written == shipped,
+        "configs/scenarios/sysid.toml is not what the command writes; run `omnitrack experiment sysid configs/robots/paper.toml --out DIR` and copy DIR/sysid.toml, robot = \"../robots/paper.toml\""
+    );
+}
