@@ -110,6 +110,7 @@ impl SlipParams {
     /// table is made from. `current_limit_a` may also be infinite (no limit).
     pub fn fields(&self) -> [(&'static str, f64, &'static str, Domain); 9] {
         use Domain::{Closed, Positive};
+        // the contact's own six, interleaved with the plant's three in the robot file's order
         let c = self.contact.fields();
         [
             c[0],
