@@ -52,6 +52,75 @@ fn main() {
         "fig5" => {
             black_box(omnitrack_sim::spec::presets::fig5().time_runs(1).unwrap());
         }
-        other => panic!("unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware or fig5"),
+        "fig5-loop" | "fig5-c" | "fig5-bare" | "fig5-onboard" => {
+            // the Fig. 5 closed loop as `hot_paths`' `fig5_closed_loop_10s_1khz` times it, or
+            // the C loop beside it: `reps` runs each (set-up counted once)
+            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let s = omnitrack_sim::spec::presets::fig5();
+            let model = s.robot.model::<4>(ModelVariant::Consistent).unwrap();
+            if what == "fig5-bare" || what == "fig5-onboard" {
+                use omnitrack_core::onboard::{Input, Limits, Wheels};
+                use omnitrack_sim::Plant as _;
+                let plant = omnitrack_sim::ModelPlant::new(model.clone());
+                let c = omnitrack_core::Ctlc::new(model, omnitrack_core::CtlcGains::paper(), s.controller.limit).unwrap();
+                let x0 = omnitrack_sim::ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
+                let steps = (s.duration_s / 1e-3).round() as usize;
+                for _ in 0..reps {
+                    let mut onboard = omnitrack_core::Onboard::<f64, _, _, 4, 1>::new(None, c.clone(), &s.trajectory, Limits::unchecked());
+                    let (mut x, mut worst) = (x0, 0.0f64);
+                    for k in 0..=steps {
+                        let t = k as f64 * 1e-3;
+                        let est = Estimate { pose_world: plant.pose_world(&x), twist_body: plant.twist_body(&x) };
+                        let u = if what == "fig5-bare" {
+                            let cmd = c.update(&est, &s.trajectory.sample(t));
+                            worst = worst.max(cmd.error_world.x * cmd.error_world.x + cmd.error_world.y * cmd.error_world.y);
+                            cmd.u
+                        } else {
+                            let input = Input {
+                                t_s: t,
+                                wheels: Wheels::Speeds(plant.wheel_speeds(&x)),
+                                gyro_rad_s: None,
+                                poses: &[],
+                                state: Some(est),
+                            };
+                            let out = onboard.period(&input);
+                            let Some(cmd) = out.command.as_ref() else { break };
+                            worst = worst.max(cmd.error_world.x * cmd.error_world.x + cmd.error_world.y * cmd.error_world.y);
+                            cmd.u
+                        };
+                        x = plant.step(t, &x, &u, 1e-3);
+                    }
+                    black_box((x, worst));
+                }
+            } else if what == "fig5-c" {
+                let c = omnitrack_baseline::Fig5C::new(&model, &omnitrack_core::CtlcGains::paper(), 24.0, 0.5, 0.8, 1e-3, 10.0);
+                for _ in 0..reps {
+                    black_box(c.run());
+                }
+            } else {
+                let plant = omnitrack_sim::ModelPlant::new(model.clone());
+                let mut c = omnitrack_core::Ctlc::new(model, omnitrack_core::CtlcGains::paper(), s.controller.limit).unwrap();
+                let x0 = omnitrack_sim::ModelPlant::<4>::state(s.initial_pose_world, s.initial_twist_body);
+                for _ in 0..reps {
+                    let mut summary = omnitrack_sim::SummaryAccumulator::new();
+                    let out = omnitrack_sim::simulate(&plant, &mut c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary).unwrap();
+                    black_box((out, summary.summary()));
+                }
+            }
+        }
+        "timescale" => {
+            use omnitrack_core::plan::path::{CirclePath, Headed, Heading};
+            use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, Timed};
+            let pr = omnitrack_core::RobotParams::paper();
+            let layout = omnitrack_core::WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+            let model = omnitrack_core::DynamicModel::new(&pr, &layout, ModelVariant::Consistent).unwrap();
+            let limits = MotionLimits { voltage_limit_v: 24.0, contact: omnitrack_core::Contact::paper_floor(), margin: 0.15 };
+            let set = FeasibleSet::new(model, omnitrack_core::Drive::new(&pr), layout, limits).unwrap();
+            let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+            for _ in 0..1000 {
+                black_box(Timed::<_, f64, 100>::fastest(&set, black_box(c), Ends::rest_to_rest()).unwrap().duration_s());
+            }
+        }
+        other => panic!("unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware, fig5 or timescale"),
     }
 }

@@ -212,7 +212,7 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
         trajectory: Tr,
         limits: Limits<f64>,
     ) -> Self {
-        Self { columns, onboard: Onboard::new(Some(estimator), Seam(controller), trajectory, limits), last: None }
+        Self { columns, onboard: Onboard::new(Some(estimator), Seam::new(controller), trajectory, limits), last: None }
     }
 
     /// The trajectory (a commanded twist takes its commands here: `omnitrack control --ros2`).

@@ -231,6 +231,33 @@ pub enum SimError {
     },
 }
 
+/// Whether every component of `pose` and `twist` is finite: `v − v` is 0 for a finite `v` and
+/// NaN otherwise, so their sum is 0 exactly when all are (no branch a component).
+#[inline]
+#[allow(clippy::eq_op)] // `v − v` is the test, not a slip
+fn all_finite(pose: &Vector3<f64>, twist: &Vector3<f64>) -> bool {
+    let z = |v: &Vector3<f64>| (v.x - v.x) + (v.y - v.y) + (v.z - v.z);
+    z(pose) + z(twist) == 0.0
+}
+
+#[cfg(test)]
+#[test]
+fn all_finite_is_false_for_any_nan_or_infinity() {
+    let ok = (Vector3::new(1e300, -2.0, 0.0), Vector3::new(-1e300, 5e-324, 3.0));
+    assert!(all_finite(&ok.0, &ok.1));
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        for i in 0..6 {
+            let (mut p, mut v) = ok;
+            if i < 3 {
+                p[i] = bad
+            } else {
+                v[i - 3] = bad
+            }
+            assert!(!all_finite(&p, &v), "{bad} at {i}");
+        }
+    }
+}
+
 /// What of a state no robot reaches, if anything: speed beyond 1 km/s, yaw rate beyond
 /// 10⁴ rad/s, a position 1000 km from the origin. Checked every period, so the test compares
 /// squares and takes a root only to say what went wrong (two `hypot` calls a period had cost
@@ -325,12 +352,12 @@ where
     let mut h_adaptive = h;
     // the robot's side of the period: what runs on the robot, in the simulator
     // (its own copy of the trajectory: a commanded one keeps state as it advances)
-    let mut onboard = Onboard::new(feedback.onboard_estimator(), Seam(controller), trajectory.clone(), Limits::unchecked());
+    let mut onboard = Onboard::new(feedback.onboard_estimator(), Seam::new(controller), trajectory.clone(), Limits::unchecked());
     for k in 0..=steps {
         let t = k as f64 * period;
         let pose = plant.pose_world(&x);
         let twist = plant.twist_body(&x);
-        if !(pose.iter().chain(twist.iter()).all(|v| v.is_finite())) {
+        if !all_finite(&pose, &twist) {
             return Err(SimError::Diverged { t_s: t });
         }
         if let Some(what) = unphysical(&pose, &twist) {
@@ -340,21 +367,22 @@ where
         let plant_wheels = plant.wheel_speeds(&x);
         let measurements = feedback.sense(t, plant, &x);
         if let Some(m) = measurements {
-            onboard.controller_mut().0.measure(m);
+            onboard.controller_mut().controller.measure(m);
         }
+        onboard.controller_mut().heading = Some((pose.z, heading_sin_cos));
         let out = onboard.period(&period_input(t, measurements, &plant_wheels, Estimate { pose_world: pose, twist_body: twist }));
         // borrowed, not moved out: a 184-byte copy a period was a tenth of the loop's time
         let Some(command) = out.command.as_ref() else {
             // a controller that could not answer commands non-finite voltages, which the
             // period refuses: asked why only then (a call a period through `dyn` otherwise)
-            if let Some(why) = onboard.controller().0.failure() {
+            if let Some(why) = onboard.controller().controller.failure() {
                 return Err(SimError::Controller { t_s: t, why: why.to_string() });
             }
             return Err(SimError::Diverged { t_s: t });
         };
         let wheels = if wants_wheels { plant.wheel_report(t, &x, &command.u) } else { None };
         // a controller that replans follows its own reference: the run is measured against it
-        let followed = if replans { onboard.controller().0.followed() } else { None };
+        let followed = if replans { onboard.controller().controller.followed() } else { None };
         observer.observe(&Sample {
             measurements,
             wheels: wheels.as_ref(),
@@ -379,7 +407,7 @@ where
                 x = hold_period(plant, integrator, substeps, t, period, &x, &command.u, &mut h_adaptive, Some(heading_sin_cos));
             }
             ControlTiming::Continuous { .. } => {
-                let controller = &mut *onboard.controller_mut().0;
+                let controller = &mut *onboard.controller_mut().controller;
                 x = rk4_step(
                     |tt, s: &P::State| {
                         let r = trajectory.sample(tt);
@@ -448,7 +476,23 @@ pub(crate) fn period_input<'a, const N: usize>(
 /// A simulator [`Controller`] (behind `&mut` or a `Box`) at the onboard loop's controller
 /// seam: the measured wheel spins first, then the command (the slip-aware loop keeps its own
 /// clock).
-pub struct Seam<P>(pub P);
+///
+/// The loop may leave it the heading it has the sine and cosine of (`heading`: θ, sin θ,
+/// cos θ) before a period; when the estimate the period shows the controller has that very
+/// heading (truth feedback), the controller is given them instead of computing them again.
+pub struct Seam<P> {
+    /// The controller.
+    pub controller: P,
+    /// θ with (sin θ, cos θ), for this period, if the loop has them.
+    pub heading: Option<(f64, (f64, f64))>,
+}
+
+impl<P> Seam<P> {
+    /// `controller` at the seam, with no heading given.
+    pub fn new(controller: P) -> Self {
+        Self { controller, heading: None }
+    }
+}
 
 impl<P, const N: usize> omnitrack_core::onboard::Controller<f64, N> for Seam<P>
 where
@@ -464,12 +508,18 @@ where
         reference: &Reference<f64>,
         w: &SVector<f64, N>,
     ) -> Command<f64, N> {
-        self.0.measure_wheels(w);
-        self.0.command(t_s, estimate, reference)
+        self.controller.measure_wheels(w);
+        match self.heading.take() {
+            // the same θ to the bit: the same sine and cosine
+            Some((theta, sin_cos)) if theta.to_bits() == estimate.pose_world.z.to_bits() => {
+                self.controller.command_with_heading(t_s, estimate, sin_cos, reference)
+            }
+            _ => self.controller.command(t_s, estimate, reference),
+        }
     }
 
     fn restart(&mut self) {
-        self.0.restart();
+        self.controller.restart();
     }
 }
 

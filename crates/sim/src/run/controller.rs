@@ -14,6 +14,20 @@ pub trait Controller<const N: usize> {
     /// loop also calls it at the integrator's stages).
     fn command(&mut self, t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N>;
 
+    /// [`Controller::command`] given `(sin θ, cos θ)` of the estimate's heading, which the loop
+    /// has already computed for the plant's step: the same command (to the bit), without the
+    /// controller computing them again. By default they are not used.
+    #[inline]
+    fn command_with_heading(
+        &mut self,
+        t_s: f64,
+        estimate: &Estimate<f64>,
+        _heading_sin_cos: (f64, f64),
+        reference: &Reference<f64>,
+    ) -> Command<f64, N> {
+        self.command(t_s, estimate, reference)
+    }
+
     /// The voltage limit it applies, V (infinite for none).
     fn voltage_limit_v(&self) -> f64;
 
@@ -77,6 +91,17 @@ impl<const N: usize> Controller<N> for Ctlc<f64, N> {
     #[inline]
     fn command(&mut self, _t_s: f64, estimate: &Estimate<f64>, reference: &Reference<f64>) -> Command<f64, N> {
         self.update(estimate, reference)
+    }
+
+    #[inline]
+    fn command_with_heading(
+        &mut self,
+        _t_s: f64,
+        estimate: &Estimate<f64>,
+        (sin, cos): (f64, f64),
+        reference: &Reference<f64>,
+    ) -> Command<f64, N> {
+        self.update_with_heading(cos, sin, estimate, reference)
     }
 
     fn voltage_limit_v(&self) -> f64 {
@@ -246,6 +271,29 @@ mod tests {
         assert_eq!(ol.scheduled(1.5), SVector::<f64, 2>::new(10.0, -10.0));
         assert_eq!(ol.scheduled(3.0), SVector::<f64, 2>::new(15.0, -5.0));
         assert_eq!(ol.scheduled(9.0), SVector::<f64, 2>::new(20.0, 0.0));
+    }
+
+    #[test]
+    fn the_ctlc_given_its_headings_sine_and_cosine_commands_the_same_to_the_bit() {
+        use omnitrack_core::onboard::Controller as _;
+        let s = crate::spec::presets::fig5();
+        let model = s.robot.model::<4>(omnitrack_core::ModelVariant::Consistent).unwrap();
+        let mut c = Ctlc::new(model, omnitrack_core::CtlcGains::paper(), s.controller.limit).unwrap();
+        let mut seam = crate::run::closed_loop::Seam::new(&mut c);
+        let w = SVector::<f64, 4>::zeros();
+        for (k, theta) in [0.0, 0.3, -2.9, 3.1, 1e-9].into_iter().enumerate() {
+            let t = 0.37 * k as f64;
+            let est = Estimate { pose_world: nalgebra::Vector3::new(0.1, -0.4, theta), twist_body: nalgebra::Vector3::new(0.2, -0.1, 0.5) };
+            let r = omnitrack_core::Trajectory::sample(&s.trajectory, t);
+            let plain = seam.command(t, 1e-3, &est, &r, &w);
+            seam.heading = Some((theta, theta.sin_cos()));
+            let given = seam.command(t, 1e-3, &est, &r, &w);
+            assert_eq!(format!("{plain:?}"), format!("{given:?}"), "θ = {theta}");
+            assert!(seam.heading.is_none(), "a heading serves one period");
+            // a heading that is not the estimate's is not used (a wrong sine would move the command)
+            seam.heading = Some((theta + 0.1, (0.0, 1.0)));
+            assert_eq!(format!("{plain:?}"), format!("{:?}", seam.command(t, 1e-3, &est, &r, &w)));
+        }
     }
 
     #[test]
