@@ -9,7 +9,11 @@
 //!
 //! Cases: `derivatives`, `evaluate` (the slipping plant at the Fig. 7 cruise, 100,000 times),
 //! `update` (the slip-aware controller's update with its μ estimate, 100,000 times), `fig7`
-//! (the Fig. 7 run, 4 s), `fig7-slip-aware`, `fig5` (one run each).
+//! (the Fig. 7 run, 4 s), `fig7-slip-aware`, `fig5` (one run each); `fig5-loop`, `fig5-onboard`,
+//! `fig5-bare` and `fig5-c` (the Fig. 5 loops of `hot_paths.rs`: `simulate`, through the onboard
+//! period, bare, and the C loop; a second argument runs each that many times, so that the
+//! difference of two counts is the loop's alone), `timescale` (a 100-point time-scaling of the
+//! circle, 1,000 times).
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_bench::fixtures::{fig7_plant, slip_aware};
