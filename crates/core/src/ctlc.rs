@@ -146,7 +146,7 @@ impl<T: Real, const N: usize> Ctlc<T, N> {
 
     /// [`Ctlc::update`] with `cos θ`, `sin θ` of the estimate's heading given, for callers that
     /// already have them.
-    #[inline]
+    #[inline(always)]
     pub fn update_with_heading(&self, cos_theta: T, sin_theta: T, estimate: &Estimate<T>, reference: &Reference<T>) -> Command<T, N> {
         let v = &estimate.twist_body;
         let (e, edot) = tracking_error(cos_theta, sin_theta, estimate, reference);
