@@ -12,7 +12,8 @@
 //! (the Fig. 7 run, 4 s), `fig7-slip-aware`, `fig5` (one run each); `fig5-loop`, `fig5-onboard`,
 //! `fig5-bare` and `fig5-c` (the Fig. 5 loops of `hot_paths.rs`: `simulate`, through the onboard
 //! period, bare, and the C loop; a second argument runs each that many times, so that the
-//! difference of two counts is the loop's alone), `timescale` (a 100-point time-scaling of the
+//! difference of two counts is the loop's alone), `fig5-batch` (one Fig. 5 run as `omnitrack
+//! batch` makes it, likewise), `timescale` (a 100-point time-scaling of the
 //! circle, 1,000 times).
 
 use nalgebra::{SVector, Vector3};
@@ -110,6 +111,19 @@ fn main() {
                     let out = omnitrack_sim::simulate(&plant, &mut c, &s.trajectory, x0, s.duration_s, s.timing, &mut summary).unwrap();
                     black_box((out, summary.summary()));
                 }
+            }
+        }
+        "fig5-batch" => {
+            // one Fig. 5 run as `omnitrack batch` makes it (hot_paths' `fig5_batch_run`): loaded
+            // from memory, built, the supply check (shared), the loop, the summary's map
+            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios/fig5.toml");
+            let files = omnitrack_cli::config::overrides::ScenarioFiles::read(&path).unwrap();
+            let checked = omnitrack_sim::SupplyCache::new();
+            for _ in 0..reps {
+                let out = omnitrack_cli::batch::run_one_checked(&files, &[], &checked);
+                assert!(matches!(out, omnitrack_cli::batch::Outcome::Done(_)));
+                black_box(out);
             }
         }
         "timescale" => {

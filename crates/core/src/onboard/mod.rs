@@ -259,6 +259,15 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
         }
     }
 
+    /// The refusal of the first wheel spin that is not finite or beyond its range.
+    #[cold]
+    #[inline(never)]
+    fn refuse_wheel(&self, speeds: &SVector<T, N>) -> Output<T, N> {
+        let max = self.limits.max_wheel_speed_rad_s;
+        let k = speeds.iter().position(|w| !(w.is_finite() && w.abs() <= max)).unwrap_or(0);
+        self.refuse(Event::Implausible { which: k + 1, value: speeds[k], limit: max }, None)
+    }
+
     /// One period.
     #[inline]
     pub fn period(&mut self, input: &Input<'_, T, N>) -> Output<T, N> {
@@ -300,10 +309,10 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
                 _ => SVector::zeros(),
             },
         };
-        for (i, w) in speeds.iter().enumerate() {
-            if !(w.is_finite() && w.abs() <= self.limits.max_wheel_speed_rad_s) {
-                return self.refuse(Event::Implausible { which: i + 1, value: *w, limit: self.limits.max_wheel_speed_rad_s }, None);
-            }
+        // one test a wheel without a branch; which wheel, only when one fails
+        let max = self.limits.max_wheel_speed_rad_s;
+        if !speeds.iter().fold(true, |ok, w| ok & w.is_finite() & (w.abs() <= max)) {
+            return self.refuse_wheel(&speeds);
         }
         if let Some(g) = input.gyro_rad_s
             && !(g.is_finite() && g.abs() <= self.limits.max_gyro_rad_s)

@@ -36,6 +36,15 @@ fn a_period_controls_and_the_checks_refuse_without_remembering() {
     let bad = o.period(&speeds(0.001, [0.0, 2e3, 0.0, 0.0]));
     assert_eq!(bad.status.event, Event::<f64>::Implausible { which: 2, value: 2e3, limit: 1e3 });
     assert_eq!(bad.u_v, SVector::<f64, 4>::zeros());
+    // the first wheel that fails is named; NaN and infinity fail whatever the range, even none
+    let mut unchecked = onboard(0.02, 1e-3);
+    unchecked.limits = Limits::unchecked();
+    for (w, which) in [([f64::NAN, 2e3, 0.0, 0.0], 1), ([0.0, 0.0, f64::INFINITY, f64::NAN], 3), ([0.0, 0.0, 0.0, -1e3 - 1.0], 4)] {
+        let event = o.period(&speeds(0.001, w)).status.event;
+        assert!(matches!(event, Event::Implausible { which: k, .. } if k == which), "{w:?}: {event:?}");
+        let event = unchecked.period(&speeds(0.001, w)).status.event;
+        assert_eq!(matches!(event, Event::Implausible { .. }), which < 4, "no range: {w:?}: {event:?}");
+    }
     let gyro = Input { gyro_rad_s: Some(f64::INFINITY), ..speeds(0.001, [0.0; 4]) };
     assert!(matches!(o.period(&gyro).status.event, Event::Implausible { which: 0, .. }));
     // nothing of the refused lines was remembered: the next good one is 1 ms after the first
