@@ -82,7 +82,7 @@ impl SummaryAccumulator {
 }
 
 impl<const N: usize> Observer<N> for SummaryAccumulator {
-    #[inline]
+    #[inline(always)]
     fn observe(&mut self, s: &Sample<'_, N>) {
         // squares here, square roots once in `summary()`; errors of the true state
         let (e, de) = s.true_error();

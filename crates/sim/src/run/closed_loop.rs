@@ -126,7 +126,7 @@ impl<const N: usize> Observer<N> for () {
 }
 
 impl<const N: usize, O: Observer<N>> Observer<N> for Option<O> {
-    #[inline]
+    #[inline(always)]
     fn observe(&mut self, s: &Sample<'_, N>) {
         if let Some(o) = self {
             o.observe(s);
@@ -143,7 +143,7 @@ impl<const N: usize, O: Observer<N>> Observer<N> for Option<O> {
 }
 
 impl<const N: usize, A: Observer<N>, B: Observer<N>> Observer<N> for (A, B) {
-    #[inline]
+    #[inline(always)]
     fn observe(&mut self, s: &Sample<'_, N>) {
         self.0.observe(s);
         self.1.observe(s);
@@ -159,7 +159,7 @@ impl<const N: usize, A: Observer<N>, B: Observer<N>> Observer<N> for (A, B) {
 }
 
 impl<const N: usize, A: Observer<N>, B: Observer<N>, C: Observer<N>> Observer<N> for (A, B, C) {
-    #[inline]
+    #[inline(always)]
     fn observe(&mut self, s: &Sample<'_, N>) {
         self.0.observe(s);
         self.1.observe(s);
@@ -528,7 +528,7 @@ where
 /// from `h_adaptive` (updated to the step the next period should try). `heading_sin_cos`:
 /// `(sin θ, cos θ)` of `x`'s heading, if the caller has them (exactly `θ.sin_cos()`).
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub(crate) fn hold_period<const N: usize, P: Plant<N>>(
     plant: &P,
     integrator: Integrator,

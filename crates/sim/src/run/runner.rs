@@ -230,7 +230,7 @@ struct Progress<'a, 'b> {
 }
 
 impl<const N: usize> Observer<N> for Progress<'_, '_> {
-    #[inline]
+    #[inline(always)]
     fn observe(&mut self, s: &Sample<'_, N>) {
         self.count += 1;
         if self.count.is_multiple_of(self.every)
@@ -272,7 +272,7 @@ impl SpeedGuard {
 }
 
 impl<const N: usize> Observer<N> for SpeedGuard {
-    #[inline]
+    #[inline(always)]
     fn observe(&mut self, s: &Sample<'_, N>) {
         // squares: a root only when the guard trips (without obstacles the bound is +∞)
         let v2 = s.twist_body.x * s.twist_body.x + s.twist_body.y * s.twist_body.y;
