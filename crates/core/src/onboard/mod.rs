@@ -269,7 +269,7 @@ impl<T: Real, C: Controller<T, N>, Tr: Trajectory<T>, const N: usize, const H: u
     }
 
     /// One period.
-    #[inline]
+    #[inline(always)]
     pub fn period(&mut self, input: &Input<'_, T, N>) -> Output<T, N> {
         let t = input.t_s;
         let mut event = Event::None;
