@@ -75,23 +75,10 @@ pub fn parse<'a, T: Real>(c: &Columns, line: &'a str) -> Result<Line<'a, T>, Ref
         let none = c.is_pose(i) && (f == "-" || f.eq_ignore_ascii_case("nan"));
         v[i] = if none { T::lit(f64::NAN) } else { number::<T>(f).ok_or(Refusal::Number(i + 1))? };
     }
-    // counts are integers: read exactly, not through the float
-    let wheels = if c.counts {
-        let mut k = [0i64; WHEELS];
-        for (j, &col) in c.wheels().iter().enumerate() {
-            k[j] = text[col].parse::<i64>().map_err(|_| Refusal::Number(col + 1))?;
-        }
-        Wheels::Counts(k)
-    } else {
-        Wheels::Speeds(SVector::from_fn(|j, _| v[c.wheels()[j]]))
-    };
-    let t = v[c.t];
-    let pose = c.pose.and_then(|[x, y, th]| {
-        let z = Vector3::new(v[x], v[y], v[th]);
-        let taken = c.pose_t.map_or(t, |i| v[i]);
-        (z.iter().all(|a| a.is_finite()) && taken.is_finite()).then_some((taken, z))
-    });
-    Ok(Line { t_text: text[c.t], t_s: t, wheels, gyro_rad_s: c.gyro.map(|i| v[i]), pose })
+    // the row's measurements by the core's schema; counts are integers, read exactly from the
+    // text, not through the float
+    let r = c.reading::<T, WHEELS>(|i| v[i], |i| text[i].parse::<i64>().ok()).map_err(|col| Refusal::Number(col + 1))?;
+    Ok(Line { t_text: text[c.t], t_s: r.t_s, wheels: r.wheels, gyro_rad_s: r.gyro_rad_s, pose: r.pose })
 }
 
 /// A decimal number (`-12.5`, `3e-4`, `.5`, `7.`) in `T`, without the core library's

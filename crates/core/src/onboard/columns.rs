@@ -2,7 +2,14 @@
 //! `w1..wN` in rad/s, or encoder counts `c1..cN`), the gyro, a pose measurement (`x y theta`)
 //! and when it was taken (`pose_t`, default `t`), and, in a recording, each voltage
 //! (`u1..uN`). The firmware's and the bridge's input lines and `measurements.csv` are all read
-//! through it, so they agree on what a header means. No allocation.
+//! through it, so they agree on what a header means; the firmware and the bridge also take a
+//! row's values through it ([`Columns::reading`]), so they agree on what a row holds. No
+//! allocation.
+
+use nalgebra::{SVector, Vector3};
+
+use super::{Input, Wheels};
+use crate::real::Real;
 
 /// The most wheels a row may name.
 pub const MAX_WHEELS: usize = 8;
@@ -126,6 +133,26 @@ impl Column {
     }
 }
 
+/// What one row holds: the period's measurements, as [`Columns::reading`] takes them out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reading<T: Real, const N: usize> {
+    /// The time, s.
+    pub t_s: T,
+    /// The wheels: spins, or encoder counts.
+    pub wheels: Wheels<T, N>,
+    /// The yaw rate, rad/s, if the row has a gyro column.
+    pub gyro_rad_s: Option<T>,
+    /// A pose measurement `(taken at s, (x m, y m, θ rad))`, if the row has one.
+    pub pose: Option<(T, Vector3<T>)>,
+}
+
+impl<T: Real, const N: usize> Reading<T, N> {
+    /// The onboard period's input for this row.
+    pub fn input(&self) -> Input<'_, T, N> {
+        Input { t_s: self.t_s, wheels: self.wheels, gyro_rad_s: self.gyro_rad_s, poses: self.pose.as_slice(), state: None }
+    }
+}
+
 /// What a header is read for: how many wheels, and whether the row carries the voltages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Expect {
@@ -146,6 +173,69 @@ impl Columns {
             *w = k + 1;
         }
         Columns { t: 0, wheels, wheel_count: n, counts: false, gyro: None, pose: None, pose_t: None, voltages: None, count: n + 1 }
+    }
+
+    /// The layout the simulator writes its rows in: `t w1..wN [gyro] pose_t x y theta
+    /// [u1..uN]` (the external controller's input lines without the voltages, a recording's
+    /// `measurements.csv` with them).
+    pub fn written(n: usize, gyro: bool, voltages: bool) -> Self {
+        let n = n.min(MAX_WHEELS);
+        let mut c = Columns::speeds(n);
+        let mut i = n + 1;
+        if gyro {
+            c.gyro = Some(i);
+            i += 1;
+        }
+        c.pose_t = Some(i);
+        c.pose = Some([i + 1, i + 2, i + 3]);
+        i += 4;
+        if voltages {
+            let mut v = [NONE; MAX_WHEELS];
+            for (k, slot) in v.iter_mut().enumerate().take(n) {
+                *slot = i + k;
+            }
+            c.voltages = Some(v);
+            i += n;
+        }
+        c.count = i;
+        c
+    }
+
+    /// Writes `r` into `out` by column, with `voltages` in a recording's `u1..uN`: NaN where the
+    /// row has nothing (no gyro, no pose this period, no voltages given). `out` has
+    /// [`Columns::count`] values (more are left alone).
+    pub fn write<T: Real, const N: usize>(&self, r: &Reading<T, N>, voltages: Option<&SVector<T, N>>, out: &mut [T]) {
+        let nan = T::lit(f64::NAN);
+        let mut put = |i: usize, x: T| {
+            if let Some(slot) = out.get_mut(i) {
+                *slot = x;
+            }
+        };
+        put(self.t, r.t_s);
+        for (j, &col) in self.wheels().iter().enumerate() {
+            let w = match &r.wheels {
+                Wheels::Speeds(w) => w.get(j).copied().unwrap_or(nan),
+                Wheels::Counts(k) => k.get(j).map_or(nan, |&k| T::lit(k as f64)),
+            };
+            put(col, w);
+        }
+        if let Some(g) = self.gyro {
+            put(g, r.gyro_rad_s.unwrap_or(nan));
+        }
+        if let Some([x, y, th]) = self.pose {
+            let (taken, z) = r.pose.unwrap_or((nan, Vector3::from_element(nan)));
+            put(x, z.x);
+            put(y, z.y);
+            put(th, z.z);
+            if let Some(i) = self.pose_t {
+                put(i, taken);
+            }
+        }
+        if let Some(cols) = self.voltages() {
+            for (k, &col) in cols.iter().enumerate() {
+                put(col, voltages.and_then(|u| u.get(k).copied()).unwrap_or(nan));
+            }
+        }
     }
 
     /// The layout a header's `names` give (any order), read as `expect` says.
@@ -264,6 +354,37 @@ impl Columns {
         })
     }
 
+    /// The measurements of a row whose column `i` holds `value(i)` (`count(i)`: an encoder
+    /// column's count, read exactly; `None` if it is not an integer): the wheels (spins, or
+    /// counts), the gyro, and the pose with when it was taken (none this row when any of its
+    /// values is not finite: `nan` or `-` there). `Err(i)`: column `i` is a count that is not an
+    /// integer. The layout's wheels are `N` (read with `Expect { wheels: Some(N), .. }`); a wheel
+    /// it lacks reads NaN.
+    pub fn reading<T: Real, const N: usize>(
+        &self,
+        value: impl Fn(usize) -> T,
+        count: impl Fn(usize) -> Option<i64>,
+    ) -> Result<Reading<T, N>, usize> {
+        let wheel = |j: usize| self.wheels().get(j).copied();
+        let wheels = if self.counts {
+            let mut k = [0i64; N];
+            for (j, slot) in k.iter_mut().enumerate() {
+                let col = wheel(j).ok_or(self.count)?;
+                *slot = count(col).ok_or(col)?;
+            }
+            Wheels::Counts(k)
+        } else {
+            Wheels::Speeds(SVector::from_fn(|j, _| wheel(j).map_or(T::lit(f64::NAN), &value)))
+        };
+        let t = value(self.t);
+        let pose = self.pose.and_then(|[x, y, th]| {
+            let z = Vector3::new(value(x), value(y), value(th));
+            let taken = self.pose_t.map_or(t, &value);
+            (z.iter().all(|a| a.is_finite()) && taken.is_finite()).then_some((taken, z))
+        });
+        Ok(Reading { t_s: t, wheels, gyro_rad_s: self.gyro.map(&value), pose })
+    }
+
     /// Whether column `i` belongs to the pose measurement (`nan` or `-` there: none this row).
     pub fn is_pose(&self, i: usize) -> bool {
         self.pose.is_some_and(|p| p.contains(&i)) || self.pose_t == Some(i)
@@ -292,6 +413,55 @@ mod tests {
         assert_eq!((c.wheel_count(), c.counts, c.voltages()), (3, true, Some(&[4, 5, 6][..])));
         assert_eq!(c.column(5), Some(Column::Voltage(1)));
         assert_eq!(Columns::speeds(4), read("t w1 w2 w3 w4", Some(4), false).unwrap());
+    }
+
+    #[test]
+    fn a_row_is_read_by_its_layout() {
+        let c = read("theta x y pose_t gyro w4 w3 w2 w1 t", Some(4), false).unwrap();
+        let v = [0.3, 1.0, 2.0, 0.5, -0.25, 4.0, 3.0, 2.0, 1.0, 0.75];
+        let r = c.reading::<f64, 4>(|i| v[i], |_| None).unwrap();
+        assert_eq!((r.t_s, r.gyro_rad_s, r.pose), (0.75, Some(-0.25), Some((0.5, Vector3::new(1.0, 2.0, 0.3)))));
+        assert_eq!(r.wheels, Wheels::Speeds(SVector::<f64, 4>::new(1.0, 2.0, 3.0, 4.0)));
+        assert_eq!(r.input().poses, &[(0.5, Vector3::new(1.0, 2.0, 0.3))][..]);
+        // a pose with a nan is none this row; without pose_t it is taken at t
+        let mut v2 = v;
+        v2[1] = f64::NAN;
+        assert_eq!(c.reading::<f64, 4>(|i| v2[i], |_| None).unwrap().pose, None);
+        let c = read("t c1 c2 c3 c4 x y theta", Some(4), false).unwrap();
+        let v = [0.1, 10.0, 20.0, 30.0, 40.0, 1.0, 2.0, 3.0];
+        let r = c.reading::<f64, 4>(|i| v[i], |i| Some(100 * i as i64)).unwrap();
+        assert_eq!(
+            (r.wheels, r.gyro_rad_s, r.pose),
+            (Wheels::Counts([100, 200, 300, 400]), None, Some((0.1, Vector3::new(1.0, 2.0, 3.0))))
+        );
+        // a count that is not an integer is refused by its column
+        assert_eq!(c.reading::<f64, 4>(|i| v[i], |i| (i != 3).then_some(0)), Err(3));
+    }
+
+    #[test]
+    fn a_written_row_reads_back_the_same() {
+        let c = Columns::written(3, true, true);
+        let names: std::vec::Vec<std::string::String> = (0..c.count).map(|i| std::format!("{}", c.column(i).unwrap())).collect();
+        assert_eq!(names.join(" "), "t w1 w2 w3 gyro pose_t x y theta u1 u2 u3");
+        assert_eq!(read(&names.join(" "), None, true), Ok(c));
+        let r = Reading::<f64, 3> {
+            t_s: 0.25,
+            wheels: Wheels::Speeds(SVector::<f64, 3>::new(1.0, -2.0, 3.5)),
+            gyro_rad_s: Some(0.125),
+            pose: Some((0.2, Vector3::new(1.0, 2.0, -0.5))),
+        };
+        let mut out = [0.0; 12];
+        c.write(&r, Some(&SVector::<f64, 3>::new(9.0, 8.0, 7.0)), &mut out);
+        assert_eq!(out, [0.25, 1.0, -2.0, 3.5, 0.125, 0.2, 1.0, 2.0, -0.5, 9.0, 8.0, 7.0]);
+        assert_eq!(c.reading::<f64, 3>(|i| out[i], |_| None), Ok(r));
+        // nothing this period: NaN, read back as none
+        let none = Reading { gyro_rad_s: None, pose: None, ..r };
+        c.write(&none, None, &mut out);
+        assert!(out[4..].iter().all(|x| x.is_nan()));
+        let back = c.reading::<f64, 3>(|i| out[i], |_| None).unwrap();
+        assert_eq!((back.pose, back.wheels), (None, r.wheels));
+        // the external controller's lines: no voltages, and no gyro column without a gyro
+        assert_eq!(Columns::written(4, false, false), read("t w1 w2 w3 w4 pose_t x y theta", Some(4), false).unwrap());
     }
 
     #[test]

@@ -22,6 +22,8 @@ use std::time::Duration;
 use nalgebra::{SVector, Vector3};
 use omnitrack_core::{Command, Estimate, Reference};
 
+use omnitrack_core::onboard::columns::Columns;
+
 use crate::run::controller::Controller;
 use crate::sensing::sensors::Measurements;
 
@@ -54,6 +56,8 @@ pub struct External<const N: usize> {
     pending: Option<Measurements<N>>,
     failure: Option<String>,
     line: String,
+    /// The input lines' layout (the schema's [`Columns::written`], without voltages).
+    layout: Columns,
 }
 
 impl<const N: usize> External<N> {
@@ -109,13 +113,9 @@ impl<const N: usize> External<N> {
             pending: None,
             failure: None,
             line: String::new(),
+            layout: Columns::written(N, gyro, false),
         };
-        let header: String = core::iter::once("# t".to_string())
-            .chain((1..=N).map(|i| format!("w{i}")))
-            .chain(gyro.then(|| "gyro".to_string()))
-            .chain(["pose_t", "x", "y", "theta"].map(String::from))
-            .collect::<Vec<_>>()
-            .join(" ");
+        let header = format!("# {}", crate::bridge::names(&ext.layout).join(" "));
         // a program that has ended already is reported at the first period, with its exit
         // status and its last words
         let _ = ext.send(&header);
@@ -143,20 +143,19 @@ impl<const N: usize> External<N> {
     /// The measurement line for `m` (the newest pose if several arrived).
     fn measurement_line(&mut self, m: &Measurements<N>) -> &str {
         use std::fmt::Write as _;
+        let c = &self.layout;
+        let mut v = [0.0; omnitrack_core::onboard::columns::MAX_COLUMNS];
+        c.write(&m.reading(), None, &mut v);
         let l = &mut self.line;
         l.clear();
-        let _ = write!(l, "{}", m.t_s);
-        for w in m.wheel_speeds_rad_s.iter() {
-            let _ = write!(l, " {}", w + 0.0);
-        }
-        if let Some(g) = m.gyro_rad_s {
-            let _ = write!(l, " {}", g + 0.0);
-        }
-        match m.poses.last() {
-            Some((taken, z)) => {
-                let _ = write!(l, " {} {} {} {}", taken, z.x + 0.0, z.y + 0.0, z.z + 0.0);
+        for (i, x) in v[..c.count].iter().enumerate() {
+            let sep = if i == 0 { "" } else { " " };
+            // none this period: `-`; + 0.0: no "-0"
+            if c.is_pose(i) && x.is_nan() {
+                let _ = write!(l, "{sep}-");
+            } else {
+                let _ = write!(l, "{sep}{}", x + 0.0);
             }
-            None => l.push_str(" - - - -"),
         }
         &self.line
     }

@@ -33,8 +33,8 @@
 
 pub mod external;
 
-use nalgebra::{SVector, Vector3};
-use omnitrack_core::onboard::{Event, Input, Limits, Onboard, Wheels as OnboardWheels};
+use nalgebra::SVector;
+use omnitrack_core::onboard::{Event, Limits, Onboard};
 use omnitrack_core::{Estimator, Trajectory};
 
 use crate::run::closed_loop::Seam;
@@ -282,22 +282,13 @@ impl<const N: usize, Tr: Trajectory<f64>> Bridge<N, Tr> {
     /// One control period from an input line: the voltages, or why not (then 0 V is sent).
     pub fn line(&mut self, line: &str) -> Result<Answer<N>, LineError> {
         let (t, v) = self.parse(line)?;
-        let c = &self.columns;
-        let wheels = if c.counts {
-            OnboardWheels::Counts(core::array::from_fn(|i| v[c.wheels()[i]] as i64))
-        } else {
-            OnboardWheels::Speeds(SVector::from_fn(|i, _| v[c.wheels()[i]]))
-        };
-        let mut pose = None;
-        if let Some([ix, iy, ith]) = c.pose {
-            let z = Vector3::new(v[ix], v[iy], v[ith]);
-            let taken = c.pose_t.map_or(t, |i| v[i]);
-            if z.iter().all(|x| x.is_finite()) && taken.is_finite() {
-                pose = Some((taken, z));
-            }
-        }
-        let poses = pose.as_slice();
-        let out = self.onboard.period(&Input { t_s: t, wheels, gyro_rad_s: c.gyro.map(|i| v[i]), poses, state: None });
+        // the row's measurements by the core's schema, as the firmware takes them
+        let reading = self.columns.reading::<f64, N>(|i| v[i], |i| Some(v[i] as i64)).map_err(|i| LineError::NotANumber {
+            column: i + 1,
+            name: name(&self.columns, i),
+            text: v.get(i).map_or(String::new(), |x| x.to_string()),
+        })?;
+        let out = self.onboard.period(&reading.input());
         if out.command.is_some() {
             self.last = Some(out);
         }

@@ -19,13 +19,10 @@ use omnitrack_core::onboard::columns::{Columns, Expect};
 use crate::record::log::CsvRows;
 use crate::run::closed_loop::{Observer, Sample};
 
-/// The column names for `n` wheels.
+/// The column names for `n` wheels (the schema's [`Columns::written`] with the gyro and the
+/// voltages).
 pub fn columns(n: usize) -> Vec<String> {
-    let mut c = vec!["t".to_string()];
-    c.extend((1..=n).map(|i| format!("w{i}")));
-    c.extend(["gyro", "pose_t", "x", "y", "theta"].map(String::from));
-    c.extend((1..=n).map(|i| format!("u{i}")));
-    c
+    crate::bridge::names(&Columns::written(n, true, true))
 }
 
 /// Writes `measurements.csv` rows as a run goes.
@@ -38,7 +35,7 @@ pub struct MeasurementRecorder<'w, const N: usize> {
 impl<'w, const N: usize> MeasurementRecorder<'w, N> {
     /// A recorder writing to `w` (the header now).
     pub fn new(w: &'w mut dyn Write) -> io::Result<Self> {
-        Ok(Self { sink: CsvRows::new(w, &columns(N))?, row: Vec::with_capacity(2 * N + 6), error: None })
+        Ok(Self { sink: CsvRows::new(w, &columns(N))?, row: vec![0.0; Columns::written(N, true, true).count], error: None })
     }
 
     /// Flushes the rows; the first write error, if any.
@@ -56,17 +53,9 @@ impl<const N: usize> Observer<N> for MeasurementRecorder<'_, N> {
         if self.error.is_some() {
             return;
         }
-        let r = &mut self.row;
-        r.clear();
-        r.push(s.t_s);
-        r.extend(m.wheel_speeds_rad_s.iter());
-        r.push(m.gyro_rad_s.unwrap_or(f64::NAN));
-        match m.poses.last() {
-            Some((t, p)) => r.extend([*t, p.x, p.y, p.z]),
-            None => r.extend([f64::NAN; 4]),
-        }
-        r.extend(s.command.u.iter());
-        if let Err(e) = self.sink.write_row(r) {
+        let reading = omnitrack_core::onboard::columns::Reading { t_s: s.t_s, ..m.reading() };
+        Columns::written(N, true, true).write(&reading, Some(&s.command.u), &mut self.row);
+        if let Err(e) = self.sink.write_row(&self.row) {
             self.error = Some(e);
         }
     }

@@ -159,6 +159,19 @@ pub struct Measurements<const N: usize> {
     pub poses: Vec<(f64, Vector3<f64>)>,
 }
 
+impl<const N: usize> Measurements<N> {
+    /// As one row of the measurement schema ([`omnitrack_core::onboard::columns`]): the spins,
+    /// the gyro, the newest pose if several arrived.
+    pub fn reading(&self) -> omnitrack_core::onboard::columns::Reading<f64, N> {
+        omnitrack_core::onboard::columns::Reading {
+            t_s: self.t_s,
+            wheels: omnitrack_core::onboard::Wheels::Speeds(self.wheel_speeds_rad_s),
+            gyro_rad_s: self.gyro_rad_s,
+            pose: self.poses.last().copied(),
+        }
+    }
+}
+
 /// The sensors of one robot over a run.
 #[derive(Debug, Clone)]
 pub struct SensorSuite<const N: usize> {
