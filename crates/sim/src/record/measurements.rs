@@ -19,15 +19,11 @@ use omnitrack_core::onboard::columns::{Columns, Expect};
 use crate::record::log::CsvRows;
 use crate::run::closed_loop::{Observer, Sample};
 
-/// The column names for `n` wheels (the schema's [`Columns::written`] with the gyro and the
-/// voltages).
-pub fn columns(n: usize) -> Vec<String> {
-    crate::bridge::names(&Columns::written(n, true, true))
-}
-
 /// Writes `measurements.csv` rows as a run goes.
 pub struct MeasurementRecorder<'w, const N: usize> {
     sink: CsvRows<&'w mut dyn Write>,
+    /// The rows' layout (the schema's, with the gyro and the voltages).
+    layout: Columns,
     row: Vec<f64>,
     error: Option<io::Error>,
 }
@@ -35,7 +31,8 @@ pub struct MeasurementRecorder<'w, const N: usize> {
 impl<'w, const N: usize> MeasurementRecorder<'w, N> {
     /// A recorder writing to `w` (the header now).
     pub fn new(w: &'w mut dyn Write) -> io::Result<Self> {
-        Ok(Self { sink: CsvRows::new(w, &columns(N))?, row: vec![0.0; Columns::written(N, true, true).count], error: None })
+        let layout = Columns::written(N, true, true);
+        Ok(Self { sink: CsvRows::new(w, &crate::bridge::names(&layout))?, layout, row: vec![0.0; layout.count], error: None })
     }
 
     /// Flushes the rows; the first write error, if any.
@@ -54,7 +51,7 @@ impl<const N: usize> Observer<N> for MeasurementRecorder<'_, N> {
             return;
         }
         let reading = omnitrack_core::onboard::columns::Reading { t_s: s.t_s, ..m.reading() };
-        Columns::written(N, true, true).write(&reading, Some(&s.command.u), &mut self.row);
+        self.layout.write(&reading, Some(&s.command.u), &mut self.row);
         if let Err(e) = self.sink.write_row(&self.row) {
             self.error = Some(e);
         }
