@@ -13,8 +13,8 @@
 //! `fig5-bare` and `fig5-c` (the Fig. 5 loops of `hot_paths.rs`: `simulate`, through the onboard
 //! period, bare, and the C loop; a second argument runs each that many times, so that the
 //! difference of two counts is the loop's alone), `fig5-batch` (one Fig. 5 run as `omnitrack
-//! batch` makes it, likewise), `timescale` (a 100-point time-scaling of the
-//! circle, 1,000 times).
+//! batch` makes it, likewise), `timescale` and `timescale-polyline`
+//! (a 100-point time-scaling of the circle and of the polyline of `benches/planning.rs`).
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_bench::fixtures::{fig7_plant, slip_aware};
@@ -126,19 +126,30 @@ fn main() {
                 black_box(out);
             }
         }
-        "timescale" => {
-            use omnitrack_core::plan::path::{CirclePath, Headed, Heading};
+        "timescale" | "timescale-polyline" => {
+            use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
             use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, Timed};
+            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
             let pr = omnitrack_core::RobotParams::paper();
             let layout = omnitrack_core::WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
             let model = omnitrack_core::DynamicModel::new(&pr, &layout, ModelVariant::Consistent).unwrap();
             let limits = MotionLimits { voltage_limit_v: 24.0, contact: omnitrack_core::Contact::paper_floor(), margin: 0.15 };
             let set = FeasibleSet::new(model, omnitrack_core::Drive::new(&pr), layout, limits).unwrap();
-            let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
-            for _ in 0..1000 {
-                black_box(Timed::<_, f64, 100>::fastest(&set, black_box(c), Ends::rest_to_rest()).unwrap().duration_s());
+            if what == "timescale" {
+                let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+                for _ in 0..reps {
+                    black_box(Timed::<_, f64, 100>::fastest(&set, black_box(c), Ends::rest_to_rest()).unwrap().duration_s());
+                }
+            } else {
+                let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2], [-0.5, 0.4]];
+                let p = Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0));
+                for _ in 0..reps {
+                    black_box(Timed::<_, f64, 100>::fastest(&set, black_box(p), Ends::rest_to_rest()).unwrap().duration_s());
+                }
             }
         }
-        other => panic!("unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware, fig5 or timescale"),
+        other => {
+            panic!("unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware, fig5, timescale or timescale-polyline")
+        }
     }
 }

@@ -8,6 +8,7 @@ use nalgebra::{SVector, Vector2, Vector3};
 
 use super::feasible::FeasibleSet;
 use super::path::PathPoint;
+use super::search::last_good;
 use crate::real::Real;
 
 /// The share of the limits (after the margin) a time-scaling leaves unused at its grid points,
@@ -192,7 +193,7 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     /// Every bound on s̈ at `sd` intersected, `(lowest, highest)` (crossed, `lowest >
     /// highest`, when they leave nothing), or `None` when one bound alone leaves nothing.
     #[inline]
-    fn bounds(&self, sd: T) -> Option<(T, T)> {
+    pub(super) fn bounds(&self, sd: T) -> Option<(T, T)> {
         if self.plain {
             return self.plain_bounds(sd);
         }
@@ -265,8 +266,8 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     }
 
     /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it: the
-    /// interval's width falls through zero there, found by false position (Illinois) inside a
-    /// bracket, bisection where a width is not a number to interpolate.
+    /// interval's width falls through zero there, found by false position
+    /// ([`last_good`]) inside a bracket.
     pub(super) fn top_speed(&self, cap: T, near: T) -> T {
         let zero = T::zero();
         let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);
@@ -283,7 +284,7 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
                 }
             }
         }
-        let (mut lo, mut wlo, mut hi, mut whi) = match bracket {
+        let (lo, wlo, mut hi, mut whi) = match bracket {
             Some(b) => b,
             None => {
                 let w0 = self.width(zero);
@@ -308,41 +309,11 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
             }
             (hi, whi) = (cap, wc);
         }
-        // the side kept last (Illinois: a side kept twice has the other's width halved, so
-        // the bracket closes from both ends)
-        let mut kept = 0i8;
-        for _ in 0..200 {
-            if hi - lo <= T::lit(1e-9) * hi {
-                break;
-            }
-            let half = (lo + hi) / T::lit(2.0);
-            let mut x = match (wlo, whi) {
-                (Some(a), Some(b)) if a.is_finite() && b.is_finite() && a > b => lo + (hi - lo) * (a / (a - b)),
-                _ => half,
-            };
-            if !(x > lo && x < hi) {
-                x = half;
-            }
-            // below the smallest float the midpoint is an end (lo = 0, hi = 5e-324 gave
-            // mid = 0 = lo for ever, a plan that never ended)
-            if x <= lo || x >= hi {
-                break;
-            }
-            let wx = self.width(x);
-            if fine(wx) {
-                (lo, wlo) = (x, wx);
-                if kept == -1 {
-                    whi = whi.map(|w| w / T::lit(2.0));
-                }
-                kept = -1;
-            } else {
-                (hi, whi) = (x, wx);
-                if kept == 1 {
-                    wlo = wlo.map(|w| w / T::lit(2.0));
-                }
-                kept = 1;
-            }
-        }
-        lo
+        let nan = T::lit(f64::NAN);
+        let probe = |x: T| {
+            let w = self.width(x);
+            (fine(w), w.unwrap_or(nan))
+        };
+        last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |lo, hi| hi - lo <= T::lit(1e-9) * hi, probe)
     }
 }

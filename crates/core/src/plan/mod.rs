@@ -13,6 +13,7 @@ pub mod limits;
 pub mod online;
 pub mod path;
 pub mod point_to_point;
+mod search;
 pub mod timing;
 
 pub use bang_bang::BangBang1d;

@@ -24,6 +24,7 @@ use nalgebra::Vector3;
 use super::feasible::FeasibleSet;
 pub use super::limits::{GRID_SLACK, PathLimits};
 use super::path::Path;
+use super::search::{Probe, last_good};
 use crate::real::Real;
 use crate::trajectory::{Reference, Trajectory};
 
@@ -110,6 +111,15 @@ struct Grid<T: Real, const N: usize, const K: usize> {
 }
 
 impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
+    /// `path`'s grid in `set`.
+    fn new<P: Path<T>>(set: &FeasibleSet<T, N>, path: &P) -> Self {
+        let end = path.end();
+        let s: [T; K] = core::array::from_fn(|i| grid_point(end, i, K));
+        let lim = core::array::from_fn(|i| set.along(&path.at(s[i])));
+        let mid = core::array::from_fn(|i| set.along(&path.at(if i + 1 < K { (s[i] + s[i + 1]) / T::lit(2.0) } else { end })));
+        Self { s, lim, mid }
+    }
+
     /// Twice the length of step `i`.
     fn l2(&self, i: usize) -> T {
         T::lit(2.0) * (self.s[i + 1] - self.s[i])
@@ -138,76 +148,110 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
         // the hardest braking that lands on `next`, allowed at i, halfway and at i + 1:
         // x² = c² − 2 len s̈ with s̈ the highest of the three lowest s̈ (at i + 1 the speed is
         // `next` itself, halfway (x² + c²)/2), a fixed point found in a few steps (the bounds
-        // vary slowly with x); a search below it if it fails
+        // vary slowly with x); a search below it if it fails, above it if a higher speed is
+        // allowed too
         let mut x = top;
         if ok(x) {
             return x;
         }
         let far = lim[i + 1].interval(next).map(|(lo, _)| lo);
+        let mut settled = false;
         for _ in 0..6 {
             let Some((lo, _)) = lim[i].interval(x) else { break };
             let half = mid[i].interval(((x * x + c2) / two).root()).map(|(lo, _)| lo);
             let a = [far, half].into_iter().flatten().fold(lo, T::max);
             let step = (c2 - a * l2).max(zero).root().min(top);
-            let settled = (step - x).abs() <= T::lit(1e-12) * x;
+            settled = (step - x).abs() <= T::lit(1e-12) * x;
             x = step;
             if settled {
                 break;
             }
         }
         let fixed = x * (T::one() - T::lit(1e-9));
-        if ok(fixed) { fixed } else { largest_below(fixed, &ok) }
+        let nan = T::lit(f64::NAN);
+        if !ok(fixed) {
+            largest_below(fixed, &ok)
+        } else {
+            // the fixed point lands on `next` itself; braking harder from higher up, to land
+            // below it, may be allowed where the lowest s̈ rises with speed (up to 1 % higher
+            // on the benchmark set), and the steps may have swung round it and stopped below:
+            // the last allowed speed above, by bisection to 1e-6 of it
+            let above = fixed * (T::one() + T::lit(1e-6));
+            if settled && (above >= top || !ok(above)) {
+                fixed
+            } else {
+                last_good((fixed, nan), (top, nan), |g, b| b - g <= T::lit(1e-6) * b, |x| (ok(x), nan))
+            }
+        }
+    }
+
+    /// How the step from speed `x` at `i` with s̈ = `a` sits in the limits halfway and at
+    /// `i + 1`: `(above, below)`, how far `a` is under the lower of their highest s̈ and over
+    /// the higher of their lowest (both ≥ 0 exactly when [`Self::holds`]); `None` when one
+    /// bound there alone leaves nothing.
+    fn room(&self, i: usize, x: T, a: T) -> Option<(T, T)> {
+        let x2 = x * x;
+        let y2 = (x2 + a * self.l2(i)).max(T::zero());
+        let (far_lo, far_hi) = self.lim[i + 1].bounds(y2.root())?;
+        let (mid_lo, mid_hi) = self.mid[i].bounds(((x2 + y2) / T::lit(2.0)).root())?;
+        Some((far_hi.min(mid_hi) - a, a - far_lo.max(mid_lo)))
     }
 
     /// The speed at `i + 1` of the fastest step from speed `x` at `i`: the highest s̈ allowed
     /// at `i` that stays at or below `next` (the controllable speed at `i + 1`), lowered until
     /// it is allowed halfway and at `i + 1` too.
+    ///
+    /// Lowered to where the highest s̈ allowed there (at the speeds it reaches) meets it, by
+    /// false position on the room left above it, inside the bracket of the highest s̈ at `i`
+    /// (not allowed there) and those limits' own highest s̈ at the speed it reaches. (A fixed
+    /// point from above stopped after its first step where the limits fall faster with speed
+    /// than the step's speed rises with s̈, and the forward pass then sank: the circle's profile
+    /// fell to 0.45 m/s where it can hold 0.76 m/s.)
     fn step(&self, i: usize, x: T, next: T) -> T {
-        let (zero, two) = (T::zero(), T::lit(2.0));
-        let (lim, mid) = (&self.lim, &self.mid);
+        let zero = T::zero();
         let l2 = self.l2(i);
         let (c2, x2) = (next * next, x * x);
-        let (lo, hi) = lim[i].interval(x).unwrap_or((zero, zero));
+        let (lo, hi) = self.lim[i].interval(x).unwrap_or((zero, zero));
         let (lo, hi) = (lo.max(-x2 / l2), hi.min((c2 - x2) / l2));
-        let reach = |a: T| (x2 + a * l2).max(zero).root();
-        let holds = |a: T| self.holds(i, x, a);
-        // the highest of 17 evenly spaced s̈ in [lo, hi] that holds, then bisection above it
         let hi = hi.max(lo);
-        let pick = |k: usize| lo + (hi - lo) * T::lit(k as f64 / 16.0);
-        let mut a = hi;
-        if !holds(hi) {
-            // the far end's (and the middle's) bound at the speed it reaches: a fixed point
-            // from above in a few steps; the scan and bisection below if it does not hold
-            for _ in 0..4 {
-                let y = reach(a);
-                let far = lim[i + 1].interval(y).map_or(lo, |(_, h)| h);
-                let m = mid[i].interval(((x2 + y * y) / two).root()).map_or(lo, |(_, h)| h);
-                let lower = a.min(far).min(m).max(lo);
-                let settled = (lower - a).abs() <= T::lit(1e-12) * (a.abs() + T::one());
-                a = lower;
-                if settled {
-                    break;
-                }
-            }
-            let fixed = a - T::lit(1e-9) * (a.abs() + T::one());
-            if fixed >= lo && holds(fixed) {
-                a = fixed;
-            } else if let Some(k) = (0..16).rev().find(|&k| holds(pick(k))) {
-                let (mut good, mut bad) = (pick(k), pick(k + 1));
-                for _ in 0..40 {
-                    let m = (good + bad) / two;
-                    if holds(m) {
-                        good = m;
-                    } else {
-                        bad = m;
-                    }
-                }
-                a = good;
-            } else {
-                a = hi;
+        let reach = |a: T| (x2 + a * l2).max(zero).root();
+        let fits = |r: Option<(T, T)>| r.is_some_and(|(above, below)| above >= zero && below >= zero);
+        let at_hi = self.room(i, x, hi);
+        if fits(at_hi) {
+            return reach(hi).min(next);
+        }
+        // the bracket: `bad` not allowed (too high), `good` allowed, each with its room above
+        let mut bracket = None;
+        if let Some((above, _)) = at_hi {
+            let guess = (hi + above).max(lo);
+            let at_guess = self.room(i, x, guess);
+            if fits(at_guess) {
+                bracket = at_guess.map(|(g, _)| ((guess, g), (hi, above)));
             }
         }
-        reach(a).min(next)
+        let Some((good, bad)) = bracket.or_else(|| self.scan(i, x, lo, hi)) else {
+            return reach(hi).min(next);
+        };
+        let probe = |a: T| match self.room(i, x, a) {
+            Some((above, below)) if above >= zero && below >= zero => (true, above),
+            // too low for a lower bound above it (rare): no room to interpolate on
+            r => (false, r.map_or(T::lit(f64::NAN), |(above, _)| above.min(zero))),
+        };
+        // to 1e-9 of the speed it reaches
+        let good = last_good(good, bad, |g, b| reach(b) - reach(g) <= T::lit(1e-9) * reach(b), probe);
+        reach(good).min(next)
+    }
+
+    /// An allowed s̈ in `[lo, hi]` and a higher one that is not, with their room above
+    /// ([`Self::room`]): the highest of 17 evenly spaced that is allowed and the next above
+    /// it; `None` when none is.
+    fn scan(&self, i: usize, x: T, lo: T, hi: T) -> Option<(Probe<T>, Probe<T>)> {
+        let pick = |k: usize| lo + (hi - lo) * T::lit(k as f64 / 16.0);
+        let above =
+            |k: usize| self.room(i, x, pick(k)).filter(|&(above, below)| above >= T::zero() && below >= T::zero()).map(|(above, _)| above);
+        let (k, good) = (0..16).rev().find_map(|k| above(k).map(|g| (k, g)))?;
+        let bad = self.room(i, x, pick(k + 1)).map_or(T::lit(f64::NAN), |(above, _)| above.min(T::zero()));
+        Some(((pick(k), good), (pick(k + 1), bad)))
     }
 }
 
@@ -247,12 +291,7 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         let two = T::lit(2.0);
         assert!(K >= 2, "a time-scaling needs at least 2 grid points");
         let end = path.end();
-        let s: [T; K] = core::array::from_fn(|i| grid_point(end, i, K));
-        let lim: [PathLimits<T, N>; K] = core::array::from_fn(|i| set.along(&path.at(s[i])));
-        // the limits halfway along each step
-        let mid: [PathLimits<T, N>; K] =
-            core::array::from_fn(|i| set.along(&path.at(if i + 1 < K { (s[i] + s[i + 1]) / two } else { end })));
-        let grid = Grid { s, lim, mid };
+        let grid = Grid::<T, N, K>::new(set, path);
         let cap_speed = T::lit(1e6);
         let mut top = [zero; K];
         for i in 0..K {

@@ -142,3 +142,95 @@ fn a_speed_cap_holds_and_a_finer_grid_converges() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The highest speed at which `ok` holds below `top` (where it does not), by a scan of 4,000
+/// steps down and bisection: slow and sure, what the passes' searches are checked against.
+fn scanned(top: f64, ok: impl Fn(f64) -> bool) -> f64 {
+    let at = |k: usize| top * (1.0 - k as f64 / 4000.0);
+    let Some(k) = (1..=4000).find(|&k| ok(at(k))) else { return 0.0 };
+    let (mut good, mut bad) = (at(k), at(k - 1));
+    for _ in 0..60 {
+        let m = 0.5 * (good + bad);
+        if ok(m) { good = m } else { bad = m }
+    }
+    good
+}
+
+#[test]
+fn each_pass_finds_the_fastest_speed_the_limits_allow_at_every_grid_point() {
+    // the backward pass's controllable speed and the forward pass's step at every grid point
+    // of four paths, against a scan (of the speeds from which one of five s̈ evenly spaced in
+    // what the point allows lands within the next point's limits, as the pass asks): the step's search once stopped after one step of a fixed
+    // point that swung below the answer (the circle's profile fell to 0.45 m/s where 0.76 m/s holds),
+    // and the controllable speed stopped where braking lands on the next point's speed when
+    // braking harder, from higher up, was allowed too (1 % low at points of the benchmark set)
+    let s = set(0.9, 0.15);
+    let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2]];
+    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    let eight = Headed::new(Lemniscate::new([0.0, 0.0], 1.0, 1.0).unwrap(), Heading::Fixed(0.3));
+    let polyline = Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0));
+    let turning = SplinePath(Spline::new(&pts, Some(&[0.0, 1.0, 2.0, 1.0, 0.0])).unwrap());
+    fn check<P: Path<f64>>(name: &str, s: &FeasibleSet<f64, 4>, path: &P) -> usize {
+        const K: usize = 100;
+        let g = Grid::<f64, 4, K>::new(s, path);
+        let top: [f64; K] = core::array::from_fn(|i| g.lim[i].top_speed(1e6, 0.0));
+        let mut ctl = [0.0; K];
+        let mut checked = 0;
+        for i in (0..K - 1).rev() {
+            ctl[i] = g.controllable(i, top[i], ctl[i + 1]);
+            let l2 = g.l2(i);
+            let (c2, next) = (ctl[i + 1] * ctl[i + 1], ctl[i + 1]);
+            let ok = |x: f64| {
+                let Some((lo, hi)) = g.lim[i].interval(x) else { return false };
+                let (lo, hi) = (lo.max(-x * x / l2), hi.min((c2 - x * x) / l2));
+                lo <= hi && (0..=4).any(|k| g.holds(i, x, lo + (hi - lo) * k as f64 / 4.0))
+            };
+            let want = if ok(top[i]) { top[i] } else { scanned(top[i], ok) };
+            assert!(ctl[i] <= want * (1.0 + 1e-6) + 1e-12, "{name}, point {i}: controllable {} above the scan's {want}", ctl[i]);
+            assert!(ctl[i] >= want * (1.0 - 1e-5), "{name}, point {i}: controllable {} below the scan's {want} (next {next})", ctl[i]);
+            checked += 1;
+        }
+        let mut sd = 0.0;
+        for i in 0..K - 1 {
+            let next = g.step(i, sd, ctl[i + 1]);
+            // the highest s̈ allowed at i, halfway and at i + 1 (landing at or below ctl[i + 1])
+            let l2 = g.l2(i);
+            let (lo, hi) = g.lim[i].interval(sd).unwrap();
+            let (lo, hi) = (lo.max(-sd * sd / l2), hi.min((ctl[i + 1] * ctl[i + 1] - sd * sd) / l2));
+            let land = |a: f64| (sd * sd + a * l2).max(0.0).sqrt();
+            let highest = if g.holds(i, sd, hi) { hi } else { lo + scanned(hi - lo, |d| g.holds(i, sd, lo + d)) };
+            let want = land(highest).min(ctl[i + 1]);
+            assert!((next - want).abs() <= 1e-7 * want.max(1e-3), "{name}, step {i} from {sd}: {next}, the scan's {want}");
+            sd = next;
+            checked += 1;
+        }
+        checked
+    }
+    let n = check("circle", &s, &circle)
+        + check("lemniscate", &s, &eight)
+        + check("polyline", &s, &polyline)
+        + check("waypoint headings", &s, &turning);
+    assert_eq!(n, 4 * 2 * 99);
+}
+
+#[test]
+fn on_a_circle_the_profile_rises_to_the_fastest_speed_it_can_hold_and_holds_it() {
+    // heading along a circle, the limits are the same at every point: from rest the fastest
+    // profile rises to the speed at which the highest s̈ allowed is 0 and holds it until it
+    // must brake; and 100 grid points time it as 400 do, to the grid's first-order error
+    let s = set(0.9, 0.15);
+    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    let lim = s.along(&circle.at(1.0));
+    let hold = scanned(lim.top_speed(1e6, 0.0), |sd| lim.interval(sd).is_some_and(|(_, hi)| hi >= 0.0));
+    let p = Timed::<_, f64, 100>::fastest(&s, circle, Ends::rest_to_rest()).unwrap();
+    let sd = p.scaling.sd;
+    let peak = sd.iter().cloned().fold(0.0, f64::max);
+    let top = sd.iter().position(|&v| v == peak).unwrap();
+    assert!(sd[..=top].windows(2).all(|w| w[1] >= w[0] - 1e-9 * hold), "rises, then brakes: {sd:?}");
+    assert!(sd[top..].windows(2).all(|w| w[1] <= w[0] + 1e-9 * hold), "{sd:?}");
+    assert!((peak - hold).abs() < 1e-6 * hold, "peaks at {peak}, holds {hold}");
+    let held = sd.iter().filter(|&&v| v > hold * (1.0 - 1e-6)).count();
+    assert!(held > 40, "held for {held} of 100 points: {sd:?}");
+    let fine = Timed::<_, f64, 400>::fastest(&s, circle, Ends::rest_to_rest()).unwrap().duration_s();
+    assert!(p.duration_s() >= fine && p.duration_s() < fine * 1.003, "{} s on 100 points, {fine} s on 400", p.duration_s());
+}
