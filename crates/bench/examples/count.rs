@@ -14,7 +14,9 @@
 //! period, bare, and the C loop; a second argument runs each that many times, so that the
 //! difference of two counts is the loop's alone), `fig5-batch` (one Fig. 5 run as `omnitrack
 //! batch` makes it, likewise), `timescale` and `timescale-polyline`
-//! (a 100-point time-scaling of the circle and of the polyline of `benches/planning.rs`).
+//! (a 100-point time-scaling of the circle and of the polyline of `benches/planning.rs`),
+//! `p2p-rest` and `p2p-moving` (its shipped move planned from rest and from a moving start);
+//! these four likewise.
 
 use nalgebra::{SVector, Vector3};
 use omnitrack_bench::fixtures::{fig7_plant, slip_aware};
@@ -126,6 +128,23 @@ fn main() {
                 black_box(out);
             }
         }
+        "p2p-rest" | "p2p-moving" => {
+            // the planning benchmarks' shipped move, from rest and from 0.5 m/s across it
+            use omnitrack_core::plan::point_to_point::State;
+            use omnitrack_core::plan::{FeasibleSet, MotionLimits, PointToPoint};
+            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let pr = omnitrack_core::RobotParams::paper();
+            let layout = omnitrack_core::WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+            let model = omnitrack_core::DynamicModel::new(&pr, &layout, ModelVariant::Consistent).unwrap();
+            let limits = MotionLimits { voltage_limit_v: 24.0, contact: omnitrack_core::Contact::paper_floor(), margin: 0.15 };
+            let set = FeasibleSet::new(model, omnitrack_core::Drive::new(&pr), layout, limits).unwrap();
+            let twist = if what == "p2p-rest" { Vector3::zeros() } else { Vector3::new(0.3, -0.4, 0.0) };
+            let start = State { pose: Vector3::zeros(), twist };
+            let goal = State::at_rest(Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2));
+            for _ in 0..reps {
+                black_box(PointToPoint::plan(&set, black_box(&start), &goal).unwrap().duration_s());
+            }
+        }
         "timescale" | "timescale-polyline" => {
             use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
             use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, Timed};
@@ -149,7 +168,9 @@ fn main() {
             }
         }
         other => {
-            panic!("unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware, fig5, timescale or timescale-polyline")
+            panic!(
+                "unknown case `{other}`: derivatives, evaluate, update, fig7, fig7-slip-aware, fig5, timescale, timescale-polyline, p2p-rest or p2p-moving"
+            )
         }
     }
 }

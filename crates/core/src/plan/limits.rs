@@ -265,25 +265,57 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
         self.bounds(sd).map(|(lo, hi)| hi - lo)
     }
 
-    /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it: the
-    /// interval's width falls through zero there, found by false position
-    /// ([`last_good`]) inside a bracket.
-    pub(super) fn top_speed(&self, cap: T, near: T) -> T {
-        let zero = T::zero();
-        let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);
-        // bracket [lo, hi], lo allowed and hi not: around `near` (the neighbouring grid
-        // point's) when it brackets, else by quadrupling from 1
-        let mut bracket = None;
-        if near > zero {
-            let (a, b) = (near * T::lit(0.98), near * T::lit(1.02));
-            let wa = self.width(a);
-            if fine(wa) {
+    /// A bracket of the speed limit around `guess` (the limit extrapolated from the grid
+    /// points before), `(lo, its width, hi, its width)` with `lo` allowed and `hi` not: 1e-4
+    /// of the guess either way, widened eightfold until it brackets; `None` when that passes
+    /// 0 or three times the guess.
+    #[allow(clippy::type_complexity)]
+    fn around(&self, guess: T) -> Option<(T, Option<T>, T, Option<T>)> {
+        let fine = |w: Option<T>| w.is_some_and(|w| w >= T::zero());
+        let mut d = T::lit(1e-4);
+        let a = guess * (T::one() - d);
+        let wa = self.width(a);
+        if fine(wa) {
+            let (mut lo, mut wlo) = (a, wa);
+            loop {
+                let b = guess * (T::one() + d);
                 let wb = self.width(b);
                 if !fine(wb) {
-                    bracket = Some((a, wa, b, wb));
+                    return Some((lo, wlo, b, wb));
+                }
+                (lo, wlo) = (b, wb);
+                d *= T::lit(8.0);
+                if d > T::lit(3.0) {
+                    return None;
                 }
             }
         }
+        let (mut hi, mut whi) = (a, wa);
+        loop {
+            d *= T::lit(8.0);
+            if d >= T::one() {
+                return None;
+            }
+            let b = guess * (T::one() - d);
+            let wb = self.width(b);
+            if fine(wb) {
+                return Some((b, wb, hi, whi));
+            }
+            (hi, whi) = (b, wb);
+        }
+    }
+
+    /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it: the
+    /// interval's width falls through zero there, found by false position ([`last_good`])
+    /// inside a bracket around `guess` ([`Self::around`]; 0 for none), else found by
+    /// quadrupling from 1.
+    pub(super) fn top_speed(&self, cap: T, guess: T) -> T {
+        let zero = T::zero();
+        let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);
+        if guess >= cap && fine(self.width(cap)) {
+            return cap;
+        }
+        let bracket = if guess > zero && guess.is_finite() { self.around(guess) } else { None };
         let (lo, wlo, mut hi, mut whi) = match bracket {
             Some(b) => b,
             None => {

@@ -299,7 +299,13 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
                 Some(v) if grid.lim[i].speed_per_sd > zero => (v / grid.lim[i].speed_per_sd).min(cap_speed),
                 _ => cap_speed,
             };
-            top[i] = grid.lim[i].top_speed(cap, if i > 0 { top[i - 1] } else { zero });
+            // the limit extrapolated along the path from the two points before
+            let guess = match i {
+                0 => zero,
+                1 => top[0],
+                _ => top[i - 1] + (top[i - 1] - top[i - 2]) * (grid.s[i] - grid.s[i - 1]) / (grid.s[i - 1] - grid.s[i - 2]),
+            };
+            top[i] = grid.lim[i].top_speed(cap, guess);
         }
         // backward: the controllable speeds, [0, ctl[i]]: from there some s̈ the limits allow
         // at i reaches a controllable speed at i + 1 (TOPP-RA's backward pass)
