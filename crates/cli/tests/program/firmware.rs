@@ -156,7 +156,7 @@ fn the_firmware_in_qemu_closes_the_loop_as_the_host_f32_build_and_within_0_1_mm_
 /// Instructions per period on the chip (SysTick under -icount, calibrated to 40 a tick),
 /// each within its budget: CTLC step ≤ 500, fused slip-aware period ≤ 6,000, the period that
 /// brings a 50 ms old pose ≤ 40,000 (f32); and the planner in f32 on the chip, planning what
-/// the host's f64 planner plans.
+/// the host's f64 planner plans (two moves and a circle's time-scaling).
 #[test]
 fn the_firmwares_cost_per_period_is_within_its_budget() {
     let elf = firmware_built().join("omnitrack-firmware-bench");
@@ -203,6 +203,13 @@ fn the_firmwares_cost_per_period_is_within_its_budget() {
     }
     let (_, replan) = plan("point_to_point_replan");
     assert!(replan > 1.0 && replan < 2.0, "{replan}");
+    // and the 100-point circle's time-scaling
+    use omnitrack_core::plan::path::{CirclePath, Headed, Heading};
+    use omnitrack_core::plan::{Ends, Timed};
+    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    let host = Timed::<_, f64, 100>::fastest(&set, circle, Ends::rest_to_rest()).unwrap().duration_s();
+    let (_, chip) = plan("time_scaling_a_100_point_circle");
+    assert!((chip / host - 1.0).abs() < 5e-3, "the circle: {chip} s in f32 on the chip, {host} s in f64 here");
 }
 
 /// The firmware answers every line, good or bad, with one answer, never panics, and reports

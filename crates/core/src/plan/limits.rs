@@ -4,6 +4,8 @@
 //! s̈ they allow at a speed ṡ in closed form, and the speed limit: the largest ṡ with a
 //! non-empty interval. What [`super::timing`]'s passes evaluate, thousands of times a plan.
 
+use core::cell::Cell;
+
 use nalgebra::{SVector, Vector2, Vector3};
 
 use super::feasible::FeasibleSet;
@@ -259,27 +261,21 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
         (!empty).then_some((lo, hi))
     }
 
-    /// The width of the interval at `sd`: negative when the bounds cross, `None` when one
-    /// bound alone leaves nothing. `Some(w ≥ 0)` exactly when [`Self::interval`] is `Some`.
-    fn width(&self, sd: T) -> Option<T> {
-        self.bounds(sd).map(|(lo, hi)| hi - lo)
-    }
-
     /// A bracket of the speed limit around `guess` (the limit extrapolated from the grid
     /// points before), `(lo, its width, hi, its width)` with `lo` allowed and `hi` not: 1e-4
     /// of the guess either way, widened eightfold until it brackets; `None` when that passes
     /// 0 or three times the guess.
     #[allow(clippy::type_complexity)]
-    fn around(&self, guess: T) -> Option<(T, Option<T>, T, Option<T>)> {
+    fn around(guess: T, width: impl Fn(T) -> Option<T>) -> Option<(T, Option<T>, T, Option<T>)> {
         let fine = |w: Option<T>| w.is_some_and(|w| w >= T::zero());
         let mut d = T::lit(1e-4);
         let a = guess * (T::one() - d);
-        let wa = self.width(a);
+        let wa = width(a);
         if fine(wa) {
             let (mut lo, mut wlo) = (a, wa);
             loop {
                 let b = guess * (T::one() + d);
-                let wb = self.width(b);
+                let wb = width(b);
                 if !fine(wb) {
                     return Some((lo, wlo, b, wb));
                 }
@@ -297,7 +293,7 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
                 return None;
             }
             let b = guess * (T::one() - d);
-            let wb = self.width(b);
+            let wb = width(b);
             if fine(wb) {
                 return Some((b, wb, hi, whi));
             }
@@ -308,44 +304,56 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it: the
     /// interval's width falls through zero there, found by false position ([`last_good`])
     /// inside a bracket around `guess` ([`Self::around`]; 0 for none), else found by
-    /// quadrupling from 1.
-    pub(super) fn top_speed(&self, cap: T, guess: T) -> T {
+    /// quadrupling from 1; with the interval there when it was found on the way.
+    pub(super) fn top_speed(&self, cap: T, guess: T) -> (T, Option<(T, T)>) {
         let zero = T::zero();
         let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);
-        if guess >= cap && fine(self.width(cap)) {
-            return cap;
+        // the interval's width at `sd` (negative when the bounds cross, `None` when one bound
+        // alone leaves nothing); the last speed with an interval, and the interval: the
+        // answer's, where the search ends on it
+        let last = Cell::new(None);
+        let width = |sd: T| {
+            let b = self.bounds(sd);
+            if let Some((lo, hi)) = b.filter(|(lo, hi)| lo <= hi) {
+                last.set(Some((sd, (lo, hi))));
+            }
+            b.map(|(lo, hi)| hi - lo)
+        };
+        let found = |sd: T| (sd, last.get().filter(|&(at, _)| at == sd).map(|(_, b)| b));
+        if guess >= cap && fine(width(cap)) {
+            return found(cap);
         }
-        let bracket = if guess > zero && guess.is_finite() { self.around(guess) } else { None };
+        let bracket = if guess > zero && guess.is_finite() { Self::around(guess, width) } else { None };
         let (lo, wlo, mut hi, mut whi) = match bracket {
             Some(b) => b,
             None => {
-                let w0 = self.width(zero);
+                let w0 = width(zero);
                 if !fine(w0) {
-                    return zero;
+                    return (zero, None);
                 }
                 let (mut lo, mut wlo) = (zero, w0);
                 let mut hi = T::one();
-                let mut whi = self.width(hi);
+                let mut whi = width(hi);
                 while fine(whi) && hi < cap {
                     (lo, wlo) = (hi, whi);
                     hi *= T::lit(4.0);
-                    whi = self.width(hi);
+                    whi = width(hi);
                 }
                 (lo, wlo, hi, whi)
             }
         };
         if hi >= cap {
-            let wc = self.width(cap);
+            let wc = width(cap);
             if fine(wc) {
-                return cap;
+                return found(cap);
             }
             (hi, whi) = (cap, wc);
         }
         let nan = T::lit(f64::NAN);
         let probe = |x: T| {
-            let w = self.width(x);
+            let w = width(x);
             (fine(w), w.unwrap_or(nan))
         };
-        last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |lo, hi| hi - lo <= T::lit(1e-9) * hi, probe)
+        found(last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |lo, hi| hi - lo <= T::lit(1e-9) * hi, probe))
     }
 }

@@ -19,6 +19,8 @@
 //! with [`GRID_SLACK`] of them left for the path's variation within a step (the tests sample
 //! 4,000 points of every plan and find none over the limits).
 
+use core::cell::Cell;
+
 use nalgebra::Vector3;
 
 use super::feasible::FeasibleSet;
@@ -136,22 +138,26 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
     /// The fastest controllable speed at `i` (below `top`, the speed limit there) from which
     /// some s̈ the limits allow at `i`, halfway and at `i + 1` lands at or below `next`, the
     /// controllable speed at `i + 1`.
-    fn controllable(&self, i: usize, top: T, next: T) -> T {
+    ///
+    /// `at_top` is the limits' interval at `top` when the speed limit's search found it.
+    fn controllable(&self, i: usize, top: T, next: T, at_top: Option<(T, T)>) -> T {
         let (zero, two) = (T::zero(), T::lit(2.0));
         let (lim, mid) = (&self.lim, &self.mid);
         let (c2, l2) = (next * next, self.l2(i));
-        let ok = |x: T| {
-            let Some((lo, hi)) = lim[i].interval(x) else { return false };
+        // from `x`, with `at` its interval: one of five s̈ evenly spaced in it, from the lowest
+        let ok_in = |x: T, at: Option<(T, T)>| {
+            let Some((lo, hi)) = at else { return false };
             let (lo, hi) = (lo.max(-x * x / l2), hi.min((c2 - x * x) / l2));
             lo <= hi && [0, 4, 2, 1, 3].iter().any(|&k| self.holds(i, x, lo + (hi - lo) * T::lit(k as f64 / 4.0)))
         };
+        let ok = |x: T| ok_in(x, lim[i].interval(x));
         // the hardest braking that lands on `next`, allowed at i, halfway and at i + 1:
         // x² = c² − 2 len s̈ with s̈ the highest of the three lowest s̈ (at i + 1 the speed is
         // `next` itself, halfway (x² + c²)/2), a fixed point found in a few steps (the bounds
         // vary slowly with x); a search below it if it fails, above it if a higher speed is
         // allowed too
         let mut x = top;
-        if ok(x) {
+        if ok_in(x, at_top.or_else(|| lim[i].interval(x))) {
             return x;
         }
         let far = lim[i + 1].interval(next).map(|(lo, _)| lo);
@@ -187,14 +193,14 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
 
     /// How the step from speed `x` at `i` with s̈ = `a` sits in the limits halfway and at
     /// `i + 1`: `(above, below)`, how far `a` is under the lower of their highest s̈ and over
-    /// the higher of their lowest (both ≥ 0 exactly when [`Self::holds`]); `None` when one
-    /// bound there alone leaves nothing.
-    fn room(&self, i: usize, x: T, a: T) -> Option<(T, T)> {
+    /// the higher of their lowest (both ≥ 0 exactly when [`Self::holds`]), and the bounds at
+    /// `i + 1`; `None` when one bound there alone leaves nothing.
+    fn room(&self, i: usize, x: T, a: T) -> Option<(T, T, (T, T))> {
         let x2 = x * x;
         let y2 = (x2 + a * self.l2(i)).max(T::zero());
         let (far_lo, far_hi) = self.lim[i + 1].bounds(y2.root())?;
         let (mid_lo, mid_hi) = self.mid[i].bounds(((x2 + y2) / T::lit(2.0)).root())?;
-        Some((far_hi.min(mid_hi) - a, a - far_lo.max(mid_lo)))
+        Some((far_hi.min(mid_hi) - a, a - far_lo.max(mid_lo), (far_lo, far_hi)))
     }
 
     /// The speed at `i + 1` of the fastest step from speed `x` at `i`: the highest s̈ allowed
@@ -207,39 +213,57 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
     /// point from above stopped after its first step where the limits fall faster with speed
     /// than the step's speed rises with s̈, and the forward pass then sank: the circle's profile
     /// fell to 0.45 m/s where it can hold 0.76 m/s.)
-    fn step(&self, i: usize, x: T, next: T) -> T {
+    ///
+    /// `at_x` is the limits' interval at `x` when the step before found it (it is that step's
+    /// far end's at the speed it landed on); returned with the speed, the interval at `i + 1`
+    /// at the speed returned when this step found it.
+    fn step(&self, i: usize, x: T, next: T, at_x: Option<Option<(T, T)>>) -> (T, Option<Option<(T, T)>>) {
         let zero = T::zero();
         let l2 = self.l2(i);
         let (c2, x2) = (next * next, x * x);
-        let (lo, hi) = self.lim[i].interval(x).unwrap_or((zero, zero));
+        let (lo, hi) = at_x.unwrap_or_else(|| self.lim[i].interval(x)).unwrap_or((zero, zero));
         let (lo, hi) = (lo.max(-x2 / l2), hi.min((c2 - x2) / l2));
         let hi = hi.max(lo);
         let reach = |a: T| (x2 + a * l2).max(zero).root();
-        let fits = |r: Option<(T, T)>| r.is_some_and(|(above, below)| above >= zero && below >= zero);
+        // the speed `a` reaches, with the interval there when it is not past `next`
+        let landed = |a: T, far: (T, T)| {
+            let y = reach(a);
+            if y <= next { (y, Some(Some(far))) } else { (next, None) }
+        };
+        let fits = |r: Option<(T, T, (T, T))>| r.is_some_and(|(above, below, _)| above >= zero && below >= zero);
         let at_hi = self.room(i, x, hi);
-        if fits(at_hi) {
-            return reach(hi).min(next);
+        if let Some((_, _, far)) = at_hi.filter(|&r| fits(Some(r))) {
+            return landed(hi, far);
         }
         // the bracket: `bad` not allowed (too high), `good` allowed, each with its room above
+        // (and the interval at i + 1 of the last allowed s̈ tried: the answer's)
+        let far = Cell::new(None);
         let mut bracket = None;
-        if let Some((above, _)) = at_hi {
+        if let Some((above, _, _)) = at_hi {
             let guess = (hi + above).max(lo);
             let at_guess = self.room(i, x, guess);
-            if fits(at_guess) {
-                bracket = at_guess.map(|(g, _)| ((guess, g), (hi, above)));
+            if let Some((g, _, f)) = at_guess.filter(|&r| fits(Some(r))) {
+                far.set(Some((guess, f)));
+                bracket = Some(((guess, g), (hi, above)));
             }
         }
         let Some((good, bad)) = bracket.or_else(|| self.scan(i, x, lo, hi)) else {
-            return reach(hi).min(next);
+            return (reach(hi).min(next), None);
         };
         let probe = |a: T| match self.room(i, x, a) {
-            Some((above, below)) if above >= zero && below >= zero => (true, above),
+            Some((above, below, f)) if above >= zero && below >= zero => {
+                far.set(Some((a, f)));
+                (true, above)
+            }
             // too low for a lower bound above it (rare): no room to interpolate on
-            r => (false, r.map_or(T::lit(f64::NAN), |(above, _)| above.min(zero))),
+            r => (false, r.map_or(T::lit(f64::NAN), |(above, _, _)| above.min(zero))),
         };
         // to 1e-9 of the speed it reaches
         let good = last_good(good, bad, |g, b| reach(b) - reach(g) <= T::lit(1e-9) * reach(b), probe);
-        reach(good).min(next)
+        match far.get() {
+            Some((a, f)) if a == good => landed(good, f),
+            _ => (reach(good).min(next), None),
+        }
     }
 
     /// An allowed s̈ in `[lo, hi]` and a higher one that is not, with their room above
@@ -247,10 +271,11 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
     /// it; `None` when none is.
     fn scan(&self, i: usize, x: T, lo: T, hi: T) -> Option<(Probe<T>, Probe<T>)> {
         let pick = |k: usize| lo + (hi - lo) * T::lit(k as f64 / 16.0);
-        let above =
-            |k: usize| self.room(i, x, pick(k)).filter(|&(above, below)| above >= T::zero() && below >= T::zero()).map(|(above, _)| above);
+        let above = |k: usize| {
+            self.room(i, x, pick(k)).filter(|&(above, below, _)| above >= T::zero() && below >= T::zero()).map(|(above, _, _)| above)
+        };
         let (k, good) = (0..16).rev().find_map(|k| above(k).map(|g| (k, g)))?;
-        let bad = self.room(i, x, pick(k + 1)).map_or(T::lit(f64::NAN), |(above, _)| above.min(T::zero()));
+        let bad = self.room(i, x, pick(k + 1)).map_or(T::lit(f64::NAN), |(above, _, _)| above.min(T::zero()));
         Some(((pick(k), good), (pick(k + 1), bad)))
     }
 }
@@ -294,6 +319,8 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         let grid = Grid::<T, N, K>::new(set, path);
         let cap_speed = T::lit(1e6);
         let mut top = [zero; K];
+        // the interval at each speed limit, where its search found it
+        let mut at_top = [None; K];
         for i in 0..K {
             let cap = match ends.max_speed_m_s {
                 Some(v) if grid.lim[i].speed_per_sd > zero => (v / grid.lim[i].speed_per_sd).min(cap_speed),
@@ -305,14 +332,14 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
                 1 => top[0],
                 _ => top[i - 1] + (top[i - 1] - top[i - 2]) * (grid.s[i] - grid.s[i - 1]) / (grid.s[i - 1] - grid.s[i - 2]),
             };
-            top[i] = grid.lim[i].top_speed(cap, guess);
+            (top[i], at_top[i]) = grid.lim[i].top_speed(cap, guess);
         }
         // backward: the controllable speeds, [0, ctl[i]]: from there some s̈ the limits allow
         // at i reaches a controllable speed at i + 1 (TOPP-RA's backward pass)
         let mut ctl = [zero; K];
         ctl[K - 1] = ends.end_speed.unwrap_or(top[K - 1]).min(top[K - 1]);
         for i in (0..K - 1).rev() {
-            ctl[i] = grid.controllable(i, top[i], ctl[i + 1]);
+            ctl[i] = grid.controllable(i, top[i], ctl[i + 1], at_top[i]);
         }
         let start = ends.start_speed.unwrap_or(ctl[0]);
         let mut start_clamped = false;
@@ -328,8 +355,9 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         // forward: from each speed the fastest step that stays controllable
         let mut sd = [zero; K];
         sd[0] = first;
+        let mut at = None;
         for i in 0..K - 1 {
-            sd[i + 1] = grid.step(i, sd[i], ctl[i + 1]);
+            (sd[i + 1], at) = grid.step(i, sd[i], ctl[i + 1], at);
         }
         let at = |i: usize| grid.s[i];
         // a goal speed the path cannot reach is refused, not quietly lowered (2 % as the start)

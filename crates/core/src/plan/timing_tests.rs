@@ -173,11 +173,11 @@ fn each_pass_finds_the_fastest_speed_the_limits_allow_at_every_grid_point() {
     fn check<P: Path<f64>>(name: &str, s: &FeasibleSet<f64, 4>, path: &P) -> usize {
         const K: usize = 100;
         let g = Grid::<f64, 4, K>::new(s, path);
-        let top: [f64; K] = core::array::from_fn(|i| g.lim[i].top_speed(1e6, 0.0));
+        let top: [f64; K] = core::array::from_fn(|i| g.lim[i].top_speed(1e6, 0.0).0);
         let mut ctl = [0.0; K];
         let mut checked = 0;
         for i in (0..K - 1).rev() {
-            ctl[i] = g.controllable(i, top[i], ctl[i + 1]);
+            ctl[i] = g.controllable(i, top[i], ctl[i + 1], None);
             let l2 = g.l2(i);
             let (c2, next) = (ctl[i + 1] * ctl[i + 1], ctl[i + 1]);
             let ok = |x: f64| {
@@ -192,7 +192,7 @@ fn each_pass_finds_the_fastest_speed_the_limits_allow_at_every_grid_point() {
         }
         let mut sd = 0.0;
         for i in 0..K - 1 {
-            let next = g.step(i, sd, ctl[i + 1]);
+            let next = g.step(i, sd, ctl[i + 1], None).0;
             // the highest s̈ allowed at i, halfway and at i + 1 (landing at or below ctl[i + 1])
             let l2 = g.l2(i);
             let (lo, hi) = g.lim[i].interval(sd).unwrap();
@@ -221,7 +221,7 @@ fn on_a_circle_the_profile_rises_to_the_fastest_speed_it_can_hold_and_holds_it()
     let s = set(0.9, 0.15);
     let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
     let lim = s.along(&circle.at(1.0));
-    let hold = scanned(lim.top_speed(1e6, 0.0), |sd| lim.interval(sd).is_some_and(|(_, hi)| hi >= 0.0));
+    let hold = scanned(lim.top_speed(1e6, 0.0).0, |sd| lim.interval(sd).is_some_and(|(_, hi)| hi >= 0.0));
     let p = Timed::<_, f64, 100>::fastest(&s, circle, Ends::rest_to_rest()).unwrap();
     let sd = p.scaling.sd;
     let peak = sd.iter().cloned().fold(0.0, f64::max);
