@@ -10,7 +10,7 @@ use nalgebra::{SVector, Vector2, Vector3};
 
 use super::feasible::FeasibleSet;
 use super::path::PathPoint;
-use super::search::last_good;
+use super::search::{last_good, tolerance};
 use crate::real::Real;
 
 /// The share of the limits (after the margin) a time-scaling leaves unused at its grid points,
@@ -301,7 +301,8 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
         }
     }
 
-    /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it: the
+    /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it (to four
+    /// epsilons in `f32`): the
     /// interval's width falls through zero there, found by false position ([`last_good`])
     /// inside a bracket around `guess` ([`Self::around`]; 0 for none), else found by
     /// quadrupling from 1; with the interval there when it was found on the way.
@@ -354,6 +355,6 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
             let w = width(x);
             (fine(w), w.unwrap_or(nan))
         };
-        found(last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |lo, hi| hi - lo <= T::lit(1e-9) * hi, probe))
+        found(last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |lo, hi| hi - lo <= tolerance::<T>() * hi, probe))
     }
 }

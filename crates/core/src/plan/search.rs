@@ -3,6 +3,13 @@
 
 use crate::real::Real;
 
+/// The relative tolerance of the searches that go to 1e-9: 1e-9, or four of the float's
+/// epsilons where that is coarser (`f32`, whose 1.2e-7 a search to 1e-9 would chase to the
+/// last bit).
+pub(super) fn tolerance<T: Real>() -> T {
+    T::lit(1e-9).max(T::default_epsilon() * T::lit(4.0))
+}
+
 /// A point of a search and how far inside the condition it is: `≥ 0` where it holds, `< 0`
 /// past it, NaN where there is no number to interpolate on (the search bisects there).
 pub(super) type Probe<T> = (T, T);

@@ -26,7 +26,7 @@ use nalgebra::Vector3;
 use super::feasible::FeasibleSet;
 pub use super::limits::{GRID_SLACK, PathLimits};
 use super::path::Path;
-use super::search::{Probe, last_good};
+use super::search::{Probe, last_good, tolerance};
 use crate::real::Real;
 use crate::trajectory::{Reference, Trajectory};
 
@@ -167,7 +167,7 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
             let half = mid[i].interval(((x * x + c2) / two).root()).map(|(lo, _)| lo);
             let a = [far, half].into_iter().flatten().fold(lo, T::max);
             let step = (c2 - a * l2).max(zero).root().min(top);
-            settled = (step - x).abs() <= T::lit(1e-12) * x;
+            settled = (step - x).abs() <= T::lit(1e-12).max(T::default_epsilon() * T::lit(4.0)) * x;
             x = step;
             if settled {
                 break;
@@ -258,8 +258,8 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
             // too low for a lower bound above it (rare): no room to interpolate on
             r => (false, r.map_or(T::lit(f64::NAN), |(above, _, _)| above.min(zero))),
         };
-        // to 1e-9 of the speed it reaches
-        let good = last_good(good, bad, |g, b| reach(b) - reach(g) <= T::lit(1e-9) * reach(b), probe);
+        // to 1e-9 of the speed it reaches (four epsilons in `f32`)
+        let good = last_good(good, bad, |g, b| reach(b) - reach(g) <= tolerance::<T>() * reach(b), probe);
         match far.get() {
             Some((a, f)) if a == good => landed(good, f),
             _ => (reach(good).min(next), None),
