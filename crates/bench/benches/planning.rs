@@ -5,11 +5,9 @@
 use divan::{Bencher, black_box};
 use nalgebra::Vector3;
 use omnitrack_bench::tigers;
-use omnitrack_core::Contact;
 use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
 use omnitrack_core::plan::point_to_point::State;
-use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, PointToPoint, Timed};
-use omnitrack_core::{Drive, DynamicModel, ModelVariant, RobotParams, WheelLayout};
+use omnitrack_core::plan::{Ends, FeasibleSet, PointToPoint, Timed};
 
 fn main() {
     divan::main();
@@ -61,11 +59,7 @@ fn benchmark_set() -> Vec<(State<f64>, State<f64>)> {
 }
 
 fn set() -> FeasibleSet<f64, 4> {
-    let p = RobotParams::paper();
-    let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-    let model = DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
-    let limits = MotionLimits { voltage_limit_v: 24.0, contact: Contact::paper_floor(), margin: 0.15 };
-    FeasibleSet::new(model, Drive::new(&p), layout, limits).unwrap()
+    omnitrack_bench::fixtures::planning_set()
 }
 
 #[divan::bench(sample_count = 2000, sample_size = 20)]

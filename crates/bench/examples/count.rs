@@ -19,7 +19,7 @@
 //! these four likewise.
 
 use nalgebra::{SVector, Vector3};
-use omnitrack_bench::fixtures::{fig7_plant, slip_aware};
+use omnitrack_bench::fixtures::{fig7_plant, planning_set, slip_aware};
 use omnitrack_core::{Circle, Estimate, HeadingMode, ModelVariant, Trajectory};
 use omnitrack_sim::Plant;
 use std::hint::black_box;
@@ -130,14 +130,10 @@ fn main() {
         }
         "p2p-rest" | "p2p-moving" => {
             // the planning benchmarks' shipped move, from rest and from 0.5 m/s across it
+            use omnitrack_core::plan::PointToPoint;
             use omnitrack_core::plan::point_to_point::State;
-            use omnitrack_core::plan::{FeasibleSet, MotionLimits, PointToPoint};
             let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
-            let pr = omnitrack_core::RobotParams::paper();
-            let layout = omnitrack_core::WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-            let model = omnitrack_core::DynamicModel::new(&pr, &layout, ModelVariant::Consistent).unwrap();
-            let limits = MotionLimits { voltage_limit_v: 24.0, contact: omnitrack_core::Contact::paper_floor(), margin: 0.15 };
-            let set = FeasibleSet::new(model, omnitrack_core::Drive::new(&pr), layout, limits).unwrap();
+            let set = planning_set();
             let twist = if what == "p2p-rest" { Vector3::zeros() } else { Vector3::new(0.3, -0.4, 0.0) };
             let start = State { pose: Vector3::zeros(), twist };
             let goal = State::at_rest(Vector3::new(1.2, 0.9, core::f64::consts::FRAC_PI_2));
@@ -147,13 +143,9 @@ fn main() {
         }
         "timescale" | "timescale-polyline" => {
             use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
-            use omnitrack_core::plan::{Ends, FeasibleSet, MotionLimits, Timed};
+            use omnitrack_core::plan::{Ends, Timed};
             let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
-            let pr = omnitrack_core::RobotParams::paper();
-            let layout = omnitrack_core::WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
-            let model = omnitrack_core::DynamicModel::new(&pr, &layout, ModelVariant::Consistent).unwrap();
-            let limits = MotionLimits { voltage_limit_v: 24.0, contact: omnitrack_core::Contact::paper_floor(), margin: 0.15 };
-            let set = FeasibleSet::new(model, omnitrack_core::Drive::new(&pr), layout, limits).unwrap();
+            let set = planning_set();
             if what == "timescale" {
                 let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
                 for _ in 0..reps {

@@ -29,3 +29,14 @@ pub fn fig7_plant() -> (omnitrack_sim::SlipPlant<4>, omnitrack_sim::SlipState<4>
     let x = p.state(Vector3::new(1.0, 0.01, 0.02), Vector3::new(1.4, 0.02, 0.05));
     (p, x, SVector::<f64, 4>::new(-26.0, -25.0, 26.0, 25.5))
 }
+
+/// The planning benchmarks' robot: the paper's at 24 V on the paper's floor, 15 % of the
+/// limits kept for feedback (`benches/planning.rs` and `examples/count.rs`).
+pub fn planning_set() -> omnitrack_core::plan::FeasibleSet<f64, 4> {
+    use omnitrack_core::plan::{FeasibleSet, MotionLimits};
+    let p = RobotParams::paper();
+    let layout = WheelLayout::<f64, 4>::symmetric(0.2125, core::f64::consts::FRAC_PI_4).unwrap();
+    let model = omnitrack_core::DynamicModel::new(&p, &layout, ModelVariant::Consistent).unwrap();
+    let limits = MotionLimits { voltage_limit_v: 24.0, contact: omnitrack_core::Contact::paper_floor(), margin: 0.15 };
+    FeasibleSet::new(model, omnitrack_core::Drive::new(&p), layout, limits).unwrap()
+}

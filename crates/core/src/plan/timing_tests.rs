@@ -87,14 +87,23 @@ fn audit<P: Path<f64>, const K: usize>(s: &FeasibleSet<f64, 4>, plan: &Timed<P, 
     worst_use(s, plan, plan.duration_s())
 }
 
+/// The paths the time-scaling's tests scale: the circle with the heading along it, a figure
+/// eight at a fixed heading, a smoothed polyline with the heading along it, and the same
+/// polyline with headings at its waypoints.
+fn shapes() -> (impl Path<f64> + Copy, impl Path<f64> + Copy, impl Path<f64> + Copy, impl Path<f64> + Copy) {
+    let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2]];
+    (
+        Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0)),
+        Headed::new(Lemniscate::new([0.0, 0.0], 1.0, 1.0).unwrap(), Heading::Fixed(0.3)),
+        Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0)),
+        SplinePath(Spline::new(&pts, Some(&[0.0, 1.0, 2.0, 1.0, 0.0])).unwrap()),
+    )
+}
+
 #[test]
 fn every_path_is_scaled_inside_the_limits_and_uses_them() {
     let s = set(0.9, 0.15);
-    let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2]];
-    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
-    let eight = Headed::new(Lemniscate::new([0.0, 0.0], 1.0, 1.0).unwrap(), Heading::Fixed(0.3));
-    let polyline = Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0));
-    let turning = SplinePath(Spline::new(&pts, Some(&[0.0, 1.0, 2.0, 1.0, 0.0])).unwrap());
+    let (circle, eight, polyline, turning) = shapes();
     let line = Headed::new(Segment::new([0.0, 0.0], [3.0, 1.0]).unwrap(), Heading::Linear(0.0, 1.5));
     let rest = Ends::rest_to_rest();
     let check = |name: &str, w: f64, end: Reference<f64>, goal: Vector3<f64>| {
@@ -160,16 +169,13 @@ fn scanned(top: f64, ok: impl Fn(f64) -> bool) -> f64 {
 fn each_pass_finds_the_fastest_speed_the_limits_allow_at_every_grid_point() {
     // the backward pass's controllable speed and the forward pass's step at every grid point
     // of four paths, against a scan (of the speeds from which one of five s̈ evenly spaced in
-    // what the point allows lands within the next point's limits, as the pass asks): the step's search once stopped after one step of a fixed
-    // point that swung below the answer (the circle's profile fell to 0.45 m/s where 0.76 m/s holds),
-    // and the controllable speed stopped where braking lands on the next point's speed when
-    // braking harder, from higher up, was allowed too (1 % low at points of the benchmark set)
+    // what the point allows lands within the next point's limits, as the pass asks): the
+    // step's search once stopped after one step of a fixed point that swung below the answer
+    // (the circle's profile fell to 0.45 m/s where 0.76 m/s holds), and the controllable
+    // speed stopped where braking lands on the next point's speed when braking harder, from
+    // higher up, was allowed too (1 % low at points of the benchmark set)
     let s = set(0.9, 0.15);
-    let pts = [[0.0, 0.0], [1.0, 0.3], [1.6, 1.2], [0.8, 1.8], [0.0, 1.2]];
-    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
-    let eight = Headed::new(Lemniscate::new([0.0, 0.0], 1.0, 1.0).unwrap(), Heading::Fixed(0.3));
-    let polyline = Headed::new(Spline::new(&pts, None).unwrap(), Heading::AlongPath(0.0));
-    let turning = SplinePath(Spline::new(&pts, Some(&[0.0, 1.0, 2.0, 1.0, 0.0])).unwrap());
+    let (circle, eight, polyline, turning) = shapes();
     fn check<P: Path<f64>>(name: &str, s: &FeasibleSet<f64, 4>, path: &P) -> usize {
         const K: usize = 100;
         let g = Grid::<f64, 4, K>::new(s, path);
@@ -219,7 +225,7 @@ fn on_a_circle_the_profile_rises_to_the_fastest_speed_it_can_hold_and_holds_it()
     // profile rises to the speed at which the highest s̈ allowed is 0 and holds it until it
     // must brake; and 100 grid points time it as 400 do, to the grid's first-order error
     let s = set(0.9, 0.15);
-    let circle = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
+    let (circle, ..) = shapes();
     let lim = s.along(&circle.at(1.0));
     let hold = scanned(lim.top_speed(1e6, 0.0).0, |sd| lim.interval(sd).is_some_and(|(_, hi)| hi >= 0.0));
     let p = Timed::<_, f64, 100>::fastest(&s, circle, Ends::rest_to_rest()).unwrap();
