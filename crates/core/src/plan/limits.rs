@@ -302,10 +302,10 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     }
 
     /// The largest path speed with a non-empty interval, up to `cap`, to 1e-9 of it (to four
-    /// epsilons in `f32`): the
-    /// interval's width falls through zero there, found by false position ([`last_good`])
-    /// inside a bracket around `guess` ([`Self::around`]; 0 for none), else found by
-    /// quadrupling from 1; with the interval there when it was found on the way.
+    /// epsilons in `f32`): the interval's width falls through zero there, found by false
+    /// position ([`last_good`]) inside a bracket around `guess` ([`Self::around`]; 0 for
+    /// none), else by quadrupling from 1; with the interval there when it was found on the
+    /// way.
     pub(super) fn top_speed(&self, cap: T, guess: T) -> (T, Option<(T, T)>) {
         let zero = T::zero();
         let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);

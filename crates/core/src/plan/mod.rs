@@ -1,6 +1,7 @@
 //! Motions the robot can follow: the feasible set of twists and accelerations under the
 //! motors' voltage and the floor's grip ([`feasible`]), geometric paths ([`path`]), the set's
-//! limits along a path ([`limits`]), their fastest time-scaling within that set ([`timing`]),
+//! limits along a path ([`limits`]), their fastest time-scaling within that set ([`timing`];
+//! the two share one false-position search, `search`),
 //! the point-to-point planner built on both ([`point_to_point`]), its replanning in the loop ([`online`]), moves that meet a moving goal
 //! ([`intercept`]) and the 1-D closed form it is checked against ([`bang_bang`]).
 //!

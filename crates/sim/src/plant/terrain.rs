@@ -103,40 +103,56 @@ impl RideHeight {
     pub const FLAT: RideHeight = RideHeight { z: 0.0, grad: Vector2::new(0.0, 0.0), hess: Matrix2::new(0.0, 0.0, 0.0, 0.0) };
 }
 
-impl Terrain {
-    /// Checks every entry; `wheel_radius_m` bounds obstacle heights.
+/// How far from the origin a floor feature may be, m.
+const FAR: Domain = Domain::Closed { min: -1e4, max: 1e4 };
+
+impl Obstacle {
+    /// Checks the box: centre within ±1e4 m, sides in [1e-3, 100] m, a height up to
+    /// [`MAX_OBSTACLE_HEIGHT_PER_RADIUS`] of `wheel_radius_m`.
     pub fn validate(&self, wheel_radius_m: f64) -> Result<(), ParamError> {
-        let far = Domain::Closed { min: -1e4, max: 1e4 };
-        for o in &self.obstacles {
-            check("obstacle.center_m", o.center_m[0], "m", far)?;
-            check("obstacle.center_m", o.center_m[1], "m", far)?;
-            check("obstacle.size_m", o.size_m[0], "m", Domain::Closed { min: 1e-3, max: 100.0 })?;
-            check("obstacle.size_m", o.size_m[1], "m", Domain::Closed { min: 1e-3, max: 100.0 })?;
-            check(
-                "obstacle.height_m",
-                o.height_m,
-                "m",
-                Domain::Closed { min: 1e-6, max: MAX_OBSTACLE_HEIGHT_PER_RADIUS * wheel_radius_m },
-            )?;
+        check("obstacle.center_m", self.center_m[0], "m", FAR)?;
+        check("obstacle.center_m", self.center_m[1], "m", FAR)?;
+        check("obstacle.size_m", self.size_m[0], "m", Domain::Closed { min: 1e-3, max: 100.0 })?;
+        check("obstacle.size_m", self.size_m[1], "m", Domain::Closed { min: 1e-3, max: 100.0 })?;
+        let highest = MAX_OBSTACLE_HEIGHT_PER_RADIUS * wheel_radius_m;
+        check("obstacle.height_m", self.height_m, "m", Domain::Closed { min: 1e-6, max: highest })
+    }
+}
+
+impl Patch {
+    /// Checks the patch: centre within ±1e4 m, sides in [1e-3, 1e4] m, μ in [0, 10].
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("patch.center_m", self.center_m[0], "m", FAR)?;
+        check("patch.center_m", self.center_m[1], "m", FAR)?;
+        check("patch.size_m", self.size_m[0], "m", Domain::Closed { min: 1e-3, max: 1e4 })?;
+        check("patch.size_m", self.size_m[1], "m", Domain::Closed { min: 1e-3, max: 1e4 })?;
+        check("patch.mu", self.mu, "", Domain::Closed { min: 0.0, max: 10.0 })
+    }
+}
+
+impl Push {
+    /// Checks the push: a start ≥ 0 s, a duration > 0 s, a finite force, a point within
+    /// ±100 m of the body's origin.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check("push.start_s", self.start_s, "s", Domain::NonNegative)?;
+        check("push.duration_s", self.duration_s, "s", Domain::Positive)?;
+        for v in self.force_world_n {
+            check("push.force_world_n", v, "N", Domain::Finite)?;
         }
-        for p in &self.patches {
-            check("patch.center_m", p.center_m[0], "m", far)?;
-            check("patch.center_m", p.center_m[1], "m", far)?;
-            check("patch.size_m", p.size_m[0], "m", Domain::Closed { min: 1e-3, max: 1e4 })?;
-            check("patch.size_m", p.size_m[1], "m", Domain::Closed { min: 1e-3, max: 1e4 })?;
-            check("patch.mu", p.mu, "", Domain::Closed { min: 0.0, max: 10.0 })?;
-        }
-        for p in &self.pushes {
-            check("push.start_s", p.start_s, "s", Domain::NonNegative)?;
-            check("push.duration_s", p.duration_s, "s", Domain::Positive)?;
-            for v in p.force_world_n {
-                check("push.force_world_n", v, "N", Domain::Finite)?;
-            }
-            for v in p.point_body_m {
-                check("push.point_body_m", v, "m", Domain::Closed { min: -100.0, max: 100.0 })?;
-            }
+        for v in self.point_body_m {
+            check("push.point_body_m", v, "m", Domain::Closed { min: -100.0, max: 100.0 })?;
         }
         Ok(())
+    }
+}
+
+impl Terrain {
+    /// Checks every entry ([`Obstacle::validate`], [`Patch::validate`], [`Push::validate`]);
+    /// `wheel_radius_m` bounds obstacle heights.
+    pub fn validate(&self, wheel_radius_m: f64) -> Result<(), ParamError> {
+        self.obstacles.iter().try_for_each(|o| o.validate(wheel_radius_m))?;
+        self.patches.iter().try_for_each(Patch::validate)?;
+        self.pushes.iter().try_for_each(Push::validate)
     }
 
     /// Whether any wheel position matters (obstacles or patches).

@@ -264,11 +264,11 @@ pub fn terrain_from(obstacles: &[Obstacle], patches: &[Patch], pushes: &[PushTab
     };
     let mut t = Terrain::default();
     for (i, &ob) in obstacles.iter().enumerate() {
-        Terrain { obstacles: vec![ob], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("obstacle", i, e))?;
+        ob.validate(wheel_radius_m).map_err(|e| indexed("obstacle", i, e))?;
         t.obstacles.push(ob);
     }
     for (i, &pa) in patches.iter().enumerate() {
-        Terrain { patches: vec![pa], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("patch", i, e))?;
+        pa.validate().map_err(|e| indexed("patch", i, e))?;
         t.patches.push(pa);
     }
     for (i, p) in pushes.iter().enumerate() {
@@ -283,7 +283,7 @@ pub fn terrain_from(obstacles: &[Obstacle], patches: &[Patch], pushes: &[PushTab
             }
         };
         let pu = Push { start_s: p.start_s, duration_s: duration, force_world_n: force, point_body_m: p.point_body_m };
-        Terrain { pushes: vec![pu], ..Default::default() }.validate(wheel_radius_m).map_err(|e| indexed("push", i, e))?;
+        pu.validate().map_err(|e| indexed("push", i, e))?;
         t.pushes.push(pu);
     }
     Ok(t)
