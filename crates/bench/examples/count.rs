@@ -62,7 +62,7 @@ fn main() {
         "fig5-loop" | "fig5-c" | "fig5-bare" | "fig5-onboard" => {
             // the Fig. 5 closed loop as `hot_paths`' `fig5_closed_loop_10s_1khz` times it, or
             // the C loop beside it: `reps` runs each (set-up counted once)
-            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let reps = reps();
             let s = omnitrack_sim::spec::presets::fig5();
             let model = s.robot.model::<4>(ModelVariant::Consistent).unwrap();
             if what == "fig5-bare" || what == "fig5-onboard" {
@@ -118,7 +118,7 @@ fn main() {
         "fig5-batch" => {
             // one Fig. 5 run as `omnitrack batch` makes it (hot_paths' `fig5_batch_run`): loaded
             // from memory, built, the supply check (shared), the loop, the summary's map
-            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let reps = reps();
             let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/scenarios/fig5.toml");
             let files = omnitrack_cli::config::overrides::ScenarioFiles::read(&path).unwrap();
             let checked = omnitrack_sim::SupplyCache::new();
@@ -132,7 +132,7 @@ fn main() {
             // the planning benchmarks' shipped move, from rest and from 0.5 m/s across it
             use omnitrack_core::plan::PointToPoint;
             use omnitrack_core::plan::point_to_point::State;
-            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let reps = reps();
             let set = planning_set();
             let twist = if what == "p2p-rest" { Vector3::zeros() } else { Vector3::new(0.3, -0.4, 0.0) };
             let start = State { pose: Vector3::zeros(), twist };
@@ -144,7 +144,7 @@ fn main() {
         "timescale" | "timescale-polyline" => {
             use omnitrack_core::plan::path::{CirclePath, Headed, Heading, Spline};
             use omnitrack_core::plan::{Ends, Timed};
-            let reps: usize = std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1);
+            let reps = reps();
             let set = planning_set();
             if what == "timescale" {
                 let c = Headed::new(CirclePath::new([0.0, 0.5], 0.5, 1.0).unwrap(), Heading::AlongPath(0.0));
@@ -165,4 +165,9 @@ fn main() {
             )
         }
     }
+}
+
+/// The runs a case makes: the second argument, 1 when there is none.
+fn reps() -> usize {
+    std::env::args().nth(2).and_then(|r| r.parse().ok()).unwrap_or(1)
 }

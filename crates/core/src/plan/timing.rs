@@ -104,6 +104,12 @@ fn largest_below<T: Real>(from: T, ok: &dyn Fn(T) -> bool) -> T {
     lo
 }
 
+/// Whether a step's [`Grid::room`] leaves room on both sides: its s̈ allowed halfway and at
+/// the far end.
+fn fits<T: Real>((above, below, _): (T, T, (T, T))) -> bool {
+    above >= T::zero() && below >= T::zero()
+}
+
 /// A path's grid for its time-scaling: the points, the limits at them and halfway along each
 /// step (the step from `i` to `i + 1` has constant s̈).
 struct Grid<T: Real, const N: usize, const K: usize> {
@@ -129,10 +135,7 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
 
     /// Whether the step from speed `x` at `i` with s̈ = `a` is allowed halfway and at `i + 1`.
     fn holds(&self, i: usize, x: T, a: T) -> bool {
-        let two = T::lit(2.0);
-        let y2 = (x * x + a * self.l2(i)).max(T::zero());
-        let inside = |l: &PathLimits<T, N>, v2: T| l.interval(v2.root()).is_some_and(|(lo, hi)| a >= lo && a <= hi);
-        inside(&self.lim[i + 1], y2) && inside(&self.mid[i], (x * x + y2) / two)
+        self.room(i, x, a).is_some_and(fits)
     }
 
     /// The fastest controllable speed at `i` (below `top`, the speed limit there) from which
@@ -215,24 +218,23 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
     /// fell to 0.45 m/s where it can hold 0.76 m/s.)
     ///
     /// `at_x` is the limits' interval at `x` when the step before found it (it is that step's
-    /// far end's at the speed it landed on); returned with the speed, the interval at `i + 1`
-    /// at the speed returned when this step found it.
-    fn step(&self, i: usize, x: T, next: T, at_x: Option<Option<(T, T)>>) -> (T, Option<Option<(T, T)>>) {
+    /// far end's at the speed it landed on; `None`: not known); returned with the speed, the
+    /// interval at `i + 1` at the speed returned when this step found it.
+    fn step(&self, i: usize, x: T, next: T, at_x: Option<(T, T)>) -> (T, Option<(T, T)>) {
         let zero = T::zero();
         let l2 = self.l2(i);
         let (c2, x2) = (next * next, x * x);
-        let (lo, hi) = at_x.unwrap_or_else(|| self.lim[i].interval(x)).unwrap_or((zero, zero));
+        let (lo, hi) = at_x.or_else(|| self.lim[i].interval(x)).unwrap_or((zero, zero));
         let (lo, hi) = (lo.max(-x2 / l2), hi.min((c2 - x2) / l2));
         let hi = hi.max(lo);
         let reach = |a: T| (x2 + a * l2).max(zero).root();
         // the speed `a` reaches, with the interval there when it is not past `next`
         let landed = |a: T, far: (T, T)| {
             let y = reach(a);
-            if y <= next { (y, Some(Some(far))) } else { (next, None) }
+            if y <= next { (y, Some(far)) } else { (next, None) }
         };
-        let fits = |r: Option<(T, T, (T, T))>| r.is_some_and(|(above, below, _)| above >= zero && below >= zero);
         let at_hi = self.room(i, x, hi);
-        if let Some((_, _, far)) = at_hi.filter(|&r| fits(Some(r))) {
+        if let Some((_, _, far)) = at_hi.filter(|&r| fits(r)) {
             return landed(hi, far);
         }
         // the bracket: `bad` not allowed (too high), `good` allowed, each with its room above
@@ -242,7 +244,7 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
         if let Some((above, _, _)) = at_hi {
             let guess = (hi + above).max(lo);
             let at_guess = self.room(i, x, guess);
-            if let Some((g, _, f)) = at_guess.filter(|&r| fits(Some(r))) {
+            if let Some((g, _, f)) = at_guess.filter(|&r| fits(r)) {
                 far.set(Some((guess, f)));
                 bracket = Some(((guess, g), (hi, above)));
             }
@@ -251,7 +253,7 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
             return (reach(hi).min(next), None);
         };
         let probe = |a: T| match self.room(i, x, a) {
-            Some((above, below, f)) if above >= zero && below >= zero => {
+            Some(r @ (above, _, f)) if fits(r) => {
                 far.set(Some((a, f)));
                 (true, above)
             }
@@ -271,9 +273,7 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
     /// it; `None` when none is.
     fn scan(&self, i: usize, x: T, lo: T, hi: T) -> Option<(Probe<T>, Probe<T>)> {
         let pick = |k: usize| lo + (hi - lo) * T::lit(k as f64 / 16.0);
-        let above = |k: usize| {
-            self.room(i, x, pick(k)).filter(|&(above, below, _)| above >= T::zero() && below >= T::zero()).map(|(above, _, _)| above)
-        };
+        let above = |k: usize| self.room(i, x, pick(k)).filter(|&r| fits(r)).map(|(above, _, _)| above);
         let (k, good) = (0..16).rev().find_map(|k| above(k).map(|g| (k, g)))?;
         let bad = self.room(i, x, pick(k + 1)).map_or(T::lit(f64::NAN), |(above, _, _)| above.min(T::zero()));
         Some(((pick(k), good), (pick(k + 1), bad)))
