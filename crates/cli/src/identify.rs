@@ -7,8 +7,11 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use omnitrack_core::ModelVariant;
 use omnitrack_sim::record::measurements::MeasurementLog;
+use omnitrack_sim::spec::controller::{ControllerKind, ControllerTable, SegmentTable};
 use omnitrack_sim::spec::experiment;
-use omnitrack_sim::{RobotSpec, SensorConfig};
+use omnitrack_sim::spec::plant::{PlantKind, PlantTable};
+use omnitrack_sim::spec::trajectory::TrajectoryTable;
+use omnitrack_sim::{FeedbackSpec, RobotSpec, SensorConfig};
 use serde_json::json;
 
 use crate::config;
@@ -29,11 +32,45 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Opt
         bail!("--grip-mu {mu}: must be a finite number in [0.01, 10]");
     }
     let segs = experiment::sysid(robot, limit_v, room_m, grip_mu)?;
-    let duration = experiment::duration_s(&segs);
-    let plant = if robot.contact.is_some() {
-        "kind = \"slipping\"            # floor and contact from the robot's [contact] table"
-    } else {
-        "kind = \"model\"\nmodel = \"consistent\""
+    // voltages to 0.1 mV and the duration to 1 ms, as the file has always given them; times as
+    // they are (rounding could put a segment before the previous one's ramp end)
+    // (an integer over 10^k: the float the file's digits have always read as)
+    let round = |v: f64, per_unit: f64| (v * per_unit).round() / per_unit;
+    let segment =
+        segs.iter().map(|s| SegmentTable { at_s: s.at_s, u_v: s.u_v.iter().map(|&v| round(v, 1e4)).collect(), ramp_s: s.ramp_s }).collect();
+    let controller =
+        ControllerTable { kind: ControllerKind::OpenLoop, period_s: 0.001, voltage_limit_v: limit_v, segment, ..Default::default() };
+    // the floor and contact from the robot's [contact] table, where it has one
+    let plant = match robot.contact {
+        Some(_) => PlantTable { kind: PlantKind::Slipping, ..Default::default() },
+        None => PlantTable { kind: PlantKind::Model, model: Some(ModelVariant::Consistent), ..Default::default() },
+    };
+    // the sensors whose measurements are identified from
+    let sensors = omnitrack_sim::sensing::spec::example_sensors(seed);
+    let feedback =
+        FeedbackSpec::Odometry { sensors: SensorConfig { pose: None, ..sensors }, slip_threshold_m_s: 0.05, compensate_slip: false };
+    /// The scenario file, as `omnitrack run` reads it.
+    #[derive(serde::Serialize)]
+    struct SysidFile {
+        name: &'static str,
+        description: &'static str,
+        robot: &'static str,
+        duration_s: f64,
+        trajectory: TrajectoryTable,
+        controller: ControllerTable,
+        plant: PlantTable,
+        feedback: FeedbackSpec,
+    }
+    let file = SysidFile {
+        name: "sysid",
+        description: "identification experiment: steps, coast-downs and ramps along x, y and rotation",
+        robot: "robot.toml",
+        duration_s: round(experiment::duration_s(&segs), 1e3),
+        // an open loop follows no reference; this one only anchors the error figures
+        trajectory: TrajectoryTable::line(0.0, 0.0, 0.0),
+        controller,
+        plant,
+        feedback,
     };
     let mut t = String::new();
     writeln!(t, "# System identification for `{}`: open-loop steps, coast-downs and slow ramps along x, y and", robot.name)?;
@@ -41,33 +78,9 @@ pub fn sysid_scenario(robot: &RobotSpec, limit_v: f64, room_m: f64, grip_mu: Opt
     writeln!(t, "# Sized to {limit_v} V and {room_m} m of free floor. `omnitrack run` writes what the sensors")?;
     writeln!(t, "# produced to measurements.csv; `omnitrack identify measurements.csv --robot robot.toml --out DIR`")?;
     writeln!(t, "# fits the model. On a real robot: run it through the bridge with --record (docs/IDENTIFICATION.md).")?;
-    writeln!(t, "name = \"sysid\"")?;
-    writeln!(t, "description = \"identification experiment: steps, coast-downs and ramps along x, y and rotation\"")?;
-    writeln!(t, "robot = \"robot.toml\"")?;
-    writeln!(t, "duration_s = {duration:.3}\n")?;
-    writeln!(t, "[trajectory]   # an open loop follows no reference; this one only anchors the error figures")?;
-    writeln!(t, "kind = \"line\"\nspeed_m_s = 0.0\nramp_s = 0.0\n")?;
-    writeln!(t, "[controller]\nkind = \"open-loop\"\nperiod_s = 0.001\nvoltage_limit_v = {limit_v}\n")?;
-    for s in &segs {
-        // times as they are (rounding could put a segment before the previous one's ramp end)
-        let u: Vec<String> = s.u_v.iter().map(|v| format!("{v:.4}")).collect();
-        writeln!(t, "[[controller.segment]]\nat_s = {}\nu_v = [{}]\nramp_s = {}\n", s.at_s, u.join(", "), s.ramp_s)?;
-    }
-    writeln!(t, "[plant]\n{plant}\n")?;
-    // the sensors whose measurements are identified from: the simulator's spec, written by serde
-    // as a scenario file holds it
-    let sensors = omnitrack_sim::sensing::spec::example_sensors(seed);
-    let feedback = omnitrack_sim::FeedbackSpec::Odometry {
-        sensors: SensorConfig { pose: None, ..sensors },
-        slip_threshold_m_s: 0.05,
-        compensate_slip: false,
-    };
-    #[derive(serde::Serialize)]
-    struct Table {
-        feedback: omnitrack_sim::FeedbackSpec,
-    }
-    writeln!(t, "# the sensors whose measurements are identified from")?;
-    t.push_str(&toml::to_string(&Table { feedback }).context("writing the [feedback] table")?);
+    writeln!(t, "# The trajectory only anchors the error figures (an open loop follows none); the plant is the")?;
+    writeln!(t, "# slipping one where the robot has a [contact] table; the sensors are what is identified from.\n")?;
+    t.push_str(&toml::to_string(&file).context("writing the sysid scenario")?);
     Ok(t)
 }
 

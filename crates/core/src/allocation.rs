@@ -13,7 +13,7 @@ use crate::real::Real;
 
 /// What to do when some |u_i| exceeds the limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(rename_all = "kebab-case"))]
 pub enum SaturationPolicy {
     /// Clip each voltage to ±limit on its own. Keeps the unsaturated wheels' voltages, but
     /// changes the direction of the resulting body force.

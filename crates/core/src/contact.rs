@@ -14,7 +14,7 @@ use crate::real::Real;
 
 /// The shape of the traction law `f = −μ N σ(s / v_s)`, with `s = v_d − R ω_w` the slip.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(rename_all = "kebab-case"))]
 pub enum SlipLaw {
     /// σ(x) = tanh x.
     #[default]

@@ -46,7 +46,7 @@ impl<T: Real> CtlcGains<T> {
 
 /// Which form of the feedforward the controller uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(rename_all = "kebab-case"))]
 pub enum FeedforwardForm {
     /// The exact world-frame model, with the term `G ω (V_y, −V_x, 0)ᵀ` (MODEL.md E5).
     #[default]

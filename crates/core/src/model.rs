@@ -18,7 +18,7 @@ use crate::real::Real;
 
 /// Which wheel–floor friction term `E_slip` the model carries (MODEL.md §3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(rename_all = "kebab-case"))]
 pub enum ModelVariant {
     /// `E_slip = 0`: eq. (11) with `F_μ = 0`; the controller of the paper's Fig. 7(a).
     NoSlip,

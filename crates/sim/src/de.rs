@@ -23,3 +23,9 @@ pub fn option_array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<O
         }
     }
 }
+
+/// `#[serde(skip_serializing_if = "omnitrack_sim::de::is_default")]`: a key at its default is
+/// left out of a written file, as a person writing it would.
+pub fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}

@@ -191,3 +191,51 @@ fn the_shipped_sysid_scenario_is_what_the_experiment_command_writes() {
         "configs/scenarios/sysid.toml is not what the command writes; run `omnitrack experiment sysid configs/robots/paper.toml --out DIR` and copy DIR/sysid.toml, robot = \"../robots/paper.toml\""
     );
 }
+
+/// The simulator's tables are written as they are read: every shipped scenario's
+/// `[controller]`, `[plant]` and `[trajectory]`, read, written by serde and read again, is the
+/// same table (so a file the program writes, the sysid scenario, means what it says).
+#[test]
+fn every_shipped_scenarios_tables_are_written_as_they_are_read() {
+    use omnitrack_sim::spec::controller::ControllerTable;
+    use omnitrack_sim::spec::plant::PlantTable;
+    use omnitrack_sim::spec::trajectory::TrajectoryTable;
+    fn again<T: serde::Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug>(v: &toml::Value, what: &str) -> usize {
+        let read: T = v.clone().try_into().unwrap_or_else(|e| panic!("{what}: {e}"));
+        let text = toml::to_string(&read).unwrap_or_else(|e| panic!("{what}: writing: {e}"));
+        let back: T = toml::from_str(&text).unwrap_or_else(|e| panic!("{what}: reading what was written: {e}\n{text}"));
+        assert_eq!(back, read, "{what}: written as\n{text}");
+        // the keys written: a key given otherwise than its default is written
+        text.parse::<toml::Table>().unwrap().len()
+    }
+    let dir = super::repo().join("configs/scenarios");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let table: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(again::<ControllerTable>(&table["controller"], &format!("{name} [controller]")) > 0);
+        assert!(again::<PlantTable>(&table["plant"], &format!("{name} [plant]")) > 0);
+        assert!(again::<TrajectoryTable>(&table["trajectory"], &format!("{name} [trajectory]")) > 0);
+        n += 1;
+    }
+    assert!(n >= 15, "{n} scenarios");
+    // and keys the shipped files leave at their defaults, each given otherwise
+    let given: toml::Table = r#"
+        plant = { kind = "model", model = "consistent", substeps = 4, integrator = "dormand-prince", rtol = 1e-6 }
+        controller = { kind = "ctlc", model = "paper", kp = [1.0, 2.0, 3.0], kv = [4.0, 5.0, 6.0], feedforward = "as-printed", timing = "continuous", period_s = 1e-4, voltage_limit_v = 12.0, saturation = "scale", robot = "other.toml" }
+        trajectory = { kind = "path", shape = "circle", radius_m = 0.5, turns = 1.5, heading = "linear", heading_rad = 0.1, heading_to_rad = 2.0, timing = "speed", speed_m_s = 0.4, margin = 0.1 }
+    "#
+    .parse()
+    .unwrap();
+    for (key, n) in [
+        ("plant", again::<PlantTable>(&given["plant"], "[plant]")),
+        ("controller", again::<ControllerTable>(&given["controller"], "[controller]")),
+        ("trajectory", again::<TrajectoryTable>(&given["trajectory"], "[trajectory]")),
+    ] {
+        assert_eq!(n, given[key].as_table().unwrap().len(), "[{key}]: not every key given was written");
+    }
+}

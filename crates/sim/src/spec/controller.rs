@@ -12,7 +12,7 @@ use omnitrack_core::error::{Domain, check};
 use omnitrack_core::slip_aware::SlipAwareError;
 use omnitrack_core::{Ctlc, SlipAware, TractionModel};
 use omnitrack_core::{CtlcGains, FeedforwardForm, ModelVariant, SaturationPolicy, SlipAwareGains, VoltageLimit};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::bridge::external::ExternalSpec;
 use crate::run::closed_loop::ControlTiming;
@@ -132,7 +132,7 @@ impl ControllerSpec {
 }
 
 /// Which law a `[controller]` table asks for.
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Deserialize, Serialize, Default, Clone, Copy, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
     /// The paper's computed-torque-like controller (the default).
@@ -148,7 +148,7 @@ pub enum ControllerKind {
 
 /// When the controller runs: once a period (a digital controller), or at every integrator
 /// stage (the paper's continuous one).
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Deserialize, Serialize, Default, Clone, Copy, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum TimingName {
     /// Once per `period_s`, the voltages held between (the default).
@@ -159,7 +159,7 @@ pub enum TimingName {
 }
 
 /// One `[[controller.segment]]` of an open loop.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SegmentTable {
     /// When the change starts, s.
@@ -172,65 +172,66 @@ pub struct SegmentTable {
 }
 
 /// The `[controller]` table. Keys of a kind other than `kind` are refused by
-/// [`ControllerTable::law`].
-#[derive(Debug, Deserialize)]
+/// [`ControllerTable::law`]. Written as read: a key left at its default (`None`, no segments,
+/// the default feedforward, timing and saturation) is left out.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerTable {
     /// The law.
     #[serde(default)]
     pub kind: ControllerKind,
     /// The model the CTLC (required) or the slip-aware controller (default consistent) is built on.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelVariant>,
     /// Proportional gains per world axis (CTLC: required; slip-aware: defaulted).
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     pub kp: Option<[f64; 3]>,
     /// Derivative gains per world axis.
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     pub kv: Option<[f64; 3]>,
     /// Slip-aware: integral gains on the disturbance estimate.
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     pub ki: Option<[f64; 3]>,
     /// Slip-aware: the disturbance observer's bandwidth, rad/s, at most 0.5 / `period_s`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub observer_bandwidth_rad_s: Option<f64>,
     /// Slip-aware: the damping adaptation's memory, s (0: none).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_memory_s: Option<f64>,
     /// Slip-aware: allocate within each wheel's traction (default true; needs the robot's `[contact]`).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub traction: Option<bool>,
     /// Slip-aware: the slip speed that counts as slipping, m/s (default 0.05).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slip_threshold_m_s: Option<f64>,
     /// Slip-aware: estimate the floor's μ online (default false).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimate_mu: Option<bool>,
     /// Open loop: the schedule.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub segment: Vec<SegmentTable>,
     /// CTLC: the exact feedforward or eq. (18) as printed.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "crate::de::is_default")]
     pub feedforward: FeedforwardForm,
     /// Sampled or continuous.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "crate::de::is_default")]
     pub timing: TimingName,
     /// The control period (continuous: the integrator step), s.
     pub period_s: f64,
     /// The supply's limit on each motor's voltage, V (`inf`: none).
     pub voltage_limit_v: f64,
     /// What is done with a command beyond the limit.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "crate::de::is_default")]
     pub saturation: SaturationPolicy,
     /// The controller's own robot file, when it differs from the plant's (a path; the front
     /// end reads it).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<String>,
     /// External: the program and its arguments.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub command: Option<Vec<String>>,
     /// External: how long a reply may take, s (default 10).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timeout_s: Option<f64>,
 }
 

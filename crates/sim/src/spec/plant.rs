@@ -115,7 +115,7 @@ macro_rules! with_plant {
 pub(crate) use with_plant;
 
 /// Which plant.
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Deserialize, serde::Serialize, Default, Clone, Copy, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
     /// The paper's dynamic model, one variant (the default).
@@ -126,7 +126,7 @@ pub enum PlantKind {
 }
 
 /// An integrator by its name in a file.
-#[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Deserialize, serde::Serialize, Clone, Copy, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum IntegratorName {
     /// Classic Runge–Kutta, fixed step.
@@ -145,26 +145,37 @@ fn one() -> usize {
     1
 }
 
-/// The `[plant]` table.
-#[derive(Debug, Deserialize)]
+/// The `[plant]` table, written as read (a key at its default left out).
+#[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantTable {
     /// Which plant.
     #[serde(default)]
     pub kind: PlantKind,
     /// The model plant's variant (required for it; refused for the slipping plant).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelVariant>,
     /// Integrator steps per control period, [1, 10000] (default 1).
-    #[serde(default = "one")]
+    #[serde(default = "one", skip_serializing_if = "is_one")]
     pub substeps: usize,
     /// The integrator (default: RK4 for the model plant, the adaptive Rosenbrock-W for the
     /// slipping plant).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integrator: Option<IntegratorName>,
     /// An adaptive integrator's relative tolerance, [1e-13, 0.1].
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rtol: Option<f64>,
+}
+
+impl Default for PlantTable {
+    /// The model plant with its defaults (its `model` still to be given).
+    fn default() -> Self {
+        Self { kind: PlantKind::Model, model: None, substeps: 1, integrator: None, rtol: None }
+    }
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 impl PlantTable {

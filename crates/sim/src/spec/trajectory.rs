@@ -11,9 +11,9 @@ use omnitrack_core::nalgebra::Vector3;
 use omnitrack_core::plan::Heading;
 use omnitrack_core::plan::point_to_point::State;
 use omnitrack_core::{Circle, HeadingMode, Reference, StraightLine, Trajectory};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[derive(Debug, Deserialize, Serialize, Default, Clone, Copy, PartialEq)]
 #[serde(rename_all = "kebab-case")]
 enum HeadingKind {
     #[default]
@@ -22,7 +22,7 @@ enum HeadingKind {
     Linear,
 }
 
-#[derive(Debug, Deserialize, Clone, Copy, PartialEq)]
+#[derive(Debug, Deserialize, Serialize, Clone, Copy, PartialEq)]
 #[serde(rename_all = "kebab-case")]
 enum ShapeKind {
     Line,
@@ -31,7 +31,7 @@ enum ShapeKind {
     Waypoints,
 }
 
-#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq)]
+#[derive(Debug, Deserialize, Serialize, Default, Clone, Copy, PartialEq)]
 #[serde(rename_all = "kebab-case")]
 enum TimingKind {
     #[default]
@@ -116,11 +116,11 @@ impl TrajectorySpec {
 
 /// The `[trajectory]` table, `kind` choosing among `circle`, `line`, `twist`,
 /// `point-to-point` and `path`; [`TrajectoryTable::spec`] checks it and plans what is planned.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(transparent)]
 pub struct TrajectoryTable(Kind);
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 enum Kind {
     Circle {
@@ -128,13 +128,13 @@ enum Kind {
         angular_rate_rad_s: f64,
         #[serde(default, deserialize_with = "crate::de::array")]
         center_m: [f64; 2],
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "crate::de::is_default")]
         heading: HeadingKind,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         heading_rad: Option<f64>,
     },
     Line {
-        #[serde(default, deserialize_with = "crate::de::option_array")]
+        #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
         start_pose: Option<[f64; 3]>,
         #[serde(default)]
         direction_rad: f64,
@@ -147,24 +147,24 @@ enum Kind {
 }
 
 /// `kind = "point-to-point"`: a planned move to a goal, which may roll.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct PointToPointTable {
     #[serde(deserialize_with = "crate::de::array")]
     goal_pose: [f64; 3],
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     goal_twist: Option<[f64; 3]>,
     #[serde(default = "default_margin")]
     margin: f64,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     replan: Option<ReplanTable>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     moving_goal: Option<MovingGoalTable>,
 }
 
 /// `kind = "twist"`: commanded body twists (a schedule here, `/cmd_vel` under `omnitrack
 /// ros2`), followed within these limits.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct TwistTable {
     #[serde(default = "twist_defaults::speed")]
@@ -181,12 +181,12 @@ struct TwistTable {
     leash_m: f64,
     #[serde(default = "twist_defaults::leash_rad")]
     leash_rad: f64,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     command: Vec<TwistCommandTable>,
 }
 
 /// `[[trajectory.command]]`: from `at_s` on, move at `twist` (body frame: V_x, V_y m/s; ω rad/s).
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct TwistCommandTable {
     at_s: f64,
@@ -225,7 +225,7 @@ mod twist_defaults {
 
 /// `[trajectory.moving_goal]`: the goal (at `goal_pose` at the start) rolls on the floor, and
 /// the robot is told where it is this often.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct MovingGoalTable {
     #[serde(deserialize_with = "crate::de::array")]
@@ -247,7 +247,7 @@ fn default_true() -> bool {
 
 /// `[trajectory.replan]`: replan in the loop when the estimate is off the plan by more than
 /// these.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct ReplanTable {
     #[serde(default = "default_replan_position")]
@@ -268,37 +268,37 @@ fn default_replan_speed() -> f64 {
     omnitrack_core::plan::Tolerance::<f64>::default().speed_m_s
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 struct PathTable {
     shape: ShapeKind,
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     from_m: Option<[f64; 2]>,
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     to_m: Option<[f64; 2]>,
-    #[serde(default, deserialize_with = "crate::de::option_array")]
+    #[serde(default, deserialize_with = "crate::de::option_array", skip_serializing_if = "Option::is_none")]
     center_m: Option<[f64; 2]>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     radius_m: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     turns: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     half_width_m: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     laps: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     waypoints_m: Option<Vec<[f64; 2]>>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     headings_rad: Option<Vec<f64>>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "crate::de::is_default")]
     heading: HeadingKind,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     heading_rad: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     heading_to_rad: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "crate::de::is_default")]
     timing: TimingKind,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     speed_m_s: Option<f64>,
     #[serde(default = "default_margin")]
     margin: f64,
@@ -310,6 +310,12 @@ fn default_margin() -> f64 {
 }
 
 impl TrajectoryTable {
+    /// `kind = "line"` from the initial pose along `direction_rad`, at `speed_m_s` after a ramp
+    /// of `ramp_s`.
+    pub fn line(direction_rad: f64, speed_m_s: f64, ramp_s: f64) -> Self {
+        Self(Kind::Line { start_pose: None, direction_rad, speed_m_s, ramp_s })
+    }
+
     /// The trajectory; a line starts at the initial pose unless it says otherwise.
     /// `planner` and `limit_v`: the robot and the supply a planned move is planned for; `initial`
     /// the scenario's start (pose, body twist).
