@@ -201,7 +201,17 @@ fn an_infeasible_reference_gets_the_fastest_feasible_time_scaling_of_its_path_pr
     let (_, se) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{se}");
     assert!(se.contains("or plan it: the same path time-scaled within 24 V takes"), "{se}");
-    assert!(se.contains("kind = \"path\", shape = \"line\""), "{se}");
+    assert!(se.contains("trajectory = { kind = \"path\", shape = \"line\""), "{se}");
+    // the proposal is a line of a scenario file: in place of the [trajectory] table, the
+    // scenario runs, its reference within the supply
+    let line = se.lines().find_map(|l| l.split_once("s: trajectory = ")).map(|(_, t)| t).unwrap();
+    let proposed: toml::Value = toml::from_str::<toml::Table>(&format!("t = {line}")).unwrap()["t"].clone();
+    let mut table: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+    table.insert("trajectory".into(), proposed);
+    let planned = tmp("propose-planned").join("scenario.toml");
+    std::fs::write(&planned, toml::to_string(&table).unwrap()).unwrap();
+    let o = bin().arg("run").arg(&planned).arg("--out").arg(tmp("propose-planned-out")).output().unwrap();
+    assert!(o.status.success(), "the proposed trajectory = {line}: {}", text(&o).1);
     // findings (README numbers): docs/PLANNING.md quotes the time this prints
     let t = se.split("within 24 V takes ").nth(1).and_then(|r| r.split(' ').next()).unwrap();
     let doc = std::fs::read_to_string(repo().join("docs/PLANNING.md")).unwrap();

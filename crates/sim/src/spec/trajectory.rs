@@ -74,8 +74,9 @@ impl Trajectory<f64> for TrajectorySpec {
 
 impl TrajectorySpec {
     /// For a circle or a line the supply cannot follow: the same path, time-scaled within
-    /// `limit_v` with 15 % kept for feedback, as the `[trajectory]` table that plans it and the time
-    /// it takes; `None` for other trajectories or when even that cannot be planned.
+    /// `limit_v` with 15 % kept for feedback, as the `trajectory = { … }` line of a scenario file
+    /// that plans it (written by serde) and the time it takes; `None` for other trajectories or
+    /// when even that cannot be planned.
     pub fn time_scaled_proposal(&self, robot: &RobotSpec, duration_s: f64, limit_v: f64) -> Option<String> {
         use crate::motion::planned::{PathShape, PathTiming, PlanLimits, path};
         use omnitrack_core::HeadingMode;
@@ -84,33 +85,47 @@ impl TrajectorySpec {
             return None;
         }
         let limits = PlanLimits { voltage_limit_v: limit_v, margin: 0.15 };
+        // positions to 0.1 mm and turns to 1e-4, as the proposal has always given them
+        let round = |v: f64| (v * 1e4).round() / 1e4;
         let (shape, heading, timing, table) = match self {
             TrajectorySpec::Circle(c) => {
                 let (center_m, radius_m, rate, mode) = c.parts();
-                let turns = rate * duration_s / core::f64::consts::TAU;
-                let (heading, h) = match mode {
-                    HeadingMode::Fixed(h) => (Heading::Fixed(h), format!("heading = \"fixed\", heading_rad = {h}")),
-                    HeadingMode::AlongPath => (Heading::AlongPath(0.0), "heading = \"along-path\"".to_string()),
+                let turns = round(rate * duration_s / core::f64::consts::TAU);
+                let (heading, kind, heading_rad) = match mode {
+                    HeadingMode::Fixed(h) => (Heading::Fixed(h), HeadingKind::Fixed, Some(h)),
+                    HeadingMode::AlongPath => (Heading::AlongPath(0.0), HeadingKind::AlongPath, None),
                 };
-                let table = format!(
-                    "kind = \"path\", shape = \"circle\", center_m = [{}, {}], radius_m = {radius_m}, turns = {turns:.4}, {h}, timing = \"fastest\", margin = 0.15",
-                    center_m[0], center_m[1]
-                );
+                let table = PathTable {
+                    center_m: Some(center_m),
+                    radius_m: Some(radius_m),
+                    turns: Some(turns),
+                    heading: kind,
+                    heading_rad,
+                    ..PathTable::of(ShapeKind::Circle, limits.margin)
+                };
                 (PathShape::Circle { center_m, radius_m, turns }, heading, PathTiming::Fastest, table)
             }
             TrajectorySpec::Line(l) => {
                 let (a, b) = (l.sample(0.0).pose_world, l.sample(duration_s).pose_world);
                 let v = l.speed_m_s();
-                let table = format!(
-                    "kind = \"path\", shape = \"line\", from_m = [{:.4}, {:.4}], to_m = [{:.4}, {:.4}], heading_rad = {}, timing = \"speed\", speed_m_s = {v}, margin = 0.15",
-                    a.x, a.y, b.x, b.y, a.z
-                );
-                (PathShape::Line { from_m: [a.x, a.y], to_m: [b.x, b.y] }, Heading::Fixed(a.z), PathTiming::Speed(v), table)
+                let (from_m, to_m) = ([round(a.x), round(a.y)], [round(b.x), round(b.y)]);
+                let table = PathTable {
+                    from_m: Some(from_m),
+                    to_m: Some(to_m),
+                    heading_rad: Some(a.z),
+                    timing: TimingKind::Speed,
+                    speed_m_s: Some(v),
+                    ..PathTable::of(ShapeKind::Line, limits.margin)
+                };
+                (PathShape::Line { from_m, to_m }, Heading::Fixed(a.z), PathTiming::Speed(v), table)
             }
             TrajectorySpec::Planned(_) | TrajectorySpec::Commanded(_) => return None,
         };
         let plan = path(robot, &shape, heading, timing, limits).ok()?;
-        Some(format!("the same path time-scaled within {limit_v} V takes {:.3} s: [trajectory] {table}", plan.duration_s()))
+        // the table as a scenario's `trajectory` key holds it, written by serde on one line
+        let mut text = String::from("trajectory = ");
+        serde::Serialize::serialize(&TrajectoryTable(Kind::Path(Box::new(table))), toml::ser::ValueSerializer::new(&mut text)).ok()?;
+        Some(format!("the same path time-scaled within {limit_v} V takes {:.3} s: {text}", plan.duration_s()))
     }
 }
 
@@ -302,6 +317,30 @@ struct PathTable {
     speed_m_s: Option<f64>,
     #[serde(default = "default_margin")]
     margin: f64,
+}
+
+impl PathTable {
+    /// A `shape` with nothing else given: its keys to be set, the fastest timing, `margin`.
+    fn of(shape: ShapeKind, margin: f64) -> Self {
+        Self {
+            shape,
+            from_m: None,
+            to_m: None,
+            center_m: None,
+            radius_m: None,
+            turns: None,
+            half_width_m: None,
+            laps: None,
+            waypoints_m: None,
+            headings_rad: None,
+            heading: HeadingKind::Fixed,
+            heading_rad: None,
+            heading_to_rad: None,
+            timing: TimingKind::Fastest,
+            speed_m_s: None,
+            margin,
+        }
+    }
 }
 
 /// The share of the voltage and the grip a planned move leaves for feedback.
