@@ -262,13 +262,24 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     }
 
     /// A bracket of the speed limit around `guess` (the limit extrapolated from the grid
-    /// points before), `(lo, its width, hi, its width)` with `lo` allowed and `hi` not: 1e-4
-    /// of the guess either way, widened eightfold until it brackets; `None` when that passes
+    /// points before), `(lo, its width, hi, its width)` with `lo` allowed and `hi` not: `spread`
+    /// of the guess either way (how far off the guess is likely to be), widened until it
+    /// brackets, each time to a quarter past where the last two widths put the limit (at least
+    /// twice, at most 64 times as far; eightfold where they cannot say); `None` when that passes
     /// 0 or three times the guess.
     #[allow(clippy::type_complexity)]
-    fn around(guess: T, width: impl Fn(T) -> Option<T>) -> Option<(T, Option<T>, T, Option<T>)> {
+    fn around(guess: T, spread: T, width: impl Fn(T) -> Option<T>) -> Option<(T, Option<T>, T, Option<T>)> {
         let fine = |w: Option<T>| w.is_some_and(|w| w >= T::zero());
-        let mut d = T::lit(1e-4);
+        // the next spread: past where the widths at `(x, wx)` and `(y, wy)` fall to 0, as a
+        // share of the guess (`y` the point further out)
+        let wider = |d: T, (x, wx): (T, Option<T>), (y, wy): (T, Option<T>)| {
+            let eight = d * T::lit(8.0);
+            let (Some(wx), Some(wy)) = (wx, wy) else { return eight };
+            let r = y + (y - x) * wy / (wx - wy);
+            let to = ((r + (r - y) / T::lit(4.0)) / guess - T::one()).abs();
+            if to.is_finite() && wx != wy { to.max(d * T::lit(2.0)).min(d * T::lit(64.0)) } else { eight }
+        };
+        let mut d = spread;
         let a = guess * (T::one() - d);
         let wa = width(a);
         if fine(wa) {
@@ -279,16 +290,20 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
                 if !fine(wb) {
                     return Some((lo, wlo, b, wb));
                 }
+                d = wider(d, (lo, wlo), (b, wb));
                 (lo, wlo) = (b, wb);
-                d *= T::lit(8.0);
                 if d > T::lit(3.0) {
                     return None;
                 }
             }
         }
         let (mut hi, mut whi) = (a, wa);
+        let mut before = None;
         loop {
-            d *= T::lit(8.0);
+            d = match before {
+                Some(p) => wider(d, p, (hi, whi)),
+                None => d * T::lit(8.0),
+            };
             if d >= T::one() {
                 return None;
             }
@@ -297,6 +312,7 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
             if fine(wb) {
                 return Some((b, wb, hi, whi));
             }
+            before = Some((hi, whi));
             (hi, whi) = (b, wb);
         }
     }
@@ -306,7 +322,7 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
     /// position ([`last_good`]) inside a bracket around `guess` ([`Self::around`]; 0 for
     /// none), else by quadrupling from 1; with the interval there when it was found on the
     /// way.
-    pub(super) fn top_speed(&self, cap: T, guess: T) -> (T, Option<(T, T)>) {
+    pub(super) fn top_speed(&self, cap: T, guess: T, spread: T) -> (T, Option<(T, T)>) {
         let zero = T::zero();
         let fine = |w: Option<T>| w.is_some_and(|w| w >= zero);
         // the interval's width at `sd` (negative when the bounds cross, `None` when one bound
@@ -324,7 +340,7 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
         if guess >= cap && fine(width(cap)) {
             return found(cap);
         }
-        let bracket = if guess > zero && guess.is_finite() { Self::around(guess, width) } else { None };
+        let bracket = if guess > zero && guess.is_finite() { Self::around(guess, spread, width) } else { None };
         let (lo, wlo, mut hi, mut whi) = match bracket {
             Some(b) => b,
             None => {
@@ -355,6 +371,6 @@ impl<T: Real, const N: usize> PathLimits<T, N> {
             let w = width(x);
             (fine(w), w.unwrap_or(nan))
         };
-        found(last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |lo, hi| hi - lo <= tolerance::<T>() * hi, probe))
+        found(last_good((lo, wlo.unwrap_or(nan)), (hi, whi.unwrap_or(nan)), |x| tolerance::<T>() * x, probe))
     }
 }

@@ -15,29 +15,44 @@ pub(super) fn tolerance<T: Real>() -> T {
 pub(super) type Probe<T> = (T, T);
 
 /// The last point between `good` (where the condition holds) and `bad` (where it does not) at
-/// which it holds, by false position (Illinois: a side kept twice has the other's value
-/// halved, so the bracket closes from both ends), bisection where a value is not a number;
-/// until `done(good, bad)`, at most 100 steps. `probe(x)` says whether the condition holds at
-/// `x` and how far inside it `x` is. The condition is assumed to hold on one side of one
-/// point in the bracket.
-pub(super) fn last_good<T: Real>(mut good: Probe<T>, mut bad: Probe<T>, done: impl Fn(T, T) -> bool, probe: impl Fn(T) -> (bool, T)) -> T {
+/// which it holds, to `tol_at(x)` (an absolute tolerance at `x`), by false position (Illinois:
+/// a side kept twice has the other's value halved, so the bracket closes from both ends),
+/// bisection where a value is not a number; at most 100 steps. `probe(x)` says whether the
+/// condition holds at `x` and how far inside it `x` is. The condition is assumed to hold on
+/// one side of one point in the bracket.
+///
+/// An interpolated point is aimed half a tolerance inside the point it predicts, and the search
+/// ends on a point that holds when the interpolation from it to the bad end puts the last good
+/// point within a tolerance of it: near the end false position lands on either side of the
+/// point by a hair, and the hair on the bad side cost a step more.
+pub(super) fn last_good<T: Real>(mut good: Probe<T>, mut bad: Probe<T>, tol_at: impl Fn(T) -> T, probe: impl Fn(T) -> (bool, T)) -> T {
     let two = T::lit(2.0);
     // the side kept last: -1 the good one, 1 the bad one
     let mut kept = 0i8;
+    // where the interpolation between `(x, g)` and `(y, b)` puts the point, when it can
+    let between = |(x, g): Probe<T>, (y, b): Probe<T>| (g.is_finite() && b.is_finite() && g > b).then(|| x + (y - x) * (g / (g - b)));
     for _ in 0..100 {
-        if done(good.0, bad.0) {
+        let tol = tol_at(bad.0);
+        if (bad.0 - good.0).abs() <= tol {
             break;
         }
         let half = (good.0 + bad.0) / two;
-        let (g, b) = (good.1, bad.1);
-        let mut x = if g.is_finite() && b.is_finite() && g > b { good.0 + (bad.0 - good.0) * (g / (g - b)) } else { half };
-        if !(x > good.0.min(bad.0) && x < good.0.max(bad.0)) {
-            x = half;
-        }
+        let inside = |x: T| x > good.0.min(bad.0) && x < good.0.max(bad.0);
+        let (mut x, aimed) = match between(good, bad) {
+            Some(x) if inside(x) => {
+                // half a tolerance towards the good end, where that is still inside
+                let toward = if bad.0 > good.0 { -tol } else { tol } / two;
+                if inside(x + toward) { (x + toward, true) } else { (x, true) }
+            }
+            _ => (half, false),
+        };
         // below the smallest float the midpoint is an end (good = 0, bad = 5e-324 gave
         // half = 0 = good for ever, a plan that never ended)
-        if x == good.0 || x == bad.0 {
-            break;
+        if !inside(x) {
+            x = half;
+            if x == good.0 || x == bad.0 {
+                break;
+            }
         }
         let (holds, v) = probe(x);
         if holds {
@@ -46,6 +61,9 @@ pub(super) fn last_good<T: Real>(mut good: Probe<T>, mut bad: Probe<T>, done: im
                 bad.1 /= two;
             }
             kept = -1;
+            if aimed && between(good, bad).is_some_and(|r| (r - x).abs() <= tol_at(r)) {
+                break;
+            }
         } else {
             bad = (x, v);
             if kept == 1 {
@@ -69,17 +87,17 @@ mod tests {
             count.set(count.get() + 1);
             (x * x * x <= 2.0, 2.0 - x * x * x)
         };
-        let x = last_good((0.0, 2.0), (3.0, -25.0), |g, b| b - g <= 1e-12, probe);
+        let x = last_good((0.0, 2.0), (3.0, -25.0), |_| 1e-12, probe);
         assert!((x - 2f64.cbrt()).abs() < 1e-12 && x * x * x <= 2.0, "{x}");
         assert!(count.get() < 20, "{} probes", count.get());
         // decreasing: the bracket may run either way (the last good point above the bad one)
-        let x = last_good((3.0, 25.0), (0.0, -2.0), |g: f64, b: f64| (g - b).abs() <= 1e-12, |x: f64| (x * x * x >= 2.0, x * x * x - 2.0));
+        let x = last_good((3.0, 25.0), (0.0, -2.0), |_| 1e-12, |x: f64| (x * x * x >= 2.0, x * x * x - 2.0));
         assert!((x - 2f64.cbrt()).abs() < 1e-12 && x * x * x >= 2.0, "{x}");
         // no number to interpolate on past the point: bisection still finds it
-        let x = last_good((0.0, f64::NAN), (3.0, f64::NAN), |g, b| b - g <= 1e-12, |x: f64| (x <= 1.25, f64::NAN));
+        let x = last_good((0.0, f64::NAN), (3.0, f64::NAN), |_| 1e-12, |x: f64| (x <= 1.25, f64::NAN));
         assert!((x - 1.25).abs() < 1e-12 && x <= 1.25, "{x}");
         // a bracket between two adjacent floats ends at once
-        let x = last_good((0.0, 1.0), (f64::from_bits(1), -1.0), |_, _| false, |_| (true, 1.0));
+        let x = last_good((0.0, 1.0), (f64::from_bits(1), -1.0), |_| 0.0, |_| (true, 1.0));
         assert_eq!(x, 0.0);
     }
 }

@@ -76,32 +76,32 @@ fn grid_point<T: Real>(end: T, i: usize, k: usize) -> T {
     end * (T::one() - u.cos()) / T::lit(2.0)
 }
 
-/// The largest `x ∈ [0, from]` with `ok(x)`, where `ok(from)` fails and `ok(0)` is assumed:
-/// steps down from `from` by 1e-6, 1e-4, 1/64, 1/16 and 1/4 of it (the first finds a fixed
-/// point that missed by its rounding, the others a speed the next grid point's limits hold
-/// down), then bisection to 1e-6 of the speed.
-fn largest_below<T: Real>(from: T, ok: &dyn Fn(T) -> bool) -> T {
-    let (mut lo, mut hi) = (T::zero(), from);
+/// The largest `x ∈ [0, from]` where `inside(x) ≥ 0` (how far inside the condition `x` is;
+/// NaN: no number, and not inside), where it fails at `from` and holds at 0 (assumed): steps
+/// down from `from` by 1e-6, 1e-4, 1/64, 1/16 and 1/4 of it (the first finds a fixed point that
+/// missed by its rounding, the others a speed the next grid point's limits hold down), then
+/// false position on how far inside ([`last_good`]) to 1e-6 of the speed.
+fn largest_below<T: Real>(from: (T, T), inside: &dyn Fn(T) -> T) -> T {
+    let nan = T::lit(f64::NAN);
+    let (mut good, mut bad) = ((T::zero(), nan), from);
     for d in [1e-6, 1e-4, 1.0 / 64.0, 1.0 / 16.0, 0.25] {
-        let x = from * (T::one() - T::lit(d));
-        if ok(x) {
-            lo = x;
+        let x = from.0 * (T::one() - T::lit(d));
+        let v = inside(x);
+        if v >= T::zero() {
+            good = (x, v);
             break;
         }
-        hi = x;
+        bad = (x, v);
     }
-    for _ in 0..60 {
-        if hi - lo <= T::lit(1e-6) * hi {
-            break;
-        }
-        let m = (lo + hi) / T::lit(2.0);
-        if ok(m) {
-            lo = m;
-        } else {
-            hi = m;
-        }
-    }
-    lo
+    last_good(
+        good,
+        bad,
+        |x| T::lit(1e-6) * x,
+        |x| {
+            let v = inside(x);
+            (v >= T::zero(), v)
+        },
+    )
 }
 
 /// Whether a step's [`Grid::room`] leaves room on both sides: its s̈ allowed halfway and at
@@ -133,7 +133,9 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
         T::lit(2.0) * (self.s[i + 1] - self.s[i])
     }
 
-    /// Whether the step from speed `x` at `i` with s̈ = `a` is allowed halfway and at `i + 1`.
+    /// Whether the step from speed `x` at `i` with s̈ = `a` is allowed halfway and at `i + 1`
+    /// (the tests' scans; the passes ask [`Self::room`] how far inside).
+    #[cfg(test)]
     fn holds(&self, i: usize, x: T, a: T) -> bool {
         self.room(i, x, a).is_some_and(fits)
     }
@@ -147,20 +149,38 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
         let (zero, two) = (T::zero(), T::lit(2.0));
         let (lim, mid) = (&self.lim, &self.mid);
         let (c2, l2) = (next * next, self.l2(i));
-        // from `x`, with `at` its interval: one of five s̈ evenly spaced in it, from the lowest
-        let ok_in = |x: T, at: Option<(T, T)>| {
-            let Some((lo, hi)) = at else { return false };
+        let nan = T::lit(f64::NAN);
+        // from `x`, with `at` its bounds: how far inside the limits the first of five s̈ evenly
+        // spaced in them (from the lowest) that fits is, or, when none does, how far outside
+        // the nearest is (negative; NaN where there is no number), for the searches below
+        let inside_in = |x: T, at: Option<(T, T)>| {
+            let Some((lo, hi)) = at else { return nan };
             let (lo, hi) = (lo.max(-x * x / l2), hi.min((c2 - x * x) / l2));
-            lo <= hi && [0, 4, 2, 1, 3].iter().any(|&k| self.holds(i, x, lo + (hi - lo) * T::lit(k as f64 / 4.0)))
+            if lo > hi {
+                return hi - lo;
+            }
+            let mut best = nan;
+            for k in [0, 4, 2, 1, 3] {
+                if let Some((above, below, _)) = self.room(i, x, lo + (hi - lo) * T::lit(k as f64 / 4.0)) {
+                    let m = above.min(below);
+                    if m >= zero {
+                        return m;
+                    }
+                    best = if best >= m { best } else { m };
+                }
+            }
+            best
         };
-        let ok = |x: T| ok_in(x, lim[i].interval(x));
+        let inside = |x: T| inside_in(x, lim[i].bounds(x));
+        let ok = |x: T| inside(x) >= zero;
         // the hardest braking that lands on `next`, allowed at i, halfway and at i + 1:
         // x² = c² − 2 len s̈ with s̈ the highest of the three lowest s̈ (at i + 1 the speed is
         // `next` itself, halfway (x² + c²)/2), a fixed point found in a few steps (the bounds
         // vary slowly with x); a search below it if it fails, above it if a higher speed is
         // allowed too
         let mut x = top;
-        if ok_in(x, at_top.or_else(|| lim[i].interval(x))) {
+        let at_top = inside_in(x, at_top.or_else(|| lim[i].bounds(x)));
+        if at_top >= zero {
             return x;
         }
         let far = lim[i + 1].interval(next).map(|(lo, _)| lo);
@@ -177,26 +197,27 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
             }
         }
         let fixed = x * (T::one() - T::lit(1e-9));
-        let nan = T::lit(f64::NAN);
-        if !ok(fixed) {
-            largest_below(fixed, &ok)
+        let at_fixed = inside(fixed);
+        // (NaN, no number, is not inside)
+        if matches!(at_fixed.partial_cmp(&zero), None | Some(core::cmp::Ordering::Less)) {
+            largest_below((fixed, at_fixed), &inside)
         } else {
             // the fixed point lands on `next` itself; braking harder from higher up, to land
             // below it, may be allowed where the lowest s̈ rises with speed (up to 1 % higher
             // on the benchmark set), and the steps may have swung round it and stopped below:
-            // the last allowed speed above, by bisection to 1e-6 of it
+            // the last allowed speed above, to 1e-6 of it
             let above = fixed * (T::one() + T::lit(1e-6));
             if settled && (above >= top || !ok(above)) {
                 fixed
             } else {
-                last_good((fixed, nan), (top, nan), |g, b| b - g <= T::lit(1e-6) * b, |x| (ok(x), nan))
+                last_good((fixed, nan), (top, nan), |x| T::lit(1e-6) * x, |x| (ok(x), nan))
             }
         }
     }
 
     /// How the step from speed `x` at `i` with s̈ = `a` sits in the limits halfway and at
     /// `i + 1`: `(above, below)`, how far `a` is under the lower of their highest s̈ and over
-    /// the higher of their lowest (both ≥ 0 exactly when [`Self::holds`]), and the bounds at
+    /// the higher of their lowest (both ≥ 0 exactly when the step is allowed there), and the bounds at
     /// `i + 1`; `None` when one bound there alone leaves nothing.
     fn room(&self, i: usize, x: T, a: T) -> Option<(T, T, (T, T))> {
         let x2 = x * x;
@@ -260,8 +281,11 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
             // too low for a lower bound above it (rare): no room to interpolate on
             r => (false, r.map_or(T::lit(f64::NAN), |(above, _, _)| above.min(zero))),
         };
-        // to 1e-9 of the speed it reaches (four epsilons in `f32`)
-        let good = last_good(good, bad, |g, b| reach(b) - reach(g) <= tolerance::<T>() * reach(b), probe);
+        // to 1e-9 of the speed it reaches: Δy = Δa l2 / 2y ≤ 1e-9 y (four epsilons of s̈ at the
+        // least, where y is 0)
+        let eps4 = T::default_epsilon() * T::lit(4.0);
+        let tol_at = |a: T| (T::lit(2.0) * tolerance::<T>() * (x2 + a * l2).max(zero) / l2).max(eps4 * a.abs());
+        let good = last_good(good, bad, tol_at, probe);
         match far.get() {
             Some((a, f)) if a == good => landed(good, f),
             _ => (reach(good).min(next), None),
@@ -321,18 +345,25 @@ impl<T: Real, const K: usize> TimeScaling<T, K> {
         let mut top = [zero; K];
         // the interval at each speed limit, where its search found it
         let mut at_top = [None; K];
+        // how far the last extrapolated guess missed, a share of the limit (0: none yet)
+        let mut missed = zero;
         for i in 0..K {
             let cap = match ends.max_speed_m_s {
                 Some(v) if grid.lim[i].speed_per_sd > zero => (v / grid.lim[i].speed_per_sd).min(cap_speed),
                 _ => cap_speed,
             };
-            // the limit extrapolated along the path from the two points before
+            // the limit extrapolated along the path from the two points before, bracketed by
+            // twice the last extrapolation's miss (1e-4 before there is one; 0.4 of the
+            // tolerance at the least, a bracket the search closes at once)
             let guess = match i {
                 0 => zero,
                 1 => top[0],
                 _ => top[i - 1] + (top[i - 1] - top[i - 2]) * (grid.s[i] - grid.s[i - 1]) / (grid.s[i - 1] - grid.s[i - 2]),
             };
-            (top[i], at_top[i]) = grid.lim[i].top_speed(cap, guess);
+            let floor = tolerance::<T>() * T::lit(0.4);
+            let spread = if missed > zero { (missed * two).max(floor).min(T::lit(1e-2)) } else { T::lit(1e-4) };
+            (top[i], at_top[i]) = grid.lim[i].top_speed(cap, guess, spread);
+            missed = if i >= 2 && top[i] > zero { ((guess - top[i]) / top[i]).abs() } else { zero };
         }
         // backward: the controllable speeds, [0, ctl[i]]: from there some s̈ the limits allow
         // at i reaches a controllable speed at i + 1 (TOPP-RA's backward pass)

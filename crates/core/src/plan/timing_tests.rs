@@ -179,7 +179,7 @@ fn each_pass_finds_the_fastest_speed_the_limits_allow_at_every_grid_point() {
     fn check<P: Path<f64>>(name: &str, s: &FeasibleSet<f64, 4>, path: &P) -> usize {
         const K: usize = 100;
         let g = Grid::<f64, 4, K>::new(s, path);
-        let top: [f64; K] = core::array::from_fn(|i| g.lim[i].top_speed(1e6, 0.0).0);
+        let top: [f64; K] = core::array::from_fn(|i| g.lim[i].top_speed(1e6, 0.0, 1e-4).0);
         let mut ctl = [0.0; K];
         let mut checked = 0;
         for i in (0..K - 1).rev() {
@@ -227,7 +227,7 @@ fn on_a_circle_the_profile_rises_to_the_fastest_speed_it_can_hold_and_holds_it()
     let s = set(0.9, 0.15);
     let (circle, ..) = shapes();
     let lim = s.along(&circle.at(1.0));
-    let hold = scanned(lim.top_speed(1e6, 0.0).0, |sd| lim.interval(sd).is_some_and(|(_, hi)| hi >= 0.0));
+    let hold = scanned(lim.top_speed(1e6, 0.0, 1e-4).0, |sd| lim.interval(sd).is_some_and(|(_, hi)| hi >= 0.0));
     let p = Timed::<_, f64, 100>::fastest(&s, circle, Ends::rest_to_rest()).unwrap();
     let sd = p.scaling.sd;
     let peak = sd.iter().cloned().fold(0.0, f64::max);
