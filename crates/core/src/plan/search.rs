@@ -96,6 +96,22 @@ mod tests {
         // no number to interpolate on past the point: bisection still finds it
         let x = last_good((0.0, f64::NAN), (3.0, f64::NAN), |_| 1e-12, |x: f64| (x <= 1.25, f64::NAN));
         assert!((x - 1.25).abs() < 1e-12 && x <= 1.25, "{x}");
+        // where false position lands on the point itself (a condition linear near it), the
+        // search ends a hair inside it in a few probes: landing on it, the bad side, each time
+        // took 20 to 37 probes (tanh, and a kink of two lines, at 1e-9 and 1e-12)
+        for tol in [1e-9, 1e-12] {
+            for (name, f) in [("tanh", (|x: f64| (0.3 - x).tanh()) as fn(f64) -> f64), ("kink", |x: f64| (0.7 - x).min(2.0 * (0.75 - x)))] {
+                count.set(0);
+                let root = if name == "tanh" { 0.3 } else { 0.7 };
+                let probe = |x: f64| {
+                    count.set(count.get() + 1);
+                    (f(x) >= 0.0, f(x))
+                };
+                let x = last_good((-2.0, f(-2.0)), (2.0, f(2.0)), |_| tol, probe);
+                assert!(f(x) >= 0.0 && root - x <= tol, "{name} to {tol}: {x}");
+                assert!(count.get() <= 6, "{name} to {tol}: {} probes", count.get());
+            }
+        }
         // a bracket between two adjacent floats ends at once
         let x = last_good((0.0, 1.0), (f64::from_bits(1), -1.0), |_| 0.0, |_| (true, 1.0));
         assert_eq!(x, 0.0);
