@@ -36,23 +36,19 @@ pub(super) fn last_good<T: Real>(mut good: Probe<T>, mut bad: Probe<T>, tol_at: 
         if (bad.0 - good.0).abs() <= tol {
             break;
         }
-        let half = (good.0 + bad.0) / two;
         let inside = |x: T| x > good.0.min(bad.0) && x < good.0.max(bad.0);
-        let (mut x, aimed) = match between(good, bad) {
+        let (x, aimed) = match between(good, bad) {
             Some(x) if inside(x) => {
                 // half a tolerance towards the good end, where that is still inside
-                let toward = if bad.0 > good.0 { -tol } else { tol } / two;
-                if inside(x + toward) { (x + toward, true) } else { (x, true) }
+                let toward = (if bad.0 > good.0 { -tol } else { tol }) / two;
+                (if inside(x + toward) { x + toward } else { x }, true)
             }
-            _ => (half, false),
+            _ => ((good.0 + bad.0) / two, false),
         };
         // below the smallest float the midpoint is an end (good = 0, bad = 5e-324 gave
         // half = 0 = good for ever, a plan that never ended)
         if !inside(x) {
-            x = half;
-            if x == good.0 || x == bad.0 {
-                break;
-            }
+            break;
         }
         let (holds, v) = probe(x);
         if holds {

@@ -198,27 +198,28 @@ impl<T: Real, const N: usize, const K: usize> Grid<T, N, K> {
         }
         let fixed = x * (T::one() - T::lit(1e-9));
         let at_fixed = inside(fixed);
-        // (NaN, no number, is not inside)
-        if matches!(at_fixed.partial_cmp(&zero), None | Some(core::cmp::Ordering::Less)) {
-            largest_below((fixed, at_fixed), &inside)
-        } else {
+        if at_fixed >= zero {
             // the fixed point lands on `next` itself; braking harder from higher up, to land
             // below it, may be allowed where the lowest s̈ rises with speed (up to 1 % higher
             // on the benchmark set), and the steps may have swung round it and stopped below:
-            // the last allowed speed above, to 1e-6 of it
+            // the last allowed speed above, by bisection to 1e-6 of it (false position on how
+            // far inside found a lower one than the scan where the allowed speeds have a gap)
             let above = fixed * (T::one() + T::lit(1e-6));
             if settled && (above >= top || !ok(above)) {
                 fixed
             } else {
                 last_good((fixed, nan), (top, nan), |x| T::lit(1e-6) * x, |x| (ok(x), nan))
             }
+        } else {
+            // (NaN, no number, is not inside either)
+            largest_below((fixed, at_fixed), &inside)
         }
     }
 
     /// How the step from speed `x` at `i` with s̈ = `a` sits in the limits halfway and at
     /// `i + 1`: `(above, below)`, how far `a` is under the lower of their highest s̈ and over
-    /// the higher of their lowest (both ≥ 0 exactly when the step is allowed there), and the bounds at
-    /// `i + 1`; `None` when one bound there alone leaves nothing.
+    /// the higher of their lowest (both ≥ 0 exactly when the step is allowed there), and the
+    /// bounds at `i + 1`; `None` when one bound there alone leaves nothing.
     fn room(&self, i: usize, x: T, a: T) -> Option<(T, T, (T, T))> {
         let x2 = x * x;
         let y2 = (x2 + a * self.l2(i)).max(T::zero());
